@@ -1,0 +1,262 @@
+"""Batched fixed-step RK4 simulation of the full model with actuators and flap dynamics.
+
+Shapes: ``B`` flights, ``T`` logged samples. Logged arrays are ``(B, T, channels)``
+(batch leading, time, channels last); scalar time histories are ``(B, T)``.
+"""
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actuators import DEFAULT_ACTUATORS, DEFAULT_LEF, lef_dynamics, lef_static_deg
+from .atmosphere import _atmos
+from .errors import InputError, OutOfTableRangeError
+from .params import DEFAULT_PARAMS
+from .plant import CONTROL_NAMES, STATE_NAMES, Coefficients, State, _evaluate, fidelity_mask
+from .units import RAD2DEG
+
+__all__ = ["SimResult", "simulate", "COMMAND_NAMES", "OUTPUT_CHANNELS"]
+
+#: Commanded inputs, in order: thrust and the three surfaces.
+COMMAND_NAMES = ("thrust_lbf", "elevator_deg", "aileron_deg", "rudder_deg")
+#: Scalar outputs logged per sample, beside states, controls and coefficients.
+OUTPUT_CHANNELS = ("nx_g", "ny_g", "nz_g", "mach", "qbar_psf", "ps_psf",
+                   "udot_fps2", "vdot_fps2", "wdot_fps2", "ax_fps2", "ay_fps2", "az_fps2")
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """Time histories of a batch of flights.
+
+    Attributes
+    ----------
+    t_s : ndarray, shape (T,)
+        Log times (s).
+    x : ndarray, shape (B, T, 12)
+        States, :data:`~f16_model.plant.STATE_NAMES` order.
+    u_cmd : ndarray, shape (B, T, 5)
+        Commanded controls (:data:`~f16_model.plant.CONTROL_NAMES` order; the flap
+        column is the flap law's command).
+    u : ndarray, shape (B, T, 5)
+        Actual control positions seen by the plant (after actuators).
+    xdot : ndarray, shape (B, T, 12)
+        State derivatives; ``xdot[..., 9:12]`` are the angular accelerations at the c.g.
+    outputs : dict of str -> ndarray (B, T)
+        :data:`OUTPUT_CHANNELS`: load factors, air data, body-velocity derivatives and
+        the specific force at the c.g.
+    coefficients : Coefficients
+        True total coefficients, arrays (B, T).
+    fidelity : ndarray of bool, shape (B,)
+        True where the flight is hi-fi.
+    """
+
+    t_s: np.ndarray
+    x: np.ndarray
+    u_cmd: np.ndarray
+    u: np.ndarray
+    xdot: np.ndarray
+    outputs: dict
+    coefficients: Coefficients
+    fidelity: np.ndarray
+
+    def state(self, name):
+        """One state's history (B, T) by name, e.g. ``'alpha_rad'``."""
+        return self.x[..., STATE_NAMES.index(name)]
+
+    def control(self, name, commanded=False):
+        """One control's history (B, T) by name, e.g. ``'elevator_deg'``."""
+        arr = self.u_cmd if commanded else self.u
+        return arr[..., CONTROL_NAMES.index(name)]
+
+    def frame(self, flight=0):
+        """One flight as a :class:`pandas.DataFrame` (columns carry units)."""
+        import pandas as pd
+
+        cols = {"t_s": self.t_s}
+        for i, n in enumerate(STATE_NAMES):
+            cols[n] = self.x[flight, :, i]
+        for i, n in enumerate(CONTROL_NAMES):
+            cols[n] = self.u[flight, :, i]
+            cols[n.replace("_", "_cmd_", 1) if n != "thrust_lbf" else "thrust_cmd_lbf"] = \
+                self.u_cmd[flight, :, i]
+        for i, n in enumerate(STATE_NAMES):
+            cols[f"d_{n}_per_s"] = self.xdot[flight, :, i]
+        for k, v in self.outputs.items():
+            cols[k] = v[flight]
+        for n in Coefficients.names():
+            cols[n] = getattr(self.coefficients, n)[flight]
+        return pd.DataFrame(cols)
+
+
+class _Progress:
+    def __init__(self, enabled, total, label="simulate"):
+        self.enabled, self.total, self.label, self.last = enabled, total, label, -1
+
+    def update(self, k):
+        if not self.enabled:
+            return
+        pct = int(100 * k / self.total)
+        if pct // 5 != self.last // 5 or k == self.total:
+            self.last = pct
+            bar = "#" * (pct // 5)
+            sys.stderr.write(f"\r{self.label}: [{bar:<20}] {pct:3d}%")
+            if k == self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
+             actuators=DEFAULT_ACTUATORS, lef="dynamic", lef_spec=DEFAULT_LEF,
+             out_of_range="raise", progress=False):
+    """Fly a batch of flights with fixed-step RK4.
+
+    Parameters
+    ----------
+    x0 : State or array_like, shape (B, 12)
+        Initial states (e.g. ``trim_result.state``).
+    commands : array_like, shape (B, T, 4) or (T, 4)
+        Commanded thrust (lbf), elevator, aileron, rudder (deg) at the log times
+        ``t = k*dt_s``, held constant over each log interval. The first sample sets
+        the initial actuator positions (a trimmed start).
+    dt_s : float
+        Log interval (s); default 0.01 (100 Hz).
+    substeps : int
+        RK4 steps per log interval (default 2).
+    params : AircraftParams, optional
+        Per-flight array fields of shape (B,) are allowed.
+    fidelity : {'hifi', 'lofi'} or array (B,) of flags
+    actuators : ActuatorSet or None
+        First-order lags with position and rate limits; ``None`` feeds the commands
+        straight to the plant.
+    lef : {'dynamic', 'static'} or float
+        Hi-fi flap: the dynamic law (lead-lag, lag, rate limit), the static schedule
+        evaluated on the current state, or a fixed deflection (deg). Lo-fi ignores it.
+    out_of_range : {'raise', 'clamp'}
+        A flight leaving the hi-fi tables raises :class:`OutOfTableRangeError` naming
+        the flight and time, unless ``'clamp'``.
+    progress : bool
+        Print a progress bar to stderr.
+
+    Returns
+    -------
+    SimResult
+    """
+    x0 = x0.to_array() if isinstance(x0, State) else np.asarray(x0, float)
+    x0 = np.atleast_2d(x0)
+    if x0.shape[-1] != 12 or x0.ndim != 2:
+        raise InputError(f"x0 must have shape (B, 12), got {x0.shape}.")
+    nb = x0.shape[0]
+    cmd = np.asarray(commands, float)
+    if cmd.ndim == 2:
+        cmd = np.broadcast_to(cmd, (nb,) + cmd.shape)
+    if cmd.ndim != 3 or cmd.shape[0] != nb or cmd.shape[2] != 4:
+        raise InputError(f"commands must have shape (B, T, 4) with B = {nb}, got {cmd.shape}.")
+    if not np.isfinite(cmd).all() or not np.isfinite(x0).all():
+        raise InputError("x0 and commands must be finite (no NaN or inf).")
+    if dt_s <= 0 or int(substeps) != substeps or substeps < 1:
+        raise InputError("dt_s must be positive and substeps a positive integer.")
+    nt = cmd.shape[1]
+    params = DEFAULT_PARAMS if params is None else params
+    p = params.broadcast_flat((nb,))
+    hifi = fidelity_mask(fidelity, (nb,))
+    hifi_rows = np.broadcast_to(np.asarray(hifi), (nb,))
+    h = dt_s / substeps
+    cmd_t = np.ascontiguousarray(np.moveaxis(cmd, 2, 0))        # (4, B, T)
+
+    if actuators is not None:
+        gain, plim, rlim = (a[:, None] for a in actuators.as_arrays())
+    dynamic_lef = isinstance(lef, str) and lef == "dynamic"
+    if isinstance(lef, str) and lef not in ("dynamic", "static"):
+        raise InputError(f"lef must be 'dynamic', 'static' or a number, got {lef!r}.")
+    lef_mask = hifi_rows.astype(float)
+
+    def static_lef(alt, vt, alpha):
+        _, qbar, ps, _, _ = _atmos(alt, np.maximum(vt, 0.01))
+        return lef_static_deg(alpha * RAD2DEG, qbar, ps) * lef_mask
+
+    # Augmented state rows: 0-11 plant, 12-14 surfaces, 15 flap, 16 lead-lag state.
+    y = np.zeros((17, nb))
+    y[:12] = x0.T
+    y[12:15] = np.clip(cmd_t[1:, :, 0], -plim, plim) if actuators is not None else cmd_t[1:, :, 0]
+    y[15] = static_lef(y[2], y[6], y[7]) if isinstance(lef, str) else float(lef) * lef_mask
+    y[16] = y[7] * RAD2DEG
+
+    def rhs(y, c):
+        dy = np.empty_like(y)
+        if actuators is not None:
+            surf = y[12:15]
+            dy[12:15] = np.clip(gain * (np.clip(c[1:], -plim, plim) - surf), -rlim, rlim)
+        else:
+            surf = c[1:]
+            dy[12:15] = 0.0
+        if dynamic_lef:
+            _, qbar, ps, _, _ = _atmos(y[2], np.maximum(y[6], 0.01))
+            lef_dot, z_dot, _ = lef_dynamics(y[15], y[16], y[7] * RAD2DEG, qbar, ps, lef_spec)
+            dy[15] = lef_dot * lef_mask
+            dy[16] = z_dot
+            flap = y[15]
+        else:
+            dy[15:17] = 0.0
+            flap = static_lef(y[2], y[6], y[7]) if lef == "static" else y[15]
+        out = _evaluate(tuple(y[:12]), (c[0], surf[0], surf[1], surf[2], flap), hifi, p,
+                        out_of_range, None, full=False)
+        dy[:12] = out["xdot"]
+        return dy
+
+    hist = np.empty((nt, 17, nb))
+    hist[0] = y
+    bar = _Progress(progress, nt - 1)
+    k = 0
+    try:
+        for k in range(nt - 1):
+            c = cmd_t[:, :, k]
+            for _ in range(substeps):
+                k1 = rhs(y, c)
+                k2 = rhs(y + (0.5 * h) * k1, c)
+                k3 = rhs(y + (0.5 * h) * k2, c)
+                k4 = rhs(y + h * k3, c)
+                y = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            hist[k + 1] = y
+            bar.update(k + 1)
+    except OutOfTableRangeError as err:
+        flight = err.index[0] if err.index else -1
+        raise err.with_context(f"flight {flight} left the tables between t = {k * dt_s:.3f} "
+                               f"and {(k + 1) * dt_s:.3f} s", (flight,)) from None
+
+    # Outputs of every logged sample in one vectorised evaluation.
+    hist = np.moveaxis(hist, 0, -1)                       # (17, B, T)
+    flat = hist.reshape(17, -1)
+    c_flat = cmd_t.reshape(4, -1)
+    if actuators is not None:
+        surf = flat[12:15]
+    else:
+        surf = c_flat[1:]
+    if isinstance(lef, str) and lef == "static":
+        flap = static_lef(flat[2], flat[6], flat[7]) if np.ndim(lef_mask) == 0 else \
+            lef_static_deg(flat[7] * RAD2DEG, *_atmos(flat[2], np.maximum(flat[6], 0.01))[1:3]) \
+            * np.repeat(lef_mask, nt)
+    else:
+        flap = flat[15]
+    # Flap command of the dynamic law, logged as the commanded flap.
+    _, qbar, ps, _, _ = _atmos(flat[2], np.maximum(flat[6], 0.01))
+    flap_cmd = (lef_dynamics(flat[15], flat[16], flat[7] * RAD2DEG, qbar, ps, lef_spec)[2]
+                if dynamic_lef else flap) * np.repeat(lef_mask, nt)
+    hifi_flat = hifi if isinstance(hifi, bool) else np.repeat(hifi, nt)
+    p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()}
+    out = _evaluate(tuple(flat[:12]), (c_flat[0], surf[0], surf[1], surf[2], flap),
+                    hifi_flat, p_flat, "clamp", None, full=True)
+    shape = (nb, nt)
+    u = np.stack([c_flat[0], surf[0], surf[1], surf[2], flap], axis=-1).reshape(shape + (5,))
+    u_cmd = np.stack([c_flat[0], c_flat[1], c_flat[2], c_flat[3], flap_cmd],
+                     axis=-1).reshape(shape + (5,))
+    return SimResult(
+        t_s=np.arange(nt) * dt_s,
+        x=np.moveaxis(hist[:12], 0, -1).copy(),
+        u_cmd=u_cmd,
+        u=u,
+        xdot=np.stack(out["xdot"], axis=-1).reshape(shape + (12,)),
+        outputs={k: out[k].reshape(shape) for k in OUTPUT_CHANNELS},
+        coefficients=Coefficients(*[c.reshape(shape) for c in out["coefficients"]]),
+        fidelity=hifi_rows.copy(),
+    )
