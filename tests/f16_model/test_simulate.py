@@ -1,0 +1,92 @@
+"""Batched RK4 simulation."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from f16_model import AircraftParams, Controls, State, aero_coefficients
+from f16_model.errors import InputError, OutOfTableRangeError
+from f16_model.manoeuvres import doublet, three_two_one_one
+from f16_model.simulate import simulate
+from f16_model.trim import trim
+
+
+def _trim_and_hold(v, h, fidelity="hifi", n=2001):
+    r = trim(v, h, fidelity=fidelity)
+    cmd = np.repeat(r.controls.to_array()[..., None, :4], n, axis=-2)
+    return r, cmd
+
+
+@pytest.mark.parametrize("fidelity", ["hifi", "lofi"])
+def test_trimmed_aircraft_stays_trimmed(fidelity):
+    """20 s with no input: drift bounds |dV| < 1e-6 ft/s, angles and rates < 1e-9."""
+    r, cmd = _trim_and_hold(np.array([400.0, 600.0, 800.0]),
+                            np.array([5000.0, 20000.0, 30000.0]), fidelity)
+    s = simulate(r.state, cmd, fidelity=fidelity)
+    d = s.x[:, -1] - s.x[:, 0]
+    assert np.abs(d[:, 6]).max() < 1e-6
+    assert np.abs(d[:, [3, 4, 7, 8]]).max() < 1e-9
+    assert np.abs(s.x[:, :, 9:12]).max() < 1e-9
+    assert np.abs(d[:, 2]).max() < 1e-6
+
+
+def test_rk4_fourth_order_convergence():
+    r = trim(500.0, 10000.0)
+    dt = 0.04
+    t = np.arange(int(3 / dt) + 1) * dt
+    cmd = np.repeat(r.controls.to_array()[None, :4], t.size, axis=0)
+    cmd[:, 1] += doublet(t, 0.5, 0.4, start_s=0.2)   # small: no rate limiting
+    x0 = r.state.to_array()[None]
+    ref = simulate(x0, cmd, dt_s=dt, substeps=32).x[0, :, 7]
+    err = [np.abs(simulate(x0, cmd, dt_s=dt, substeps=k).x[0, :, 7] - ref).max()
+           for k in (2, 4, 8)]
+    orders = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    assert ((orders > 3.6) & (orders < 4.6)).all(), orders
+
+
+def test_batch_equals_single_flights():
+    r, cmd = _trim_and_hold(np.array([450.0, 700.0]), np.array([10000.0, 20000.0]), n=301)
+    t = np.arange(301) * 0.01
+    cmd[:, :, 1] += three_two_one_one(t, np.array([1.0, -0.5])[:, None], 0.3, start_s=0.5)[:, 0]
+    p = AircraftParams().with_weight(np.array([20000.0, 25000.0]), np.array([0.3, 0.33]))
+    r = trim(np.array([450.0, 700.0]), np.array([10000.0, 20000.0]), params=p)
+    cmd[:, :, 0] = r.controls.thrust_lbf[:, None]
+    cmd[:, 0, 1:] = r.controls.to_array()[:, 1:4]
+    batch = simulate(r.state, cmd, params=p)
+    for i in range(2):
+        one = simulate(r.state.to_array()[i:i + 1], cmd[i:i + 1],
+                       params=AircraftParams().with_weight(p.weight_lbf[i], p.xcg[i]))
+        assert_allclose(batch.x[i], one.x[0], rtol=1e-12, atol=1e-12)
+
+
+def test_logged_truth_is_consistent():
+    r, cmd = _trim_and_hold(500.0, 10000.0, n=201)
+    t = np.arange(201) * 0.01
+    cmd[:, 1] += doublet(t, 2.0, 0.3, start_s=0.2)
+    s = simulate(r.state.to_array()[None], cmd)
+    co = aero_coefficients(State.from_array(s.x), Controls.from_array(s.u))
+    for n in ("cx", "cy", "cz", "cl", "cm", "cn"):
+        assert_allclose(getattr(s.coefficients, n), getattr(co, n), rtol=1e-13, atol=1e-15)
+    # logged derivatives agree with the trajectory (central differences, O(dt^2))
+    dalpha = np.gradient(s.x[0, :, 7], s.t_s)
+    assert_allclose(dalpha[2:-2], s.xdot[0, 2:-2, 7], atol=2e-3)
+    df = s.frame(0)
+    assert {"t_s", "alpha_rad", "elevator_deg", "elevator_cmd_deg", "nz_g", "cm"} <= set(df)
+
+
+def test_leaving_the_tables_names_flight_and_time():
+    r, cmd = _trim_and_hold(np.array([500.0, 300.0]), np.array([10000.0, 10000.0]), n=601)
+    cmd[1, 50:, 1] = -25.0      # full nose-up elevator on the slow flight
+    with pytest.raises(OutOfTableRangeError, match=r"flight 1 left the tables between t = "):
+        simulate(r.state, cmd)
+    s = simulate(r.state, cmd, out_of_range="clamp")
+    assert np.isfinite(s.x).all()
+
+
+def test_bad_input():
+    r, cmd = _trim_and_hold(500.0, 0.0, n=11)
+    with pytest.raises(InputError, match="commands"):
+        simulate(r.state.to_array()[None], cmd[:, :3])
+    cmd[3, 1] = np.nan
+    with pytest.raises(InputError, match="finite"):
+        simulate(r.state.to_array()[None], cmd)
