@@ -2,11 +2,26 @@
 
 from .atmosphere import Atmosphere, atmosphere
 from .data import ENV_VAR, load_hifi_tables, load_lofi_tables, resolve_data_dir
-from .errors import (DataFolderError, F16Error, InputError, OutOfTableRangeError,
-                     SimulationError, TrimError)
+from .dynamics import (
+                     CONTROL_NAMES,
+                     STATE_NAMES,
+                     Coefficients,
+                     Controls,
+                     PlantOutput,
+                     State,
+                     aero_coefficients,
+                     nlplant,
+                     plant,
+)
+from .errors import (
+                     DataFolderError,
+                     F16Error,
+                     InputError,
+                     OutOfTableRangeError,
+                     SimulationError,
+                     TrimError,
+)
 from .params import DEFAULT_PARAMS, AircraftParams
-from .plant import (CONTROL_NAMES, STATE_NAMES, Coefficients, Controls, PlantOutput, State,
-                    aero_coefficients, nlplant, plant)
 
 __all__ = [
     "Atmosphere", "atmosphere", "ENV_VAR", "load_hifi_tables", "load_lofi_tables",

@@ -4,7 +4,7 @@ Kernels here take 1-D arrays of equal length (one entry per point) and return th
 six total coefficients **about the aerodynamic reference point** ``xcg_ref``:
 ``(cx, cy, cz, cl, cm_ref, cn_ref)``. The transfer to the c.g. (the reference
 model's ``Cz*(xcg_ref - xcg)`` and ``-Cy*(xcg_ref - xcg)*cbar/b`` terms) is applied
-by :func:`f16_model.plant.aero_coefficients`.
+by :func:`f16_model.dynamics.aero_coefficients`.
 
 Speed: all tables that share the (alpha, beta) grid are stacked into one array, and
 for each grid cell the values at its four corners are stored side by side, so that a
@@ -271,15 +271,17 @@ def lofi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg
     Arguments and returns as :func:`hifi_coefficients` (no flap input: lo-fi ignores it).
     """
     pk = _get_lofi(data_dir)
-    if np.isnan(alpha_deg).any() or np.isnan(elevator_deg).any():
+    if np.isnan(alpha_deg.max() + elevator_deg.max()):
         raise InputError("alpha_deg or elevator_deg is NaN in a lo-fi evaluation.")
     b = beta_deg
-    bmax = np.abs(b).max()
+    absb = np.abs(b)
+    bmax = absb.max()
     if not bmax < LOFI_ABS_BETA_MAX_DEG:
         if out_of_range == "clamp" and not np.isnan(bmax):
             b = np.clip(b, -LOFI_ABS_BETA_MAX_DEG, LOFI_ABS_BETA_MAX_DEG)
+            absb = np.abs(b)
         else:
-            bad = ~(np.abs(b) < LOFI_ABS_BETA_MAX_DEG)
+            bad = ~(absb < LOFI_ABS_BETA_MAX_DEG)
             i = int(np.flatnonzero(bad)[0])
             if np.isnan(b[i]):
                 raise InputError(f"beta_deg is NaN at batch index {i}.")
@@ -287,7 +289,6 @@ def lofi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg
                                        (-LOFI_ABS_BETA_MAX_DEG, LOFI_ABS_BETA_MAX_DEG), (i,))
     ia, fa = _cell_weights((alpha_deg - pk.a0) / pk.da, pk.na - 1)
     ie, fe = _cell_weights((elevator_deg - pk.e0) / pk.de, pk.ne - 1)
-    absb = np.abs(b)
     ib, fb = _cell_weights((absb - pk.b0) / pk.db, pk.nb - 1)
     cx, cm = _bilinear(pk.quad_e, ia * (pk.ne - 1) + ie, fa, fe, 2).T
     (cl, cn, dlda, dldr, dnda, dndr, cz0,

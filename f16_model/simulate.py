@@ -11,9 +11,16 @@ import numpy as np
 
 from .actuators import DEFAULT_ACTUATORS, DEFAULT_LEF, lef_dynamics, lef_static_deg
 from .atmosphere import _atmos
+from .dynamics import (
+    CONTROL_NAMES,
+    STATE_NAMES,
+    Coefficients,
+    State,
+    _evaluate,
+    fidelity_mask,
+)
 from .errors import InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
-from .plant import CONTROL_NAMES, STATE_NAMES, Coefficients, State, _evaluate, fidelity_mask
 from .units import RAD2DEG
 
 __all__ = ["SimResult", "simulate", "COMMAND_NAMES", "OUTPUT_CHANNELS"]
@@ -34,9 +41,9 @@ class SimResult:
     t_s : ndarray, shape (T,)
         Log times (s).
     x : ndarray, shape (B, T, 12)
-        States, :data:`~f16_model.plant.STATE_NAMES` order.
+        States, :data:`~f16_model.dynamics.STATE_NAMES` order.
     u_cmd : ndarray, shape (B, T, 5)
-        Commanded controls (:data:`~f16_model.plant.CONTROL_NAMES` order; the flap
+        Commanded controls (:data:`~f16_model.dynamics.CONTROL_NAMES` order; the flap
         column is the flap law's command).
     u : ndarray, shape (B, T, 5)
         Actual control positions seen by the plant (after actuators).

@@ -28,9 +28,9 @@ import numpy as np
 from .actuators import lef_static_deg
 from .aero import HIFI_RANGE_DEG
 from .atmosphere import _atmos, speed_of_sound_fps
-from .errors import InputError, OutOfTableRangeError, TrimError
+from .dynamics import Controls, State, _coefficients_flat, _evaluate, fidelity_mask
+from .errors import InputError, TrimError
 from .params import DEFAULT_PARAMS
-from .plant import Controls, State, _evaluate, fidelity_mask
 from .units import DEG2RAD, G_DYNAMICS_FPS2, RAD2DEG
 
 __all__ = ["TrimResult", "trim", "theta_for_gamma", "REFERENCE_TRIM_WEIGHTS"]
@@ -58,6 +58,8 @@ class TrimResult:
         The reference trim's weighted cost at the point (``alt_dot`` excluded when
         gamma is not zero, since a climb is intended).
     gamma_rad, mach, qbar_psf : ndarray
+    hifi : ndarray of bool
+        True where the trim used the hi-fi tables.
     success : ndarray of bool
     reason : ndarray of str
         Empty where the trim succeeded, otherwise why not.
@@ -71,6 +73,7 @@ class TrimResult:
     gamma_rad: np.ndarray
     mach: np.ndarray
     qbar_psf: np.ndarray
+    hifi: np.ndarray
     success: np.ndarray
     reason: np.ndarray
     iterations: int
@@ -80,13 +83,10 @@ class TrimResult:
         """Largest force/moment derivative magnitude per point (V_dot ... r_dot)."""
         return np.abs(self.residual[..., _FORCE_MOMENT]).max(axis=-1)
 
-    def as_xu(self, fidelity="hifi"):
+    def as_xu(self):
         """The operating points as reference input vectors, shape batch + (18,)."""
-        shape = self.success.shape
-        flag = np.broadcast_to(np.asarray(fidelity_mask(fidelity, shape), float).reshape(
-            shape) if not isinstance(fidelity, str) else float(fidelity == "hifi"), shape)
         return np.concatenate([self.state.to_array(), self.controls.to_array(),
-                               np.asarray(flag, float)[..., None]], axis=-1)
+                               self.hifi[..., None].astype(float)], axis=-1)
 
 
 class _Problem:
@@ -101,7 +101,6 @@ class _Problem:
         self.lateral = lateral
         mach, qbar, ps, _, _ = _atmos(alt, vt)
         self.mach, self.qbar, self.ps = mach, qbar, ps
-        self.qbar_over_ps = qbar / ps
         # Unknown vector: [thrust lbf | gamma deg, elevator, alpha, (aileron, rudder, phi) deg]
         if method == "reference":
             self.k = 5 if lateral else 3
@@ -112,7 +111,7 @@ class _Problem:
         """The same problem restricted to some rows."""
         sub = object.__new__(_Problem)
         sub.__dict__.update(self.__dict__)
-        for name in ("vt", "alt", "gamma", "mach", "qbar", "ps", "qbar_over_ps"):
+        for name in ("vt", "alt", "gamma", "mach", "qbar", "ps"):
             setattr(sub, name, getattr(self, name)[rows])
         if self.thrust is not None:
             sub.thrust = self.thrust[rows]
@@ -155,11 +154,14 @@ class _Problem:
             return self.p
         return {k: (np.tile(v, reps) if np.ndim(v) else v) for k, v in self.p.items()}
 
-    def residual(self, z, out_of_range="clamp"):
-        """Scaled residual vector (m, r) used by the solver, and the raw xdot (12, m)."""
+    def residual(self, z):
+        """Residual vector (m, r) the solver drives down, and the raw xdot (12, m).
+
+        Tables are clamped while iterating; the final point is checked against them.
+        """
         x, u, hifi, _ = self.unpack(z)
         xdot = np.array(_evaluate(x, u, hifi, self.tiled_params(z.shape[0] // self.n),
-                                  out_of_range, None, full=False)["xdot"])
+                                  "clamp", None, full=False)["xdot"])
         if self.method == "reference":
             w = np.sqrt(REFERENCE_TRIM_WEIGHTS)
             r = w[:, None] * xdot
@@ -183,22 +185,13 @@ def _initial_guess(prob):
     na = alphas.size
     z = np.zeros((n * na, prob.k))
     z[:, 2] = np.repeat(alphas, n)
-    if prob.free_gamma:
-        z[:, 0] = 0.0
-    else:
-        z[:, 0] = 5000.0
-    x, u, hifi, _ = prob.unpack(z)
-    p = prob.tiled_params(na)
-    # Coefficients only: reuse the plant with zero rates.
-    from .plant import _coefficients_flat
-    alpha_deg = z[:, 2]
+    z[:, 0] = 0.0 if prob.free_gamma else 5000.0
+    _, u, hifi, _ = prob.unpack(z)
     zero = np.zeros(n * na)
-    cx, _, cz, _, _, _ = _coefficients_flat(alpha_deg, zero, zero, zero, zero, u[4],
+    cx, _, cz, _, _, _ = _coefficients_flat(z[:, 2], zero, zero, zero, zero, u[4],
                                             zero, zero, zero, hifi, "clamp", None)
-    qs = np.tile(prob.qbar * prob.p["s_ft2"] if np.ndim(prob.p["s_ft2"]) else
-                 prob.qbar * prob.p["s_ft2"], na)
-    weight = p["mass_slug"] * G_DYNAMICS_FPS2
-    weight = np.broadcast_to(weight, (n * na,))
+    qs = np.tile(prob.qbar * prob.p["s_ft2"], na)
+    weight = np.broadcast_to(prob.tiled_params(na)["mass_slug"] * G_DYNAMICS_FPS2, (n * na,))
     gamma = np.zeros(n * na) if prob.free_gamma else np.tile(prob.gamma, na)
     lift_margin = (-cz * qs - weight * np.cos(gamma)).reshape(na, n)
     ok = lift_margin >= 0
@@ -413,6 +406,7 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
         gamma_rad=gamma.reshape(shape),
         mach=prob.mach.reshape(shape),
         qbar_psf=prob.qbar.reshape(shape),
+        hifi=hifi_rows.reshape(shape).copy(),
         success=success.reshape(shape),
         reason=reasons.reshape(shape),
         iterations=iters,

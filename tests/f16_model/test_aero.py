@@ -4,8 +4,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from f16_model.aero import (HIFI_RANGE_DEG, hifi_coefficients, interp_hifi_table,
-                            lofi_coefficients)
+from f16_model.aero import (
+    HIFI_RANGE_DEG,
+    hifi_coefficients,
+    interp_hifi_table,
+    lofi_coefficients,
+)
 from f16_model.data import load_hifi_tables
 from f16_model.errors import InputError, OutOfTableRangeError
 

@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from f16_model import data
-from f16_model.data import (ENV_VAR, HIFI_FILES, load_hifi_tables, load_lofi_tables,
-                            read_numbers, resolve_data_dir)
+from f16_model.data import (
+    ENV_VAR,
+    HIFI_FILES,
+    load_hifi_tables,
+    load_lofi_tables,
+    read_numbers,
+    resolve_data_dir,
+)
 from f16_model.errors import DataFolderError
 
 

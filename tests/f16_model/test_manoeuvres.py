@@ -6,8 +6,16 @@ from numpy.testing import assert_allclose
 
 from f16_model.errors import InputError
 from f16_model.manoeuvres import (
-    EDGE_TOLERANCE_S, ManoeuvreInput, bank_to_bank, doublet, manoeuvre_duration_s, multisine,
-    one_two_one, pulse_train, schroeder_phases_rad, three_two_one_one,
+    EDGE_TOLERANCE_S,
+    ManoeuvreInput,
+    bank_to_bank,
+    doublet,
+    manoeuvre_duration_s,
+    multisine,
+    one_two_one,
+    pulse_train,
+    schroeder_phases_rad,
+    three_two_one_one,
 )
 
 FS_HZ = 100

@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from f16_model import (AircraftParams, Controls, State, aero_coefficients, atmosphere,
-                       nlplant, plant)
+from f16_model import (
+    AircraftParams,
+    Controls,
+    State,
+    aero_coefficients,
+    atmosphere,
+    nlplant,
+    plant,
+)
 from f16_model.errors import InputError, OutOfTableRangeError
 from f16_model.units import DEG2RAD
 

@@ -236,7 +236,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True):
                 + wb * (cphi * sth * spsi - sphi * cpsi))
     alt_dot = ub * sth - vb * sphi * cth - wb * cphi * cth
     qs_r = qr * sphi + rr * cphi
-    phi_dot = pr + np.tan(theta) * qs_r
+    phi_dot = pr + (sth / cth) * qs_r
     theta_dot = qr * cphi - rr * sphi
     psi_dot = qs_r / cth
 
@@ -374,7 +374,9 @@ def nlplant(xu, params=None, out_of_range="raise", data_dir=None):
         raise InputError(f"nlplant needs an array whose last axis has 18 entries, got "
                          f"shape {xu.shape}.")
     shape = xu.shape[:-1]
-    cols = xu.reshape(-1, 18).T
+    # One transposing copy makes every column contiguous for the kernel.
+    # One transposing copy makes every column contiguous: faster than strided columns.
+    cols = np.ascontiguousarray(xu.reshape(-1, 18).T)
     flags = cols[17]
     if np.all(flags == 1.0):
         hifi = True
