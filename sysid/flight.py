@@ -25,7 +25,8 @@ from f16_model.units import RAD2DEG
 from .campaign import MANOEUVRE_TYPES, REQUIREMENTS
 from .errors import CampaignError
 from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
-from .sensors import DEFAULT_ACCEL_POS_FT, accelerometer_reading, apply_sensors, sensor_preset
+from .kinematics import accelerometer_reading
+from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 
 __all__ = ["fly_points", "point_rng", "SizingResult", "size_inputs", "requirement_met",
            "INPUT_START_S", "RESPONSE_WINDOW_S"]
@@ -106,7 +107,6 @@ def size_inputs(points, tr, fidelity, params, iterations=6, dt_s=0.01):
     :data:`RESPONSE_WINDOW_S` with the current amplitude (tables clamped). Amplitudes are limited to the surface travel
     left by the trim deflection. Points with a given amplitude keep it.
     """
-    n = len(points)
     dur = max(_input_duration_s(p) for p in points)
     t = np.arange(int(round((INPUT_START_S + dur + RESPONSE_WINDOW_S) / dt_s)) + 1) * dt_s
     aim = np.array([_aim(p) for p in points])

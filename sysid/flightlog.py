@@ -18,7 +18,7 @@ from .errors import FlightLogError
 
 __all__ = [
     "MEASURED_COLUMNS", "MASS_COLUMNS", "TRUTH_PREFIX", "REQUIRED_META", "FlightLog",
-    "validate_log", "ANGLE_COLUMNS",
+    "validate_log", "checked_columns", "ANGLE_COLUMNS",
 ]
 
 #: Measured channels (what the flight-test instrumentation records), name -> description.
@@ -118,12 +118,23 @@ def validate_log(log, min_samples=3):
     columns; time strictly increasing and uniformly sampled (within 1e-6 relative);
     at least ``min_samples`` samples; ``qbar_psf > 0``; angle columns plausibly in
     radians (``|alpha|, |beta|, |theta| <= pi/2`` and ``|phi| <= pi``); positive mass
-    and inertias.
+    and inertias. Returns the log.
+    """
+    checked_columns(log, min_samples=min_samples)
+    return log
+
+
+def checked_columns(log, extra=(), min_samples=3):
+    """Validate a log and return its schema columns (and ``extra`` ones) as 1-D arrays.
+
+    One pandas selection serves the checks and the caller (the preprocessing).
     """
     if not isinstance(log, FlightLog):
         raise FlightLogError(f"expected a FlightLog, got {type(log).__name__}.")
     df, name = log.data, log.name
-    missing = [c for c in list(MEASURED_COLUMNS) + list(MASS_COLUMNS) if c not in df.columns]
+    schema = list(MEASURED_COLUMNS) + list(MASS_COLUMNS)
+    present = set(df.columns)
+    missing = [c for c in schema if c not in present]
     if missing:
         raise FlightLogError(f"log {name!r} lacks the column(s) {missing}; see "
                              "docs/flight-log.md for the schema.")
@@ -134,25 +145,36 @@ def validate_log(log, min_samples=3):
     n = len(df)
     if n < min_samples:
         raise FlightLogError(f"log {name!r} has {n} samples; at least {min_samples} are needed.")
-    for c in list(MEASURED_COLUMNS) + list(MASS_COLUMNS):
-        v = df[c].to_numpy(dtype=float)
-        bad = ~np.isfinite(v)
+    names = schema + [c for c in extra if c in present and c not in schema]
+    try:
+        # The whole frame as one array is a view when it is a single float block (its
+        # columns are then contiguous): much cheaper than selecting through pandas.
+        full = df.to_numpy(dtype=float, copy=False)
+        col = {c: full[:, j] for c, j in zip(names, df.columns.get_indexer(names))}
+    except (TypeError, ValueError):
+        try:
+            arr = df[names].to_numpy(dtype=float)
+        except (TypeError, ValueError) as err:
+            raise FlightLogError(f"log {name!r}: a schema column is not numeric ({err}).") \
+                from None
+        col = {c: arr[:, i] for i, c in enumerate(names)}
+    for c in schema:
+        bad = ~np.isfinite(col[c])
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise FlightLogError(f"log {name!r}: column {c!r} has {int(bad.sum())} NaN/inf "
-                                 f"sample(s), the first at row {i} (t = "
-                                 f"{df['t_s'].iloc[i]!r} s). Nothing was dropped: clean or "
-                                 "cut the record first.")
-    t = df["t_s"].to_numpy(dtype=float)
+                                 f"sample(s), the first at row {i} (t = {col['t_s'][i]!r} s). "
+                                 "Nothing was dropped: clean or cut the record first.")
+    t = col["t_s"]
     dt = np.diff(t)
     if (dt <= 0).any():
         i = int(np.flatnonzero(dt <= 0)[0])
         raise FlightLogError(f"log {name!r}: time is not strictly increasing at row {i + 1} "
                              f"(t = {t[i]:.6g} then {t[i + 1]:.6g} s).")
-    if np.abs(dt - dt.mean()).max() > 1e-6 * dt.mean():
+    if n > 1 and np.abs(dt - dt.mean()).max() > 1e-6 * dt.mean():
         raise FlightLogError(f"log {name!r}: time is not uniformly sampled (intervals from "
                              f"{dt.min():.6g} to {dt.max():.6g} s); resample it first.")
-    qbar = df["qbar_psf"].to_numpy(dtype=float)
+    qbar = col["qbar_psf"]
     if (qbar <= 0).any():
         i = int(np.flatnonzero(qbar <= 0)[0])
         raise FlightLogError(f"log {name!r}: qbar_psf = {qbar[i]:.6g} <= 0 at row {i}; the "
@@ -160,15 +182,12 @@ def validate_log(log, min_samples=3):
     limits = {"alpha_rad": np.pi / 2, "beta_rad": np.pi / 2, "theta_rad": np.pi / 2,
               "phi_rad": np.pi}
     for c, lim in limits.items():
-        v = np.abs(df[c].to_numpy(dtype=float))
-        if v.max() > lim:
-            raise FlightLogError(f"log {name!r}: column {c!r} reaches {v.max():.4g}, beyond "
+        v = np.abs(col[c]).max()
+        if v > lim:
+            raise FlightLogError(f"log {name!r}: column {c!r} reaches {v:.4g}, beyond "
                                  f"{lim:.4g} rad: it looks like degrees. Convert to radians "
                                  "(the column name declares rad).")
     for c in MASS_COLUMNS:
-        if c == "xcg_cbar":
-            continue
-        v = df[c].to_numpy(dtype=float)
-        if (v <= 0).any():
-            raise FlightLogError(f"log {name!r}: {c} must be positive, found {v.min():.6g}.")
-    return log
+        if c != "xcg_cbar" and col[c].min() <= 0:
+            raise FlightLogError(f"log {name!r}: {c} must be positive, found {col[c].min():.6g}.")
+    return col

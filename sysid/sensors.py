@@ -23,7 +23,7 @@ import numpy as np
 from .errors import FlightLogError
 
 __all__ = ["SensorPreset", "SENSOR_PRESETS", "sensor_preset", "apply_sensors",
-           "accelerometer_reading", "DEFAULT_ACCEL_POS_FT"]
+           "DEFAULT_ACCEL_POS_FT"]
 
 _DEG = np.pi / 180.0
 
@@ -84,22 +84,6 @@ def sensor_preset(name):
     if name not in SENSOR_PRESETS:
         raise FlightLogError(f"unknown sensor preset {name!r}; valid: {sorted(SENSOR_PRESETS)}.")
     return SENSOR_PRESETS[name]
-
-
-def accelerometer_reading(a_cg, omega, omega_dot, pos_ft):
-    """Specific force at a point ``pos_ft`` from the c.g. of a rigid body.
-
-    ``a_s = a_cg + omega_dot x r + omega x (omega x r)`` (all body axes).
-
-    Parameters
-    ----------
-    a_cg, omega, omega_dot : ndarray, shape (..., 3)
-        Specific force at the c.g. (ft/s^2), body rates (rad/s), angular accelerations
-        (rad/s^2).
-    pos_ft : array_like, shape (3,) or (..., 3)
-    """
-    r = np.broadcast_to(np.asarray(pos_ft, float), np.shape(a_cg))
-    return a_cg + np.cross(omega_dot, r) + np.cross(omega, np.cross(omega, r))
 
 
 def apply_sensors(truth, preset, rng, t_s):
