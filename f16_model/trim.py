@@ -229,7 +229,7 @@ def _solve(prob, z, max_iter, tol):
     lim = np.array([5.0 if prob.free_gamma else 5000.0, 10, 10, 10, 10, 5])[:k]
     eye = np.eye(k)
     r, _ = prob.residual(z)
-    cost = np.einsum("nr,nr->n", r, r)
+    cost = (r * r).sum(axis=1)
     exact = prob.method == "exact"
     active = np.abs(r).max(axis=1) >= tol if exact else np.ones(n, bool)
     # Difference direction per row: a row sitting on a table breakpoint whose
@@ -247,8 +247,10 @@ def _solve(prob, z, max_iter, tol):
         zp = np.concatenate([za + h[:, j:j + 1] * eye[j] for j in range(k)], axis=0)
         rp, _ = sub.residual(zp)
         jac = np.moveaxis((rp.reshape(k, m, -1) - ra[None]) / h.T[:, :, None], 0, -1)
-        jtj = np.einsum("nrk,nrl->nkl", jac, jac)
-        jtr = np.einsum("nrk,nr->nk", jac, ra)
+        # Explicit products and sums (not einsum/BLAS, whose paths depend on the batch
+        # size) keep every row's result independent of what else is in the batch.
+        jtj = (jac[:, :, :, None] * jac[:, :, None, :]).sum(axis=1)
+        jtr = (jac * ra[:, :, None]).sum(axis=1)
         # A whisper of damping keeps singular rows (e.g. beyond the tables) solvable.
         jtj += 1e-12 * np.einsum("nkk->nk", jtj)[:, :, None] * eye + 1e-30 * eye
         dz = np.clip(-np.linalg.solve(jtj, jtr[..., None])[..., 0], -lim, lim)
@@ -259,7 +261,7 @@ def _solve(prob, z, max_iter, tol):
         for _ in range(11):
             zn = za[pending] + scale * dz[pending]
             rn, _ = sub.subset(pending).residual(zn)
-            cn = np.einsum("nr,nr->n", rn, rn)
+            cn = (rn * rn).sum(axis=1)
             ok = cn < old[pending] if not exact else cn <= old[pending]
             acc = pending[ok]
             z[rows[acc]] = zn[ok]

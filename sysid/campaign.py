@@ -283,13 +283,15 @@ def load_campaign(path):
         points = []
         for raw in doc.get("points", []):
             raw = dict(raw)
-            raw.setdefault("region", classify_region(raw["mach"]))
+            if "mach" in raw:
+                raw.setdefault("region", classify_region(raw["mach"]))
             points.append(TestPoint(**raw))
-        settings = {k: v for k, v in doc.get("campaign", {}).items()}
+        settings = dict(doc.get("campaign", {}))
         cases = {k: tuple(v) for k, v in doc.get("cases", {}).items()}
         return Campaign(points=tuple(points), cases=cases, **settings)
     except TypeError as err:
-        raise CampaignError(f"campaign file {path}: {err}") from None
+        raise CampaignError(f"campaign file {path}: {err} (each [[points]] entry needs name, "
+                            "manoeuvre, mach, alt_ft, target and role)") from None
 
 
 def _toml_value(v):
