@@ -178,15 +178,16 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         raise InputError(f"lef must be 'dynamic', 'static' or a number, got {lef!r}.")
     lef_mask = hifi_rows.astype(float)
 
-    def static_lef(alt, vt, alpha):
+    def static_lef(alt, vt, alpha, mask):
         _, qbar, ps, _, _ = _atmos(alt, np.maximum(vt, 0.01))
-        return lef_static_deg(alpha * RAD2DEG, qbar, ps) * lef_mask
+        return lef_static_deg(alpha * RAD2DEG, qbar, ps) * mask
 
     # Augmented state rows: 0-11 plant, 12-14 surfaces, 15 flap, 16 lead-lag state.
     y = np.zeros((17, nb))
     y[:12] = x0.T
     y[12:15] = np.clip(cmd_t[1:, :, 0], -plim, plim) if actuators is not None else cmd_t[1:, :, 0]
-    y[15] = static_lef(y[2], y[6], y[7]) if isinstance(lef, str) else float(lef) * lef_mask
+    y[15] = static_lef(y[2], y[6], y[7], lef_mask) if isinstance(lef, str) \
+        else float(lef) * lef_mask
     y[16] = y[7] * RAD2DEG
 
     def rhs(y, c):
@@ -205,7 +206,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
             flap = y[15]
         else:
             dy[15:17] = 0.0
-            flap = static_lef(y[2], y[6], y[7]) if lef == "static" else y[15]
+            flap = static_lef(y[2], y[6], y[7], lef_mask) if lef == "static" else y[15]
         out = _evaluate(tuple(y[:12]), (c[0], surf[0], surf[1], surf[2], flap), hifi, p,
                         out_of_range, None, full=False)
         dy[:12] = out["xdot"]
@@ -239,16 +240,15 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         surf = flat[12:15]
     else:
         surf = c_flat[1:]
-    if isinstance(lef, str) and lef == "static":
-        flap = static_lef(flat[2], flat[6], flat[7]) if np.ndim(lef_mask) == 0 else \
-            lef_static_deg(flat[7] * RAD2DEG, *_atmos(flat[2], np.maximum(flat[6], 0.01))[1:3]) \
-            * np.repeat(lef_mask, nt)
-    else:
-        flap = flat[15]
+    mask_flat = np.repeat(lef_mask, nt)
+    flap = static_lef(flat[2], flat[6], flat[7], mask_flat) if lef == "static" else flat[15]
     # Flap command of the dynamic law, logged as the commanded flap.
-    _, qbar, ps, _, _ = _atmos(flat[2], np.maximum(flat[6], 0.01))
-    flap_cmd = (lef_dynamics(flat[15], flat[16], flat[7] * RAD2DEG, qbar, ps, lef_spec)[2]
-                if dynamic_lef else flap) * np.repeat(lef_mask, nt)
+    if dynamic_lef:
+        _, qbar, ps, _, _ = _atmos(flat[2], np.maximum(flat[6], 0.01))
+        flap_cmd = lef_dynamics(flat[15], flat[16], flat[7] * RAD2DEG, qbar, ps,
+                                lef_spec)[2] * mask_flat
+    else:
+        flap_cmd = flap
     hifi_flat = hifi if isinstance(hifi, bool) else np.repeat(hifi, nt)
     p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()}
     out = _evaluate(tuple(flat[:12]), (c_flat[0], surf[0], surf[1], surf[2], flap),

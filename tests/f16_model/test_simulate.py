@@ -90,3 +90,25 @@ def test_bad_input():
     cmd[3, 1] = np.nan
     with pytest.raises(InputError, match="finite"):
         simulate(r.state.to_array()[None], cmd)
+
+
+def test_flap_modes_and_mixed_fidelity():
+    r = trim(np.array([500.0, 500.0]), 10000.0, fidelity=np.array([1, 0]))
+    n = 201
+    t = np.arange(n) * 0.01
+    cmd = np.repeat(r.controls.to_array()[:, None, :4], n, axis=1)
+    cmd[:, :, 1] += doublet(t, 2.0, 0.3, start_s=0.2)
+    flags = np.array([1, 0])
+    dyn = simulate(r.state, cmd, fidelity=flags)
+    static = simulate(r.state, cmd, fidelity=flags, lef="static")
+    fixed = simulate(r.state, cmd, fidelity=flags, lef=5.0)
+    assert (dyn.u[1, :, 4] == 0).all() and (static.u[1, :, 4] == 0).all()   # lo-fi: no flap
+    assert_allclose(fixed.u[0, :, 4], 5.0)
+    # the static schedule follows alpha at once, the dynamic flap lags behind it
+    from f16_model.actuators import lef_static_deg
+    want = lef_static_deg(np.degrees(static.x[0, :, 7]), static.outputs["qbar_psf"][0],
+                          static.outputs["ps_psf"][0])
+    assert_allclose(static.u[0, :, 4], want, rtol=1e-12)
+    assert np.abs(dyn.u[0, :, 4] - dyn.u_cmd[0, :, 4]).max() > 0.01
+    # lo-fi rows do not depend on the flap mode
+    assert_allclose(dyn.x[1], fixed.x[1], rtol=0, atol=0)
