@@ -2,8 +2,16 @@
 
 import pytest
 
-from sysid.campaign import (THESIS_VALIDATION, Campaign, TestPoint, campaign_to_toml,
-                            classify_region, load_campaign, preset, thesis_campaign)
+from sysid.campaign import (
+    THESIS_VALIDATION,
+    Campaign,
+    TestPoint,
+    campaign_to_toml,
+    classify_region,
+    load_campaign,
+    preset,
+    thesis_campaign,
+)
 from sysid.errors import CampaignError
 
 

@@ -14,8 +14,14 @@ from scipy import signal
 
 from f16_model.errors import F16Error
 from sysid.differentiate import (
-    DEFAULT_METHOD, METHODS, Derivative, central_difference, differentiate,
-    filtered_difference, frequency_response, savitzky_golay,
+    DEFAULT_METHOD,
+    METHODS,
+    Derivative,
+    central_difference,
+    differentiate,
+    filtered_difference,
+    frequency_response,
+    savitzky_golay,
 )
 from sysid.errors import PreprocessingError
 

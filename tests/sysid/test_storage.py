@@ -20,8 +20,17 @@ from sysid.campaign import campaign_to_toml, quick_campaign
 from sysid.errors import FlightLogError
 from sysid.flightlog import FlightLog
 from sysid.storage import (
-    FORMAT_VERSION, MANIFEST_NAME, META_KEY, CampaignStore, atomic_write, export_mat,
-    fly_campaign, read_mat, read_parquet, write_mat, write_parquet,
+    FORMAT_VERSION,
+    MANIFEST_NAME,
+    META_KEY,
+    CampaignStore,
+    atomic_write,
+    export_mat,
+    fly_campaign,
+    read_mat,
+    read_parquet,
+    write_mat,
+    write_parquet,
 )
 
 KW = dict(sensors="flight_test", seed=3)
