@@ -261,7 +261,8 @@ def quick_campaign():
            _pt("dutch_roll", 0.5, 20000.0, 5.0), _pt("dutch_roll", 0.65, 30000.0, 5.0,
                                                      "validation")]
     return Campaign("quick", tuple(pts), record_s=15.0,
-                    cases={"all_train": tuple(p.name for p in pts if p.role == "train")})
+                    cases={"sp_train": tuple(p.name for p in pts if p.role == "train"
+                                             and p.manoeuvre == "short_period")})
 
 
 def preset(name):

@@ -1,0 +1,93 @@
+"""A report as a list of blocks, rendered to Markdown and to HTML from the same content.
+
+Blocks: ``("h", level, text)``, ``("p", text)``, ``("table", header, rows)``,
+``("img", path, caption)``. Only what a run measured goes in: callers pass numbers.
+"""
+
+import html
+import os
+from pathlib import Path
+
+__all__ = ["Report", "fmt"]
+
+
+def fmt(x):
+    """A number for a table: 5 significant digits, '-' for None or NaN."""
+    if x is None:
+        return "-"
+    try:
+        xf = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if xf != xf:
+        return "-"
+    return f"{xf:.5g}" if abs(xf) >= 1e-3 or xf == 0 else f"{xf:.4e}"
+
+
+class Report:
+    """Collects blocks; :meth:`write` renders ``report.md`` and ``report.html`` atomically."""
+
+    def __init__(self, title):
+        self.title = title
+        self.blocks = []
+
+    def h(self, level, text):
+        self.blocks.append(("h", level, text))
+
+    def p(self, text):
+        self.blocks.append(("p", text))
+
+    def table(self, header, rows):
+        self.blocks.append(("table", list(header), [[fmt(c) if not isinstance(c, str) else c
+                                                     for c in r] for r in rows]))
+
+    def img(self, path, caption):
+        self.blocks.append(("img", str(path), caption))
+
+    def markdown(self):
+        out = [f"# {self.title}", ""]
+        for b in self.blocks:
+            if b[0] == "h":
+                out += ["#" * (b[1] + 1) + " " + b[2], ""]
+            elif b[0] == "p":
+                out += [b[1], ""]
+            elif b[0] == "table":
+                out.append("| " + " | ".join(b[1]) + " |")
+                out.append("|" + "---|" * len(b[1]))
+                out += ["| " + " | ".join(r) + " |" for r in b[2]]
+                out.append("")
+            else:
+                out += [f"![{b[2]}]({b[1]})", "", f"*{b[2]}*", ""]
+        return "\n".join(out)
+
+    def html(self):
+        e = html.escape
+        out = ["<!DOCTYPE html>", "<html><head><meta charset='utf-8'>",
+               f"<title>{e(self.title)}</title>",
+               "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto}"
+               "table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px;"
+               "text-align:right}img{max-width:100%}</style></head><body>",
+               f"<h1>{e(self.title)}</h1>"]
+        for b in self.blocks:
+            if b[0] == "h":
+                out.append(f"<h{b[1] + 1}>{e(b[2])}</h{b[1] + 1}>")
+            elif b[0] == "p":
+                out.append(f"<p>{e(b[1])}</p>")
+            elif b[0] == "table":
+                out.append("<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in b[1]) + "</tr>")
+                out += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in b[2]]
+                out.append("</table>")
+            else:
+                out.append(f"<figure><img src='{e(b[1])}' alt='{e(b[2])}'>"
+                           f"<figcaption>{e(b[2])}</figcaption></figure>")
+        out.append("</body></html>")
+        return "\n".join(out)
+
+    def write(self, folder):
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, text in (("report.md", self.markdown()), ("report.html", self.html())):
+            tmp = folder / f".{name}.tmp"
+            tmp.write_text(text)
+            os.replace(tmp, folder / name)
+        return folder / "report.md"
