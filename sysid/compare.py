@@ -20,6 +20,7 @@ import argparse
 import hashlib
 import json
 import platform
+import shutil
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -31,14 +32,15 @@ import pandas as pd
 
 from f16_model.errors import F16Error
 
-from .campaign import campaign_to_toml, preset as campaign_preset
+from .campaign import campaign_to_toml
+from .campaign import preset as campaign_preset
 from .datasets import COEFFICIENTS, coefficient_data
 from .differentiate import DEFAULT_METHOD
 from .errors import SysidError
 from .features import FEATURE_SETS, LONGITUDINAL_FS2
 from .metrics import score
 from .preprocess import preprocess_logs
-from .report import Report, fmt
+from .report import Report
 from .sensors import SENSOR_PRESETS
 from .storage import fly_campaign
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
@@ -109,47 +111,56 @@ def _model_specs(campaign, comparisons, data_key, train_cfg):
 
 
 def _train(spec, data_path, cache_dir, train_cfg):
-    """Train one model (or load it from the cache); runs in a worker process too."""
-    from .models import CoefficientRegressor, ModelError
+    """Train one model into the cache unless it is there; returns True if it was cached.
+
+    Runs in worker processes too (``--jobs``), so it returns nothing heavier than a flag.
+    """
+    from .models import CoefficientRegressor
 
     folder = Path(cache_dir) / spec["key"]
     if (folder / "model.json").exists():
-        try:
-            return CoefficientRegressor.load(folder), True
-        except ModelError as err:
-            raise CompareError(f"corrupt cache entry {folder}: {err}") from None
+        return True
     data = pd.read_parquet(data_path)
     cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
     est = CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target, **train_cfg)
     est.fit(cd.train)
     tmp = folder.with_name(folder.name + ".partial")
     if tmp.exists():
-        import shutil
         shutil.rmtree(tmp)
     est.save(tmp)
     tmp.rename(folder)          # atomic: a cache entry is complete or absent
-    return est, False
+    return False
+
+
+def _load(spec, cache_dir):
+    from .models import CoefficientRegressor, ModelError
+
+    folder = Path(cache_dir) / spec["key"]
+    try:
+        return CoefficientRegressor.load(folder)
+    except ModelError as err:
+        raise CompareError(f"corrupt cache entry {folder}: {err}") from None
 
 
 def _train_all(specs, data_path, cache_dir, train_cfg, jobs, say):
-    models, cached = {}, 0
-    if jobs > 1:
-        ctx = get_context("spawn")
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futs = {s["key"]: pool.submit(_train, s, data_path, cache_dir, train_cfg)
-                    for s in specs}
-            for k, s in enumerate(specs, start=1):
-                futs[s["key"]].result()
-                say(f"  [{k}/{len(specs)}] {s['kind']} {s['coefficient']} "
-                    f"{s.get('case', s['feature_set'])}")
-    for k, s in enumerate(specs, start=1):
-        est, was_cached = _train(s, data_path, cache_dir, train_cfg)
-        cached += was_cached
-        models[s["key"]] = est
-        if jobs == 1:
-            say(f"  [{k}/{len(specs)}] {s['kind']} {s['coefficient']} "
+    def label(k, s, was_cached):
+        return (f"  [{k}/{len(specs)}] {s['kind']} {s['coefficient']} "
                 f"{s.get('case', s['feature_set'])}" + (" (cached)" if was_cached else ""))
-    return models, cached
+
+    flags = []
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+            futs = [pool.submit(_train, s, data_path, cache_dir, train_cfg) for s in specs]
+            for k, (s, f) in enumerate(zip(specs, futs), start=1):
+                flags.append(f.result())
+                say(label(k, s, flags[-1]))
+    else:
+        for k, s in enumerate(specs, start=1):
+            if (Path(cache_dir) / s["key"] / "model.json").exists():
+                _load(s, cache_dir)          # a corrupt entry stops the run here
+            flags.append(_train(s, data_path, cache_dir, train_cfg))
+            say(label(k, s, flags[-1]))
+    return {s["key"]: _load(s, cache_dir) for s in specs}, sum(flags)
 
 
 def _metrics_table(frame, target, pred_col):
@@ -179,7 +190,7 @@ def _evaluate(specs, models, data):
     return results, predictions
 
 
-def _plot_features(specs, predictions, figdir, data):
+def _plot_features(specs, predictions, figdir):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -416,7 +427,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     results, predictions = _evaluate(specs, models, data)
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
-    figures = {"features": _plot_features(specs, predictions, figdir, data),
+    figures = {"features": _plot_features(specs, predictions, figdir),
                "envelope": _plot_envelope(specs, results, predictions, figdir)}
     timings["evaluation"] = time.perf_counter() - t0
     cfg = {"comparison": comparison, "preset": preset, "fidelity": fidelity,

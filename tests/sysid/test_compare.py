@@ -1,0 +1,79 @@
+"""End-to-end `python -m sysid.compare` on the quick preset (tiny epoch limit)."""
+
+import json
+
+import pytest
+
+pytest.importorskip("keras")
+
+from sysid.compare import CompareError, main, run  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cmp") / "quick"
+    summary = run("all", "quick", out, seed=0, fidelity="hifi", epochs=2, quiet=True)
+    return out, summary
+
+
+def test_quick_run_writes_a_complete_report(quick_run):
+    out, summary = quick_run
+    for name in ("report.md", "report.html", "summary.json"):
+        assert (out / name).is_file()
+    figs = {p.name for p in (out / "figures").glob("*.png")}
+    assert {f"features_{c}.png" for c in ("CD", "CL", "Cm", "CY", "Cl", "Cn")} <= figs
+    assert {"envelope_losses.png", "envelope_time_histories.png"} <= figs
+    saved = json.loads((out / "summary.json").read_text())
+    assert set(saved["results"]["features"]) == {"CD", "CL", "Cm", "CY", "Cl", "Cn"}
+    for by_fs in saved["results"]["features"].values():
+        for entry in by_fs.values():
+            assert set(entry["overall"]) == {"mse", "mae", "rmse", "r2", "theil_u", "nrmse"}
+    assert saved["models"]["total"] == 13
+    assert {"campaign", "preprocessing", "training", "evaluation"} <= set(saved["wall_times_s"])
+    assert "keras" in saved["versions"]
+    md = (out / "report.md").read_text()
+    # every number in the report comes from the summary of this run
+    cd1 = saved["results"]["features"]["CD"]["long_fs1"]["overall"]["mse"]
+    assert f"{cd1:.4e}" in md or f"{cd1:.5g}" in md
+    assert "1.7749e-06" in md                       # the thesis' figure beside it
+
+
+def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
+    out, summary = quick_run
+    again = run("all", "quick", out, seed=0, fidelity="hifi", epochs=2, quiet=True)
+    assert again["models"]["from_cache"] == again["models"]["total"]
+    assert again["results"] == summary["results"]
+
+
+def test_same_seed_in_a_fresh_folder_gives_the_same_metrics(quick_run, tmp_path):
+    _, summary = quick_run
+    fresh = run("features", "quick", tmp_path / "fresh", seed=0, fidelity="hifi", epochs=2,
+                quiet=True)
+    assert fresh["results"]["features"] == summary["results"]["features"]
+
+
+def test_lofi_quick_run(tmp_path):
+    s = run("envelope", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2,
+            quiet=True)
+    assert s["config"]["fidelity"] == "lofi" and s["results"]["envelope"]
+    assert (tmp_path / "lofi" / "report.html").is_file()
+
+
+def test_corrupt_cache_entry_is_a_clear_error(quick_run, capsys):
+    out, summary = quick_run
+    key = summary["results"]["features"]["CD"]["long_fs1"]["model_key"]
+    entry = out / "cache" / "models" / key
+    (entry / "model.json").write_text("{broken")
+    assert main(["features", "--preset", "quick", "--out", str(out), "--epochs", "2",
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "corrupt cache entry" in err and "Delete the folder" in err
+
+
+def test_bad_options():
+    with pytest.raises(CompareError, match="comparison"):
+        run("both")
+    with pytest.raises(CompareError, match="preset"):
+        run("all", "huge")
+    with pytest.raises(SystemExit):
+        main(["--help"])
