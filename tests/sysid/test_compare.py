@@ -77,3 +77,10 @@ def test_bad_options():
         run("all", "huge")
     with pytest.raises(SystemExit):
         main(["--help"])
+
+
+def test_parallel_jobs_give_the_same_models(quick_run, tmp_path):
+    _, summary = quick_run
+    par = run("envelope", "quick", tmp_path / "par", seed=0, fidelity="hifi", epochs=2,
+              jobs=2, quiet=True)
+    assert par["results"]["envelope"] == summary["results"]["envelope"]
