@@ -5,7 +5,12 @@ The limit: FLOPs per training sample of the 10 x 128 ReLU network (forward pass
 large float32 matrix product measured in the same run (Keras' backend). Prints samples/s
 at several batch sizes and the fraction of the limit reached.
 
-Run: ``python benchmarks/bench_training.py``
+With ``--accuracy``, also trains the thesis preset's Cm model (feature set long_fs2, the
+``thesis`` campaign, flight_test sensors) twice, with the speed-ups the presets use
+(batch 1024, ``steps_per_execution=8``) and without them (batch 256, one step per
+execution), and prints both validation losses and wall times.
+
+Run: ``python benchmarks/bench_training.py [--accuracy]``
 """
 
 import os
@@ -54,5 +59,31 @@ def main(n_samples=44000, n_inputs=15):
         print(f"batch {bs:5d}: {rate:9,.0f} samples/s = {100 * rate / limit:5.1f} % of the limit")
 
 
+def accuracy_check():
+    from sysid.campaign import thesis_campaign
+    from sysid.datasets import coefficient_data
+    from sysid.features import LONGITUDINAL_FS2
+    from sysid.flight import fly_points
+    from sysid.models import CoefficientRegressor
+    from sysid.preprocess import preprocess_logs
+
+    camp = thesis_campaign()
+    data = preprocess_logs(fly_points(camp.select("short_period"), camp, sensors="flight_test"))
+    cm = coefficient_data(data, "Cm")
+    for label, kw in (("with speed-ups (batch 1024, 8 steps/execution)",
+                       {"batch_size": 1024, "steps_per_execution": 8}),
+                      ("without (batch 256, 1 step/execution)",
+                       {"batch_size": 256, "steps_per_execution": 1})):
+        t0 = time.perf_counter()
+        est = CoefficientRegressor(LONGITUDINAL_FS2, cm.target, epochs=200, patience=15,
+                                   seed=0, **kw).fit(cm.train)
+        dt = time.perf_counter() - t0
+        m = est.evaluate(cm.validation)
+        print(f"Cm long_fs2 {label}: validation loss {m['mse']:.4e}, MAE {m['mae']:.4e}, "
+              f"{est.epochs_run_} epochs, {dt:.0f} s")
+
+
 if __name__ == "__main__":
     main()
+    if "--accuracy" in sys.argv[1:]:
+        accuracy_check()

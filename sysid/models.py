@@ -201,9 +201,15 @@ class CoefficientRegressor:
     def predict(self, data):
         """Predicted coefficient, shape (n_samples,)."""
         self._check_fitted()
+        import keras
+
         x, _ = self._xy(data, need_y=False)
-        z = self.model_.predict(self.x_scaler_.transform(x).astype("float32"),
-                                batch_size=8192, verbose=0)
+        xs = self.x_scaler_.transform(x).astype("float32")
+        # A direct call per chunk: Model.predict retraces its graph for every new input
+        # length, which is slow and noisy for many short validation records.
+        z = np.concatenate([keras.ops.convert_to_numpy(self.model_(xs[i:i + 65536],
+                                                                   training=False))
+                            for i in range(0, max(len(xs), 1), 65536)], axis=0)
         return self.y_scaler_.inverse_transform(np.asarray(z, float))[:, 0]
 
     def evaluate(self, data):

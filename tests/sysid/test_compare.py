@@ -53,9 +53,10 @@ def test_same_seed_in_a_fresh_folder_gives_the_same_metrics(quick_run, tmp_path)
 
 
 def test_lofi_quick_run(tmp_path):
-    s = run("envelope", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2,
+    s = run("all", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2,
             quiet=True)
     assert s["config"]["fidelity"] == "lofi" and s["results"]["envelope"]
+    assert set(s["results"]["features"]) == {"CD", "CL", "Cm", "CY", "Cl", "Cn"}
     assert (tmp_path / "lofi" / "report.html").is_file()
 
 
