@@ -92,7 +92,8 @@ class TrimResult:
 class _Problem:
     """Flat, fixed data of a batch of trims and the residual of a candidate."""
 
-    def __init__(self, vt, alt, gamma, thrust, hifi, p, method, lateral):
+    def __init__(self, vt, alt, gamma, thrust, hifi, p, method, lateral, balance="bank"):
+        self.balance = balance
         self.vt, self.alt, self.gamma, self.thrust = vt, alt, gamma, thrust
         self.hifi, self.p = hifi, p
         self.n = vt.shape[0]
@@ -136,10 +137,14 @@ class _Problem:
             ail, rud = z[:, 3], z[:, 4]
         else:
             ail = rud = zero
-        # Exact hi-fi trims bank by a fraction of a degree to balance the tables'
-        # asymmetric side force with zero sideslip (beta stays 0).
-        beta = zero
-        phi = z[:, 5] * DEG2RAD if self.k == 6 else zero
+        # Exact hi-fi trims balance the tables' asymmetric side force either with a bank
+        # of a fraction of a degree (beta = 0) or with a small sideslip (phi = 0).
+        beta = phi = zero
+        if self.k == 6:
+            if self.balance == "bank":
+                phi = z[:, 5] * DEG2RAD
+            else:
+                beta = z[:, 5] * DEG2RAD
         theta = theta_for_gamma(alpha, beta, phi, gamma)
         hifi = self.hifi
         if not isinstance(hifi, bool):
@@ -283,7 +288,8 @@ def _solve(prob, z, max_iter, tol):
 
 
 def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
-         params=None, fidelity="hifi", method="exact", alpha_max_deg=None, errors="raise",
+         params=None, fidelity="hifi", method="exact", balance="bank", alpha_max_deg=None,
+         errors="raise",
          max_iter=60, tol=1e-10):
     """Trim the aircraft in steady, wings-level flight, for a whole batch at once.
 
@@ -305,6 +311,10 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
     fidelity : {'hifi', 'lofi'} or array of flags
     method : {'exact', 'reference'}
         See the module docstring.
+    balance : {'bank', 'sideslip'}
+        Exact hi-fi trims only: what balances the tables' asymmetric side force, a small
+        bank angle with zero sideslip (default) or a small sideslip with the wings exactly
+        level (phi = 0, so that ``W cos(theta) = -qbar S Cz`` holds exactly).
     alpha_max_deg : float, optional
         Highest admissible alpha (deg), e.g. a stall limit. Defaults to the table limit
         (45 deg hi-fi, none lo-fi).
@@ -321,6 +331,8 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
     TrimResult
         Arrays of the broadcast shape of all inputs (including per-row params).
     """
+    if balance not in ("bank", "sideslip"):
+        raise InputError(f"balance must be 'bank' or 'sideslip', got {balance!r}.")
     if method not in ("exact", "reference"):
         raise InputError(f"method must be 'exact' or 'reference', got {method!r}.")
     if errors not in ("raise", "ignore"):
@@ -354,7 +366,7 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
     p = params.broadcast_flat(shape)
     hifi_rows = np.broadcast_to(np.asarray(hifi), alt.shape)
     lateral = bool(np.any(hifi_rows))
-    prob = _Problem(vt, alt, gam * DEG2RAD, thr, hifi, p, method, lateral)
+    prob = _Problem(vt, alt, gam * DEG2RAD, thr, hifi, p, method, lateral, balance)
 
     z0 = _initial_guess(prob)
     z, iters = _solve(prob, z0, max_iter, tol)
@@ -386,6 +398,8 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
         (np.abs(u[3]) > _RUDDER_LIMIT_DEG,
          lambda i: f"rudder {u[3][i]:.2f} deg outside [-30, 30] deg"),
         (np.abs(x[3]) * RAD2DEG > 5.0, lambda i: f"bank angle {x[3][i] * RAD2DEG:.2f} deg needed to "
+                                               "balance the side force exceeds 5 deg"),
+        (np.abs(x[8]) * RAD2DEG > 5.0, lambda i: f"sideslip {x[8][i] * RAD2DEG:.2f} deg needed to "
                                                "balance the side force exceeds 5 deg"),
     ]
     if method == "exact":

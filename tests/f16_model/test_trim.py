@@ -133,3 +133,14 @@ def test_bad_input():
         trim(-10.0, 0.0)
     with pytest.raises(InputError, match="method"):
         trim(500.0, 0.0, method="fminsearch")
+
+
+def test_sideslip_balance_keeps_the_wings_level():
+    r = trim(500.0, 0.0, balance="sideslip")
+    assert float(r.state.phi_rad) == 0.0 and abs(float(r.state.beta_rad)) > 0
+    assert float(r.max_residual) < 1e-12
+    # alpha and thrust stay close to the published (least-squares) trim
+    assert abs(float(r.state.alpha_rad) * RAD2DEG - PV["alpha_deg"]) < 0.01
+    assert abs(float(r.controls.thrust_lbf) - PV["thrust_lbf"]) < 3.0
+    with pytest.raises(InputError, match="balance"):
+        trim(500.0, 0.0, balance="roll")
