@@ -1,0 +1,53 @@
+"""Structured weight-and-balance networks trained by Levenberg–Marquardt."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("keras")
+
+from sysid.wb_data import training_spec, wb_trims  # noqa: E402
+from sysid.wb_models import WBModelError, fit_wb  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def trained():
+    train = wb_trims(training_spec(), seed=0)
+    return train, fit_wb(train, method="lm", seed=0, max_iter=200)
+
+
+def test_lm_stops_at_the_noise_floor(trained):
+    _, m = trained
+    assert m.results["wnn"]["reason"] == "noise_floor"
+    assert m.results["xnn"]["reason"] == "noise_floor"
+    assert m.results["wnn"]["rmse_lbf"] <= 200.0 and m.results["xnn"]["rmse_cbar"] <= 0.015
+
+
+def test_errors_against_the_truth_of_the_training_trims(trained):
+    """Measured (seed 0): weight RMSE 47 lbf, 99th percentile 149 lbf; c.g. 99th
+    percentile 0.81 % cbar, all below the label noise (200 lbf, 1.5 % cbar) and the
+    paper-derived targets (180 lbf, 1 % cbar)."""
+    train, m = trained
+    w, x = m.predict(train)
+    assert np.percentile(np.abs(w - train.weight_lbf), 99) < 180.0
+    assert np.percentile(np.abs(x - train.xcg), 99) < 0.010
+    assert np.sqrt(np.mean((w - train.weight_lbf) ** 2)) < 100.0
+
+
+def test_fixed_layers_are_real_and_implicit_coefficients_readable(trained):
+    train, m = trained
+    n_trainable = sum(int(np.prod(v.shape)) for v in m.xnn.trainable_variables)
+    assert n_trainable == (4 * 7 + 7) + (7 * 7 + 7) + (7 + 1)     # XNN's own part only
+    assert not m.cz_model.trainable
+    cz, cm = m.implicit(train)
+    # the implicit Cz and Cm_ref approximate the plant's (measured max error ~0.0105)
+    assert np.abs(cz - train.cz).max() < 0.03 and np.abs(cm - train.cm_ref).max() < 0.03
+    # the fixed layer is the physics: W from the implicit Cz
+    w, _ = m.predict(train)
+    np.testing.assert_allclose(w, -train.qbar_psf * 300.0 * cz / np.cos(train.theta_rad),
+                               rtol=1e-12)
+
+
+def test_bad_method(trained):
+    train, _ = trained
+    with pytest.raises(WBModelError, match="method"):
+        fit_wb(train, method="sgd")
