@@ -458,11 +458,14 @@ def main(argv=None):
                     "report folder (report.md, report.html, figures/, summary.json). "
                     "Every stage is cached in OUT/cache: re-running trains only what is "
                     "missing.")
-    ap.add_argument("comparison", nargs="?", default="all", choices=("features", "envelope", "all"),
-                    help="which comparison to run (default: all)")
-    ap.add_argument("--preset", default="quick", choices=sorted(PRESETS),
-                    help="quick: 6 manoeuvres, minutes; thesis: the full 128-manoeuvre "
-                         "protocol (default: quick)")
+    ap.add_argument("comparison", nargs="?", default="all",
+                    choices=("features", "envelope", "all", "weight-balance"),
+                    help="which comparison to run (default: all); weight-balance runs the "
+                         "in-flight weight and balance identification instead")
+    ap.add_argument("--preset", default="quick", choices=("quick", "thesis", "paper"),
+                    help="quick: minutes; thesis: the thesis' 128-manoeuvre protocol "
+                         "(features/envelope); paper: the weight-and-balance paper's "
+                         "protocol (weight-balance) (default: quick)")
     ap.add_argument("--out", default=None, help="report folder (default: reports/<preset>)")
     ap.add_argument("--seed", type=int, default=0, help="seed of sensors and training (0)")
     ap.add_argument("--fidelity", default="hifi", choices=("hifi", "lofi"))
@@ -474,8 +477,14 @@ def main(argv=None):
                     help="override the preset's epoch limit (e.g. for a smoke test)")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(argv)
-    out = args.out or f"reports/{args.preset}"
     try:
+        if args.comparison == "weight-balance":
+            from .wb_report import run_wb
+            run_wb(args.preset, args.out or f"reports/weight_balance_{args.preset}", args.seed,
+                   args.quiet, command="python -m sysid.compare " + " ".join(
+                       argv if argv is not None else sys.argv[1:]))
+            return 0
+        out = args.out or f"reports/{args.preset}"
         run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
             args.jobs, args.epochs, args.quiet,
             command="python -m sysid.compare " + " ".join(argv if argv is not None

@@ -51,3 +51,22 @@ def test_bad_method(trained):
     train, _ = trained
     with pytest.raises(WBModelError, match="method"):
         fit_wb(train, method="sgd")
+
+
+def test_quick_weight_balance_report(tmp_path):
+    from sysid.compare import main
+    from sysid.wb_report import TARGETS
+
+    out = tmp_path / "wb"
+    assert main(["weight-balance", "--preset", "quick", "--out", str(out), "--quiet"]) == 0
+    import json
+    s = json.loads((out / "summary.json").read_text())
+    for f in ("report.md", "report.html", "figures/wb_error_maps.png",
+              "figures/wb_error_histograms.png"):
+        assert (out / f).is_file()
+    lm, adam = s["results"]["lm"]["evaluation"], s["results"]["adam"]["evaluation"]
+    assert lm["weight_p99_lbf"] < adam["weight_p99_lbf"]      # LM beats 300 Adam epochs
+    assert lm["weight_p99_lbf"] < 400.0 and lm["xcg_p99"] < 0.025
+    md = (out / "report.md").read_text()
+    assert f"{TARGETS['weight_p99_lbf']:.5g}" in md
+    assert main(["weight-balance", "--preset", "thesis", "--out", str(out), "--quiet"]) == 2

@@ -1,0 +1,191 @@
+"""Weight-and-balance identification end to end: data, training, evaluation, report.
+
+``python -m sysid.compare weight-balance --preset quick|paper`` runs it. The ``paper``
+preset follows the paper's protocol on this aircraft (:func:`sysid.wb_data.training_spec`,
+:func:`sysid.wb_data.evaluation_spec`); ``quick`` uses coarse grids. Both train the WNN
+then the XNN by Levenberg–Marquardt (to the noise floor) and by Adam, and score them on
+the noise-free evaluation trims.
+"""
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .report import Report
+from .wb_data import WBSpec, evaluation_spec, training_spec, wb_trims
+from .wb_models import fit_wb
+
+__all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
+
+#: The paper's results scaled to this aircraft (issue 5): 99th-percentile and maximum
+#: absolute errors, weight in lbf and c.g. in fractions of cbar.
+TARGETS = {"weight_p99_lbf": 180.0, "weight_max_lbf": 310.0, "xcg_p99": 0.010,
+           "xcg_max": 0.016}
+
+
+def _quick_specs():
+    train = WBSpec(altitudes_ft=(0.0, 10000.0, 20000.0, 30000.0, 40000.0), mach_step=0.0,
+                   n_mach=6, weights_lbf=tuple(np.linspace(18000.0, 30000.0, 4)),
+                   xcgs=tuple(np.linspace(0.20, 0.40, 4)), noise_weight_lbf=200.0,
+                   noise_xcg=0.015)
+    ev = WBSpec(altitudes_ft=tuple(np.arange(0.0, 40001.0, 10000.0)), mach_step=0.05,
+                weights_lbf=tuple(np.linspace(18000.0, 30000.0, 5)),
+                xcgs=tuple(np.linspace(0.20, 0.40, 5)))
+    return train, ev
+
+
+WB_PRESETS = {
+    "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150},
+    "paper": {"specs": lambda: (training_spec(), evaluation_spec()), "adam_epochs": 3000,
+              "lm_iter": 300},
+}
+
+
+def _errors(models, data):
+    w, x = models.predict(data)
+    return w - data["weight_lbf"].to_numpy(), x - data["xcg"].to_numpy()
+
+
+def _stats(ew, ex):
+    aw, ax = np.abs(ew), np.abs(ex)
+    return {"weight_p99_lbf": float(np.percentile(aw, 99)), "weight_max_lbf": float(aw.max()),
+            "weight_rmse_lbf": float(np.sqrt(np.mean(ew ** 2))),
+            "xcg_p99": float(np.percentile(ax, 99)), "xcg_max": float(ax.max()),
+            "xcg_rmse": float(np.sqrt(np.mean(ex ** 2)))}
+
+
+def _maps(data, ew, ex, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = data.assign(aw=np.abs(ew), ax=np.abs(ex) * 100)
+    d["mach_r"] = d["mach"].round(3)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    for ax, col, label in zip(axes, ("aw", "ax"), ("max |weight error| [lbf]",
+                                                  "max |c.g. error| [% cbar]")):
+        piv = d.pivot_table(index="alt_ft", columns="mach_r", values=col, aggfunc="max")
+        im = ax.pcolormesh(piv.columns, piv.index, piv.to_numpy(), shading="nearest")
+        fig.colorbar(im, ax=ax, label=label)
+        ax.set_xlabel("Mach")
+        ax.set_ylabel("altitude [ft]")
+        ax.set_title(label + " per Mach/altitude cell", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _histograms(ev_errors, tr_errors, noise, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5))
+    (ew, ex), (tw, tx), (nw, nx) = ev_errors, tr_errors, noise
+    axes[0, 0].hist(ew, bins=80, color="C0")
+    axes[0, 0].set_title("evaluation: weight error [lbf]", fontsize=9)
+    axes[0, 1].hist(ex * 100, bins=80, color="C0")
+    axes[0, 1].set_title("evaluation: c.g. error [% cbar]", fontsize=9)
+    axes[1, 0].hist(nw, bins=60, alpha=0.5, label="injected label noise")
+    axes[1, 0].hist(tw, bins=60, alpha=0.7, label="network error vs truth")
+    axes[1, 0].set_title("training set: weight [lbf]", fontsize=9)
+    axes[1, 0].legend(fontsize=8)
+    axes[1, 1].hist(nx * 100, bins=60, alpha=0.5, label="injected label noise")
+    axes[1, 1].hist(tx * 100, bins=60, alpha=0.7, label="network error vs truth")
+    axes[1, 1].set_title("training set: c.g. [% cbar]", fontsize=9)
+    axes[1, 1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
+           command=None):
+    """Generate the data, train (LM and Adam), evaluate and write the report folder."""
+    from .compare import CompareError, _versions
+
+    if preset not in WB_PRESETS:
+        raise CompareError(f"unknown weight-balance preset {preset!r}; valid: "
+                           f"{sorted(WB_PRESETS)}.")
+    cfg = WB_PRESETS[preset]
+    out = Path(out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    say = (lambda m: None) if quiet else (lambda m: print(m, flush=True))
+    times = {}
+    t0 = time.perf_counter()
+    train_spec, eval_spec = cfg["specs"]()
+    train = wb_trims(train_spec, seed=seed)
+    times["training_data"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    evald = wb_trims(eval_spec, seed=seed)
+    times["evaluation_data"] = time.perf_counter() - t0
+    say(f"data: {len(train)} training trims, {len(evald)} evaluation trims")
+    results = {}
+    models = {}
+    for method in ("lm", "adam"):
+        t0 = time.perf_counter()
+        models[method] = fit_wb(train, method=method, seed=seed, max_iter=cfg["lm_iter"],
+                                epochs=cfg["adam_epochs"])
+        times[f"train_{method}"] = time.perf_counter() - t0
+        ew, ex = _errors(models[method], evald)
+        tw, tx = _errors(models[method], train)
+        results[method] = {"training": models[method].results,
+                           "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx)}
+        say(f"{method}: {results[method]['evaluation']}")
+    ew, ex = _errors(models["lm"], evald)
+    tw, tx = _errors(models["lm"], train)
+    noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
+        (train["xcg_label"] - train["xcg"]).to_numpy()
+    _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
+    _histograms((ew, ex), (tw, tx), noise, out / "figures" / "wb_error_histograms.png")
+
+    rep = Report(f"Weight and balance identification ({preset} preset)")
+    rep.p(f"Training set: {len(train)} trims ({train.attrs['conditions']} Mach/altitude "
+          f"conditions, {train.attrs['failed']} of {train.attrs['requested']} grid points "
+          "without a trim), label noise 200 lbf and 1.5 % cbar. Evaluation set: "
+          f"{len(evald)} noise-free trims ({evald.attrs['conditions']} conditions). "
+          "Networks: WNN and XNN, 7 tanh - 7 tanh - linear with fixed physics output "
+          "layers, trained in sequence. Regenerate with: "
+          + (command or f"python -m sysid.compare weight-balance --preset {preset} --out {out}"))
+    rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items()))
+    rows = []
+    for method in ("lm", "adam"):
+        e = results[method]["evaluation"]
+        rows.append([method, e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
+                     e["xcg_max"] * 100])
+    rows.append(["target (paper, scaled)", TARGETS["weight_p99_lbf"], TARGETS["weight_max_lbf"],
+                 TARGETS["xcg_p99"] * 100, TARGETS["xcg_max"] * 100])
+    rep.h(1, "Errors on the evaluation set")
+    rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
+               "c.g. max [% cbar]"], rows)
+    rep.h(1, "Training")
+    rows = []
+    for method in ("lm", "adam"):
+        tr = results[method]["training"]
+        rows.append([method, str(tr["wnn"].get("iterations", tr["wnn"].get("epochs"))),
+                     tr["wnn"].get("reason", "epochs"), tr["wnn"]["rmse_lbf"],
+                     str(tr["xnn"].get("iterations", tr["xnn"].get("epochs"))),
+                     tr["xnn"].get("reason", "epochs"), tr["xnn"]["rmse_cbar"] * 100,
+                     times[f"train_{method}"]])
+    rep.table(["method", "WNN iterations/epochs", "stop", "WNN RMSE vs labels [lbf]",
+               "XNN iterations/epochs", "stop", "XNN RMSE vs labels [% cbar]", "wall [s]"], rows)
+    for method in ("lm", "adam"):
+        tr, tt = results[method]["training"], results[method]["training_vs_truth"]
+        rep.p(f"{method}: on the training set the RMSE against the noisy labels is "
+              f"{tr['wnn']['rmse_lbf']:.1f} lbf and {tr['xnn']['rmse_cbar'] * 100:.3f} % cbar "
+              f"(injected noise 200 lbf, 1.5 % cbar); against the truth it is "
+              f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar.")
+    rep.img("figures/wb_error_maps.png", "Maximum absolute errors per Mach/altitude cell "
+            "(Levenberg-Marquardt), the paper's Figs. 7 and 8")
+    rep.img("figures/wb_error_histograms.png", "Error distributions: evaluation set (top) and "
+            "training set against the injected noise (bottom), the paper's Figs. 5, 6 and 9")
+    rep.write(out)
+    summary = {"config": {"preset": preset, "seed": seed}, "versions": _versions(),
+               "wall_times_s": times, "targets": TARGETS, "results": results,
+               "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=1, default=float))
+    tmp.replace(out / "summary.json")
+    return summary
