@@ -70,3 +70,22 @@ def test_quick_weight_balance_report(tmp_path):
     md = (out / "report.md").read_text()
     assert f"{TARGETS['weight_p99_lbf']:.5g}" in md
     assert main(["weight-balance", "--preset", "thesis", "--out", str(out), "--quiet"]) == 2
+
+
+def test_neutral_point_reference_and_estimate(trained):
+    from sysid.neutral_point import network_neutral_point, reference_neutral_point
+
+    train, m = trained
+    sub = train.iloc[::7]
+    xn = reference_neutral_point(sub, 1.0)
+    # definition: with the c.g. at x_n the central difference of Cm about the c.g. vanishes
+    from sysid.neutral_point import _plant_cz_cm
+    czp, cmp_ = _plant_cz_cm(sub, 1.0)
+    czm, cmm = _plant_cz_cm(sub, -1.0)
+    np.testing.assert_allclose((cmp_ + czp * (0.35 - xn)) - (cmm + czm * (0.35 - xn)), 0.0,
+                               atol=1e-12)
+    auto = network_neutral_point(m, sub, "autodiff")
+    fd = network_neutral_point(m, sub, "fd", step_deg=1e-4)
+    np.testing.assert_allclose(auto, fd, atol=1e-6)
+    # measured on the training set: 98 % within 5 % MAC of the 1-deg reference (paper: 99 %)
+    assert np.mean(np.abs(auto - xn) < 0.05) > 0.95

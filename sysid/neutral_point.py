@@ -1,0 +1,72 @@
+"""Neutral point: from the plant's aerodynamics and from the trained W&B networks.
+
+With thrust through the c.g. along body x (no thrust pitching moment, so the paper's
+flight-path-angle term vanishes), the stick-fixed neutral point is the c.g. at which
+``dCm/dalpha = 0`` at constant Mach and elevator::
+
+    Cm(alpha) = Cm_ref(alpha) + Cz(alpha) (xcg_ref - xcg)
+    x_n = xcg_ref + (dCm_ref/dalpha) / (dCz/dalpha)          (paper eq. 16/17)
+
+The reference takes the derivatives of the plant's coefficients by central differences
+in alpha, with the leading-edge flap on its static schedule; the estimate takes them
+from the networks' implicit Cz and Cm_ref, by automatic differentiation or by central
+differences.
+"""
+
+import numpy as np
+
+from f16_model import Controls, State, aero_coefficients
+from f16_model.actuators import lef_static_deg
+from f16_model.atmosphere import atmosphere, speed_of_sound_fps
+from f16_model.units import DEG2RAD
+
+__all__ = ["reference_neutral_point", "network_neutral_point"]
+
+XCG_REF = 0.35
+
+
+def _plant_cz_cm(df, dalpha_deg):
+    """The plant's Cz and Cm_ref at alpha + dalpha, Mach, altitude and elevator held."""
+    alt = df["alt_ft"].to_numpy()
+    vt = df["mach"].to_numpy() * speed_of_sound_fps(alt)
+    alpha = df["alpha_rad"].to_numpy() + dalpha_deg * DEG2RAD
+    atm = atmosphere(alt, vt)
+    beta = df["beta_rad"].to_numpy() if "beta_rad" in df else 0.0
+    st = State(alt_ft=alt, vt_fps=vt, alpha_rad=alpha, beta_rad=beta)
+    co = Controls(elevator_deg=df["elevator_deg"].to_numpy(),
+                  lef_deg=lef_static_deg(np.degrees(alpha), atm.qbar_psf, atm.ps_psf))
+    c = aero_coefficients(st, co)
+    return c.cz, c.cm_ref
+
+
+def reference_neutral_point(df, step_deg=1.0):
+    """x_n (fraction of cbar) of trimmed points from the plant, central differences."""
+    czp, cmp_ = _plant_cz_cm(df, step_deg)
+    czm, cmm = _plant_cz_cm(df, -step_deg)
+    return XCG_REF + (cmp_ - cmm) / (czp - czm)
+
+
+def network_neutral_point(models, df, method="autodiff", step_deg=1.0):
+    """x_n from the networks' implicit Cz and Cm_ref (``method`` 'autodiff' or 'fd')."""
+    from .wb_models import _inputs
+
+    x, _, _ = _inputs(df)
+    if method == "fd":
+        xp, xm = x.copy(), x.copy()
+        xp[:, 1] += step_deg
+        xm[:, 1] -= step_deg
+        cz = lambda v: np.asarray(models.cz_model(v, training=False), float)[:, 0]  # noqa: E731
+        cm = lambda v: np.asarray(models.cm_model(v, training=False), float)[:, 0]  # noqa: E731
+        return XCG_REF + (cm(xp) - cm(xm)) / (cz(xp) - cz(xm))
+    if method != "autodiff":
+        raise ValueError(f"method must be 'autodiff' or 'fd', got {method!r}.")
+    import tensorflow as tf
+
+    xt = tf.constant(x)
+    with tf.GradientTape(persistent=True) as tape:
+        tape.watch(xt)
+        cz = models.cz_model(xt, training=False)
+        cm = models.cm_model(xt, training=False)
+    dcz = tape.gradient(cz, xt).numpy()[:, 1]
+    dcm = tape.gradient(cm, xt).numpy()[:, 1]
+    return XCG_REF + dcm / dcz
