@@ -173,6 +173,11 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
                    dt_s=dt, substeps=campaign.substeps, params=params, fidelity=fidelity,
                    out_of_range="clamp", progress=progress)
     peak = _peak_response_deg(points, sim, tr.state.to_array(), campaign.hold_s)
+    # Mass block per flight (any AircraftParams field may be a per-flight array).
+    pf = params.broadcast_flat((len(points),))
+    mass_block = {c: np.broadcast_to(pf[k], (len(points),)) for c, k in (
+        ("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"), ("iyy_slugft2", "jy_slugft2"),
+        ("izz_slugft2", "jz_slugft2"), ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))}
     (a_lo, a_hi), (_, b_hi), (_, e_hi) = (HIFI_RANGE_DEG[k] for k in
                                           ("alpha_deg", "beta_deg", "elevator_deg"))
     logs = []
@@ -193,15 +198,7 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
         meas = apply_sensors(true, preset, point_rng(seed, p.name), t)
         cols = {"t_s": t}
         cols.update({k: meas[k] for k in MEASURED_COLUMNS if k != "t_s"})
-        pf = params.broadcast_flat((len(points),))
-        cols.update({
-            "mass_slug": np.full(t.size, float(np.broadcast_to(pf["mass_slug"], (len(points),))[i])),
-            "ixx_slugft2": np.full(t.size, float(pf["jx_slugft2"])),
-            "iyy_slugft2": np.full(t.size, float(pf["jy_slugft2"])),
-            "izz_slugft2": np.full(t.size, float(pf["jz_slugft2"])),
-            "ixz_slugft2": np.full(t.size, float(pf["jxz_slugft2"])),
-            "xcg_cbar": np.full(t.size, float(np.broadcast_to(pf["xcg"], (len(points),))[i])),
-        })
+        cols.update({c: np.full(t.size, float(v[i])) for c, v in mass_block.items()})
         truth = dict(true)
         truth.update({
             "ax_cg_fps2": a_cg[:, 0], "ay_cg_fps2": a_cg[:, 1], "az_cg_fps2": a_cg[:, 2],

@@ -48,7 +48,7 @@ def reference_neutral_point(df, step_deg=1.0):
 
 def network_neutral_point(models, df, method="autodiff", step_deg=1.0):
     """x_n from the networks' implicit Cz and Cm_ref (``method`` 'autodiff' or 'fd')."""
-    from .wb_models import _inputs
+    from .wb_models import WBModelError, _inputs
 
     x, _, _ = _inputs(df)
     if method == "fd":
@@ -59,7 +59,7 @@ def network_neutral_point(models, df, method="autodiff", step_deg=1.0):
         cm = lambda v: np.asarray(models.cm_model(v, training=False), float)[:, 0]  # noqa: E731
         return XCG_REF + (cm(xp) - cm(xm)) / (cz(xp) - cz(xm))
     if method != "autodiff":
-        raise ValueError(f"method must be 'autodiff' or 'fd', got {method!r}.")
+        raise WBModelError(f"method must be 'autodiff' or 'fd', got {method!r}.")
     import tensorflow as tf
 
     xt = tf.constant(x)

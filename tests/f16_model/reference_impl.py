@@ -68,14 +68,11 @@ def lofi_reference(a, b, el, ail, rud, phat, qhat, rhat):
     raw = load_lofi_tables()
     t = raw.tables
     ab = np.abs(b)
-    one = lambda v: np.interp(a, raw.alpha_deg, v, left=np.nan, right=np.nan)  # noqa: E731
-
     def one_d(v):
         # linear extrapolation from the end segments
         f = RegularGridInterpolator((raw.alpha_deg,), v, bounds_error=False, fill_value=None)
         return f(a[:, None])
 
-    del one
     cxq, cyr, cyp, czq, clr, clp, cmq, cnr, cnp = (one_d(v) for v in t["damping"])
     cx = _lofi_interp(t["cx"], raw.elevator_deg, a, el)
     cm = _lofi_interp(t["cm"], raw.elevator_deg, a, el)
