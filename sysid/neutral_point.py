@@ -20,7 +20,11 @@ from f16_model.actuators import lef_static_deg
 from f16_model.atmosphere import atmosphere, speed_of_sound_fps
 from f16_model.units import DEG2RAD
 
-__all__ = ["reference_neutral_point", "network_neutral_point"]
+__all__ = ["reference_neutral_point", "network_neutral_point", "network_gamma_term",
+           "neutral_points", "SMALL_STEP_DEG"]
+
+#: The "small step" of the reference central differences (deg).
+SMALL_STEP_DEG = 0.01
 
 XCG_REF = 0.35
 
@@ -46,8 +50,40 @@ def reference_neutral_point(df, step_deg=1.0):
     return XCG_REF + (cmp_ - cmm) / (czp - czm)
 
 
+def _gradients(models, x):
+    """d(Cz)/d(inputs) and d(Cm_ref)/d(inputs) of the networks, (n, 4) each (autodiff)."""
+    import tensorflow as tf
+
+    xt = tf.constant(x)
+    with tf.GradientTape(persistent=True) as tape:
+        tape.watch(xt)
+        cz = models.cz_model(xt, training=False)
+        cm = models.cm_model(xt, training=False)
+    return cz.numpy()[:, 0], tape.gradient(cz, xt).numpy(), tape.gradient(cm, xt).numpy()
+
+
+def network_gamma_term(models, df):
+    """The paper's eq. (17) correction factor ``(1/Cz) (dCm_ref/dgamma)`` per rad.
+
+    Eq. (A18): it equals the distance of the neutral point from the thrust axis in
+    cbar, which is zero in this plant (thrust along body x through the c.g., c.g. on
+    the reference line), so the true plant's coefficients do not depend on gamma at
+    all. What the networks return is their spurious gamma dependence, learnt from the
+    correlation of gamma with the other inputs in the training set.
+    """
+    from .wb_models import _inputs
+
+    x, _, _ = _inputs(df)
+    cz, _, dcm = _gradients(models, x)
+    return dcm[:, 3] * np.degrees(1.0) / cz          # the gamma input is in deg
+
+
 def network_neutral_point(models, df, method="autodiff", step_deg=1.0):
-    """x_n from the networks' implicit Cz and Cm_ref (``method`` 'autodiff' or 'fd')."""
+    """x_n from the networks' implicit Cz and Cm_ref (``method`` 'autodiff' or 'fd').
+
+    The derivatives are at constant Mach, elevator and gamma (the first term of the
+    paper's eq. 17; the second vanishes in this plant, see :func:`network_gamma_term`).
+    """
     from .wb_models import WBModelError, _inputs
 
     x, _, _ = _inputs(df)
@@ -60,13 +96,23 @@ def network_neutral_point(models, df, method="autodiff", step_deg=1.0):
         return XCG_REF + (cm(xp) - cm(xm)) / (cz(xp) - cz(xm))
     if method != "autodiff":
         raise WBModelError(f"method must be 'autodiff' or 'fd', got {method!r}.")
-    import tensorflow as tf
+    _, dcz, dcm = _gradients(models, x)
+    return XCG_REF + dcm[:, 1] / dcz[:, 1]
 
-    xt = tf.constant(x)
-    with tf.GradientTape(persistent=True) as tape:
-        tape.watch(xt)
-        cz = models.cz_model(xt, training=False)
-        cm = models.cm_model(xt, training=False)
-    dcz = tape.gradient(cz, xt).numpy()[:, 1]
-    dcm = tape.gradient(cm, xt).numpy()[:, 1]
-    return XCG_REF + dcm / dcz
+
+def neutral_points(models, df):
+    """The reference and network neutral points of trimmed points, as a DataFrame.
+
+    Columns (fractions of cbar): ``xn_ref_1deg`` and ``xn_ref_small`` (plant, central
+    differences of 1 deg and :data:`SMALL_STEP_DEG`), ``xn_nn_fd_1deg`` and
+    ``xn_nn_autodiff`` (networks), and ``gamma_term_per_rad``
+    (:func:`network_gamma_term`).
+    """
+    import pandas as pd
+
+    return pd.DataFrame({
+        "xn_ref_1deg": reference_neutral_point(df, 1.0),
+        "xn_ref_small": reference_neutral_point(df, SMALL_STEP_DEG),
+        "xn_nn_fd_1deg": network_neutral_point(models, df, "fd", 1.0),
+        "xn_nn_autodiff": network_neutral_point(models, df, "autodiff"),
+        "gamma_term_per_rad": network_gamma_term(models, df)}, index=df.index)

@@ -15,8 +15,8 @@ import numpy as np
 
 from .errors import SysidError
 
-__all__ = ["INPUTS", "W_SCALE", "build_wnn", "build_xnn", "fit_wb", "WBModels",
-           "WBModelError"]
+__all__ = ["INPUTS", "W_SCALE", "build_wnn", "build_xnn", "build_wxnn", "fit_wb",
+           "fit_wxnn", "WBModels", "WXNNModel", "WBModelError"]
 
 #: Network inputs (columns of :func:`sysid.wb_data.wb_trims`), in order.
 INPUTS = ("mach", "alpha_deg", "elevator_deg", "gamma_deg")
@@ -41,14 +41,14 @@ def _inputs(df):
         np.asarray(cols["theta_rad"], float)[:, None]
 
 
-def _trunk(keras, x_in, mean, var, hidden, name):
+def _trunk(keras, x_in, mean, var, hidden, name, outputs=1):
     norm = keras.layers.Normalization(mean=mean, variance=var, dtype="float64",
                                       name=f"{name}_norm")
     h = norm(x_in)
     for i in range(2):
         h = keras.layers.Dense(hidden, activation="tanh", dtype="float64",
                                name=f"{name}_h{i + 1}")(h)
-    return keras.layers.Dense(1, dtype="float64", name=name)(h)
+    return keras.layers.Dense(outputs, dtype="float64", name=name)(h)
 
 
 def build_wnn(mean, var, hidden=7):
@@ -151,3 +151,97 @@ def fit_wb(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
         results["xnn"] = {"epochs": epochs, "rmse_cbar": float(np.sqrt(h.history["loss"][-1]))}
     return WBModels(wnn, cz_model, xnn, cm_model, results)
 
+
+
+def build_wxnn(mean, var, hidden=7):
+    """One-part WXNN (the paper's Fig. 2): one trunk, two outputs, both fixed layers.
+
+    ``[Mach, alpha, elevator, gamma, qbar, theta] (n,6) -> [W/W_SCALE, xcg] (n,2)``; the
+    trainable part (7 tanh - 7 tanh - linear with 2 outputs) produces the implicit
+    ``(Cz, Cm_ref)``, and the fixed layers are the same physics as the WNN's and XNN's.
+    Returns ``(model, coef_model)``; ``coef_model`` maps the four inputs to (Cz, Cm_ref).
+    """
+    import keras
+
+    xin = keras.Input((len(INPUTS) + 2,), dtype="float64", name="x_qbar_theta")
+    x = keras.layers.Lambda(lambda a: a[:, :4], dtype="float64", name="x")(xin)
+    q = keras.layers.Lambda(lambda a: a[:, 4:5], dtype="float64", name="qbar_psf")(xin)
+    th = keras.layers.Lambda(lambda a: a[:, 5:6], dtype="float64", name="theta_rad")(xin)
+    x4 = keras.Input((len(INPUTS),), dtype="float64", name="x4")
+    coef_model = keras.Model(x4, _trunk(keras, x4, mean, var, hidden, "cz_cm_ref", 2),
+                             name="wxnn_coefficients")
+    c = coef_model(x)
+    out = keras.layers.Lambda(
+        lambda a: keras.ops.concatenate(
+            [-a[1] * S_FT2 * a[0][:, :1] / (keras.ops.cos(a[2]) * W_SCALE),
+             XCG_REF + a[0][:, 1:2] / a[0][:, :1]], axis=1),
+        dtype="float64", name="weight_xcg_fixed")([c, q, th])
+    return keras.Model(xin, out, name="wxnn"), coef_model
+
+
+class WXNNModel:
+    """The trained one-part WXNN, with the interface of :class:`WBModels`."""
+
+    def __init__(self, wxnn, coef_model, results):
+        import keras
+
+        self.wxnn, self.coef_model, self.results = wxnn, coef_model, results
+        x4 = keras.Input((len(INPUTS),), dtype="float64")
+        c = coef_model(x4)
+        pick = [keras.layers.Lambda(lambda a, i=i: a[:, i:i + 1], dtype="float64")(c)
+                for i in range(2)]
+        self.cz_model, self.cm_model = keras.Model(x4, pick[0]), keras.Model(x4, pick[1])
+
+    def predict(self, df):
+        x, q, th = _inputs(df)
+        out = np.asarray(self.wxnn(np.concatenate([x, q, th], axis=1), training=False), float)
+        return out[:, 0] * W_SCALE, out[:, 1]
+
+    def implicit(self, df):
+        x, _, _ = _inputs(df)
+        c = np.asarray(self.coef_model(x, training=False), float)
+        return c[:, 0], c[:, 1]
+
+
+def fit_wxnn(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
+             noise_weight_lbf=200.0, noise_xcg=0.015):
+    """Train the one-part WXNN en bloc on both noisy labels (for comparison).
+
+    The two outputs are weighted by the inverse label-noise variances (each residual
+    in units of its own noise), so LM's noise floor is a normalised MSE of 1.
+    """
+    import keras
+
+    from .lm import fit_lm
+
+    if method not in ("lm", "adam"):
+        raise WBModelError(f"method must be 'lm' or 'adam', got {method!r}.")
+    x, q, th = _inputs(train)
+    xw = np.concatenate([x, q, th], axis=1)
+    scale = np.array([noise_weight_lbf / W_SCALE, noise_xcg])
+    y = np.stack([train["weight_label_lbf"].to_numpy(float) / W_SCALE,
+                  train["xcg_label"].to_numpy(float)], axis=1) / scale
+    keras.utils.set_random_seed(int(seed))
+    wxnn, coef_model = build_wxnn(x.mean(axis=0), x.var(axis=0), hidden)
+    # Start from the label-implied mean coefficients: a random start can put Cz near 0,
+    # where the fixed xcg layer Cm/Cz is singular and LM stalls (seen on the quick set).
+    cz_lab = -train["weight_label_lbf"].to_numpy(float) * np.cos(th[:, 0]) / (q[:, 0] * S_FT2)
+    cm_lab = (train["xcg_label"].to_numpy(float) - XCG_REF) * cz_lab
+    last = coef_model.get_layer("cz_cm_ref")
+    kernel, _ = last.get_weights()
+    last.set_weights([0.1 * kernel, np.array([cz_lab.mean(), cm_lab.mean()])])
+    inp = keras.Input((len(INPUTS) + 2,), dtype="float64")
+    scaled = keras.Model(inp, keras.layers.Lambda(lambda a: a / scale, dtype="float64")(
+        wxnn(inp)))                                          # shares wxnn's weights
+    if method == "lm":
+        r = fit_lm(scaled, xw, y, max_iter=max_iter, noise_floor=1.0)
+        res = {"iterations": r.iterations, "reason": r.reason}
+    else:
+        scaled.compile(optimizer=keras.optimizers.Adam(1e-2), loss="mse")
+        scaled.fit(xw, y, epochs=epochs, batch_size=len(y), verbose=0)
+        res = {"epochs": epochs}
+    out = np.asarray(wxnn(xw, training=False), float)
+    lab = y * scale
+    res["rmse_lbf"] = float(np.sqrt(np.mean((out[:, 0] - lab[:, 0]) ** 2)) * W_SCALE)
+    res["rmse_cbar"] = float(np.sqrt(np.mean((out[:, 1] - lab[:, 1]) ** 2)))
+    return WXNNModel(wxnn, coef_model, {"wxnn": res})

@@ -15,7 +15,8 @@ import numpy as np
 
 from .report import Report
 from .wb_data import WBSpec, evaluation_spec, training_spec, wb_trims
-from .wb_models import fit_wb
+from .neutral_point import SMALL_STEP_DEG, neutral_points
+from .wb_models import fit_wb, fit_wxnn
 
 __all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
 
@@ -23,6 +24,10 @@ __all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
 #: absolute errors, weight in lbf and c.g. in fractions of cbar.
 TARGETS = {"weight_p99_lbf": 180.0, "weight_max_lbf": 310.0, "xcg_p99": 0.010,
            "xcg_max": 0.016}
+#: The paper's neutral-point result: within 5 % MAC for 99 % of the evaluation points.
+NP_TOLERANCE = 0.05
+#: Trained variants: (label, trainer, method).
+VARIANTS = (("lm", fit_wb, "lm"), ("adam", fit_wb, "adam"), ("wxnn_lm", fit_wxnn, "lm"))
 
 
 def _quick_specs():
@@ -77,6 +82,48 @@ def _maps(data, ew, ex, path):
     plt.close(fig)
 
 
+def _np_stats(npd):
+    out = {}
+    for col in ("xn_ref_small", "xn_nn_fd_1deg", "xn_nn_autodiff"):
+        e = np.abs(npd[col] - npd["xn_ref_1deg"]).to_numpy()
+        out[col] = {"within_5pct_mac": float(np.mean(e < NP_TOLERANCE)),
+                    "p99": float(np.percentile(e, 99)), "max": float(e.max())}
+    g = np.abs(npd["gamma_term_per_rad"]).to_numpy()
+    out["gamma_term_per_rad"] = {"p50": float(np.median(g)), "p99": float(np.percentile(g, 99))}
+    return out
+
+
+def _np_figures(data, npd, map_path, hist_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    e = (npd["xn_nn_fd_1deg"] - npd["xn_ref_1deg"]).to_numpy() * 100
+    d = data.assign(ae=np.abs(e), mach_r=data["mach"].round(3))
+    piv = d.pivot_table(index="alt_ft", columns="mach_r", values="ae", aggfunc="max")
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    im = ax.pcolormesh(piv.columns, piv.index, piv.to_numpy(), shading="nearest")
+    fig.colorbar(im, ax=ax, label="max |x_n error| [% MAC]")
+    ax.set_xlabel("Mach")
+    ax.set_ylabel("altitude [ft]")
+    ax.set_title("neutral point (networks, 1-deg differences) vs plant reference", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(map_path, dpi=90)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    ax.hist(e, bins=100, color="C0", label="networks, 1-deg differences")
+    ax.hist((npd["xn_ref_small"] - npd["xn_ref_1deg"]).to_numpy() * 100, bins=100,
+            histtype="step", color="C3", label=f"plant, {SMALL_STEP_DEG}-deg step")
+    ax.axvline(-NP_TOLERANCE * 100, color="k", lw=0.8, ls="--")
+    ax.axvline(NP_TOLERANCE * 100, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("x_n - x_n(plant, 1-deg) [% MAC]")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(hist_path, dpi=90)
+    plt.close(fig)
+
+
 def _histograms(ev_errors, tr_errors, noise, path):
     import matplotlib
     matplotlib.use("Agg")
@@ -124,10 +171,10 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     say(f"data: {len(train)} training trims, {len(evald)} evaluation trims")
     results = {}
     models = {}
-    for method in ("lm", "adam"):
+    for method, trainer, how in VARIANTS:
         t0 = time.perf_counter()
-        models[method] = fit_wb(train, method=method, seed=seed, max_iter=cfg["lm_iter"],
-                                epochs=cfg["adam_epochs"])
+        models[method] = trainer(train, method=how, seed=seed, max_iter=cfg["lm_iter"],
+                                 epochs=cfg["adam_epochs"])
         times[f"train_{method}"] = time.perf_counter() - t0
         ew, ex = _errors(models[method], evald)
         tw, tx = _errors(models[method], train)
@@ -140,6 +187,13 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
         (train["xcg_label"] - train["xcg"]).to_numpy()
     _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
     _histograms((ew, ex), (tw, tx), noise, out / "figures" / "wb_error_histograms.png")
+    t0 = time.perf_counter()
+    npd = neutral_points(models["lm"], evald)
+    np_results = {"lm": _np_stats(npd),
+                  "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}
+    times["neutral_points"] = time.perf_counter() - t0
+    _np_figures(evald, npd, out / "figures" / "np_error_map.png",
+                out / "figures" / "np_error_histogram.png")
 
     rep = Report(f"Weight and balance identification ({preset} preset)")
     rep.p(f"Training set: {len(train)} trims ({train.attrs['conditions']} Mach/altitude "
@@ -150,10 +204,11 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           "layers, trained in sequence. Regenerate with: "
           + (command or f"python -m sysid.compare weight-balance --preset {preset} --out {out}"))
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items()))
+    labels = {"lm": "WNN+XNN, LM", "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM"}
     rows = []
-    for method in ("lm", "adam"):
+    for method, _, _ in VARIANTS:
         e = results[method]["evaluation"]
-        rows.append([method, e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
+        rows.append([labels[method], e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
                      e["xcg_max"] * 100])
     rows.append(["target (paper, scaled)", TARGETS["weight_p99_lbf"], TARGETS["weight_max_lbf"],
                  TARGETS["xcg_p99"] * 100, TARGETS["xcg_max"] * 100])
@@ -162,26 +217,57 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
                "c.g. max [% cbar]"], rows)
     rep.h(1, "Training")
     rows = []
-    for method in ("lm", "adam"):
-        tr = results[method]["training"]
-        rows.append([method, str(tr["wnn"].get("iterations", tr["wnn"].get("epochs"))),
-                     tr["wnn"].get("reason", "epochs"), tr["wnn"]["rmse_lbf"],
-                     str(tr["xnn"].get("iterations", tr["xnn"].get("epochs"))),
-                     tr["xnn"].get("reason", "epochs"), tr["xnn"]["rmse_cbar"] * 100,
-                     times[f"train_{method}"]])
-    rep.table(["method", "WNN iterations/epochs", "stop", "WNN RMSE vs labels [lbf]",
-               "XNN iterations/epochs", "stop", "XNN RMSE vs labels [% cbar]", "wall [s]"], rows)
-    for method in ("lm", "adam"):
-        tr, tt = results[method]["training"], results[method]["training_vs_truth"]
-        rep.p(f"{method}: on the training set the RMSE against the noisy labels is "
-              f"{tr['wnn']['rmse_lbf']:.1f} lbf and {tr['xnn']['rmse_cbar'] * 100:.3f} % cbar "
-              f"(injected noise 200 lbf, 1.5 % cbar); against the truth it is "
-              f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar.")
+    for method, _, _ in VARIANTS:
+        for net, tr in results[method]["training"].items():
+            rows.append([labels[method], net.upper(),
+                         str(tr.get("iterations", tr.get("epochs"))), tr.get("reason", "epochs"),
+                         tr["rmse_lbf"] if "rmse_lbf" in tr else "",
+                         tr["rmse_cbar"] * 100 if "rmse_cbar" in tr else "",
+                         times[f"train_{method}"]])
+    rep.table(["variant", "network", "iterations/epochs", "stop", "RMSE vs labels [lbf]",
+               "RMSE vs labels [% cbar]", "variant wall [s]"], rows)
+    for method, _, _ in VARIANTS:
+        tt = results[method]["training_vs_truth"]
+        rep.p(f"{labels[method]}: on the training set the RMSE against the truth is "
+              f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar "
+              "(injected label noise 200 lbf, 1.5 % cbar).")
     rep.img("figures/wb_error_maps.png", "Maximum absolute errors per Mach/altitude cell "
             "(Levenberg-Marquardt), the paper's Figs. 7 and 8")
     rep.img("figures/wb_error_histograms.png", "Error distributions: evaluation set (top) and "
             "training set against the injected noise (bottom), the paper's Figs. 5, 6 and 9")
+    rep.h(1, "Neutral point on the evaluation set")
+    rep.p("Reference: the plant's Cz and Cm_ref differentiated by central differences in "
+          "alpha at constant Mach, altitude and elevator, leading-edge flap on its static "
+          f"schedule, with a 1-deg step (as the paper) and a {SMALL_STEP_DEG}-deg step. "
+          "Networks: the implicit Cz and Cm_ref, differentiated at constant Mach, elevator "
+          "and gamma by 1-deg central differences and by automatic differentiation. Errors "
+          "are against the 1-deg plant reference; the paper reports 5 % MAC for 99 % of "
+          "its evaluation points.")
+    rows = []
+    names = {"xn_ref_small": f"plant, {SMALL_STEP_DEG}-deg step",
+             "xn_nn_fd_1deg": "networks, 1-deg differences",
+             "xn_nn_autodiff": "networks, autodiff"}
+    for variant, st in np_results.items():
+        for col, label in names.items():
+            if col == "xn_ref_small" and variant != "lm":
+                continue
+            rows.append([label if col == "xn_ref_small" else f"{labels[variant]}: {label}",
+                         st[col]["within_5pct_mac"] * 100, st[col]["p99"] * 100,
+                         st[col]["max"] * 100])
+    rep.table(["estimate", "within 5 % MAC [%]", "p99 |error| [% MAC]",
+               "max |error| [% MAC]"], rows)
+    g = np_results["lm"]["gamma_term_per_rad"]
+    rep.p("The paper's eq. (17) gamma term, (1/Cz) dCm/dgamma, is the distance of the "
+          "neutral point from the thrust axis (eq. A18): zero in this plant, whose thrust "
+          "acts along body x through the c.g. The trained WNN+XNN (LM) give "
+          f"|(1/Cz) dCm/dgamma| of {g['p50']:.2g} per rad at the median and {g['p99']:.2g} "
+          "at the 99th percentile, so the term is left out.")
+    rep.img("figures/np_error_map.png", "Maximum neutral-point error per Mach/altitude cell "
+            "(WNN+XNN, LM, 1-deg differences), the paper's Fig. 10")
+    rep.img("figures/np_error_histogram.png", "Distribution of the neutral-point error, "
+            "the paper's Fig. 11")
     rep.write(out)
+    results["neutral_point"] = np_results
     summary = {"config": {"preset": preset, "seed": seed}, "versions": _versions(),
                "wall_times_s": times, "targets": TARGETS, "results": results,
                "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}

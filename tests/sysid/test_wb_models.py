@@ -64,9 +64,18 @@ def test_quick_weight_balance_report(tmp_path):
     for f in ("report.md", "report.html", "figures/wb_error_maps.png",
               "figures/wb_error_histograms.png"):
         assert (out / f).is_file()
+    for f in ("figures/np_error_map.png", "figures/np_error_histogram.png"):
+        assert (out / f).is_file()
     lm, adam = s["results"]["lm"]["evaluation"], s["results"]["adam"]["evaluation"]
     assert lm["weight_p99_lbf"] < adam["weight_p99_lbf"]      # LM beats 300 Adam epochs
     assert lm["weight_p99_lbf"] < 400.0 and lm["xcg_p99"] < 0.025
+    # the one-part WXNN (measured on quick: 217 lbf, 1.06 % cbar at p99)
+    wx = s["results"]["wxnn_lm"]["evaluation"]
+    assert wx["weight_p99_lbf"] < 400.0 and wx["xcg_p99"] < 0.025
+    # neutral point on the evaluation set (measured on quick: 96.5 % within 5 % MAC)
+    npr = s["results"]["neutral_point"]["lm"]
+    assert npr["xn_nn_fd_1deg"]["within_5pct_mac"] > 0.9
+    assert npr["xn_ref_small"]["within_5pct_mac"] > 0.95
     md = (out / "report.md").read_text()
     assert f"{TARGETS['weight_p99_lbf']:.5g}" in md
     assert main(["weight-balance", "--preset", "thesis", "--out", str(out), "--quiet"]) == 2
@@ -89,3 +98,22 @@ def test_neutral_point_reference_and_estimate(trained):
     np.testing.assert_allclose(auto, fd, atol=1e-6)
     # measured on the training set: 98 % within 5 % MAC of the 1-deg reference (paper: 99 %)
     assert np.mean(np.abs(auto - xn) < 0.05) > 0.95
+
+
+def test_wxnn_fixed_layers_are_the_physics(trained):
+    """Untrained one-part WXNN: outputs follow from its implicit (Cz, Cm_ref) exactly."""
+    from sysid.wb_models import WXNNModel, build_wxnn
+
+    train, _ = trained
+    sub = train.iloc[::50]
+    x = sub[["mach", "alpha_deg", "elevator_deg"]].to_numpy()
+    net, coef = build_wxnn(np.zeros(4), np.ones(4))
+    m = WXNNModel(net, coef, {})
+    n_trainable = sum(int(np.prod(v.shape)) for v in net.trainable_variables)
+    assert n_trainable == (4 * 7 + 7) + (7 * 7 + 7) + (7 * 2 + 2)
+    w, xcg = m.predict(sub)
+    cz, cm = m.implicit(sub)
+    assert x.shape[0] == w.shape[0]
+    np.testing.assert_allclose(w, -sub.qbar_psf * 300.0 * cz / np.cos(sub.theta_rad),
+                               rtol=1e-12)
+    np.testing.assert_allclose(xcg, 0.35 + cm / cz, rtol=1e-12)
