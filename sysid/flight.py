@@ -28,7 +28,7 @@ from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
 from .kinematics import accelerometer_reading
 from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 
-__all__ = ["fly_points", "point_rng", "SizingResult", "size_inputs", "requirement_met",
+__all__ = ["fly_points", "log_from_simulation", "point_rng", "SizingResult", "size_inputs", "requirement_met",
            "INPUT_START_S", "RESPONSE_WINDOW_S"]
 
 _CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
@@ -173,43 +173,11 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
                    dt_s=dt, substeps=campaign.substeps, params=params, fidelity=fidelity,
                    out_of_range="clamp", progress=progress)
     peak = _peak_response_deg(points, sim, tr.state.to_array(), campaign.hold_s)
-    # Mass block per flight (any AircraftParams field may be a per-flight array).
-    pf = params.broadcast_flat((len(points),))
-    mass_block = {c: np.broadcast_to(pf[k], (len(points),)) for c, k in (
-        ("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"), ("iyy_slugft2", "jy_slugft2"),
-        ("izz_slugft2", "jz_slugft2"), ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))}
     (a_lo, a_hi), (_, b_hi), (_, e_hi) = (HIFI_RANGE_DEG[k] for k in
                                           ("alpha_deg", "beta_deg", "elevator_deg"))
     logs = []
     for i, p in enumerate(points):
-        x, u, xd = sim.x[i], sim.u[i], sim.xdot[i]
-        a_cg = np.stack([sim.outputs[k][i] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
-        a_s = accelerometer_reading(a_cg, x[:, 9:12], xd[:, 9:12], accel_pos_ft)
-        true = {
-            "alpha_rad": x[:, 7], "beta_rad": x[:, 8], "vt_fps": x[:, 6],
-            "mach": sim.outputs["mach"][i], "alt_ft": x[:, 2],
-            "qbar_psf": sim.outputs["qbar_psf"][i],
-            "phi_rad": x[:, 3], "theta_rad": x[:, 4], "psi_rad": x[:, 5],
-            "p_rps": x[:, 9], "q_rps": x[:, 10], "r_rps": x[:, 11],
-            "ax_fps2": a_s[:, 0], "ay_fps2": a_s[:, 1], "az_fps2": a_s[:, 2],
-            "elevator_deg": u[:, 1], "aileron_deg": u[:, 2], "rudder_deg": u[:, 3],
-            "lef_deg": u[:, 4], "thrust_lbf": u[:, 0],
-        }
-        meas = apply_sensors(true, preset, point_rng(seed, p.name), t)
-        cols = {"t_s": t}
-        cols.update({k: meas[k] for k in MEASURED_COLUMNS if k != "t_s"})
-        cols.update({c: np.full(t.size, float(v[i])) for c, v in mass_block.items()})
-        truth = dict(true)
-        truth.update({
-            "ax_cg_fps2": a_cg[:, 0], "ay_cg_fps2": a_cg[:, 1], "az_cg_fps2": a_cg[:, 2],
-            "pdot_rps2": xd[:, 9], "qdot_rps2": xd[:, 10], "rdot_rps2": xd[:, 11],
-            "elevator_cmd_deg": sim.u_cmd[i, :, 1], "aileron_cmd_deg": sim.u_cmd[i, :, 2],
-            "rudder_cmd_deg": sim.u_cmd[i, :, 3], "lef_cmd_deg": sim.u_cmd[i, :, 4],
-        })
-        for name in ("cx", "cy", "cz", "cl", "cm", "cn", "cm_ref", "cn_ref"):
-            truth[name] = getattr(sim.coefficients, name)[i]
-        truth["cl_ref"] = truth["cl"]     # the reference point lies on the x axis
-        cols.update({TRUTH_PREFIX + k: v for k, v in truth.items()})
+        x, u = sim.x[i], sim.u[i]
         met, desired = requirement_met(p, float(peak[i]))
         # The flight was clamped at the table edges somewhere (hi-fi only).
         alpha_deg = x[:, 7] * RAD2DEG
@@ -225,18 +193,79 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
             "control": p.control, "peak_response_deg": float(peak[i]),
             "requirement_met": met, "requirement_desired": desired,
             "left_tables": ranges_left,
-            "fidelity": fidelity, "sensor_preset": preset.name, "seed": int(seed),
-            "hold_s": campaign.hold_s, "dt_s": dt,
-            "s_ft2": float(params.s_ft2), "b_ft": float(params.b_ft),
-            "cbar_ft": float(params.cbar_ft), "xcg_ref_cbar": float(params.xcg_ref),
-            "accel_pos_ft": [float(v) for v in accel_pos_ft],
-            "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
-            "heng_slugft2ps": float(params.heng_slugft2ps),
+            "fidelity": fidelity, "seed": int(seed), "hold_s": campaign.hold_s,
             "trim": {k: float(v) for k, v in zip(
                 ("thrust_lbf", "elevator_deg", "aileron_deg", "rudder_deg", "lef_deg"),
                 tr.controls.to_array()[i])} | {
                 "alpha_rad": float(tr.state.alpha_rad[i]), "phi_rad": float(tr.state.phi_rad[i]),
                 "vt_fps": float(tr.state.vt_fps[i])},
         }
-        logs.append(FlightLog(pd.DataFrame(cols), meta))
+        logs.append(log_from_simulation(sim, i, params, preset, point_rng(seed, p.name),
+                                        accel_pos_ft, meta))
     return logs
+
+
+def log_from_simulation(sim, i, params, sensors, rng, accel_pos_ft=DEFAULT_ACCEL_POS_FT,
+                        meta=None):
+    """The :class:`FlightLog` of flight ``i`` of a simulation, through a sensor model.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A batch from :func:`f16_model.simulate.simulate`.
+    i : int
+        The flight (batch row).
+    params : AircraftParams
+        The parameters it was flown with (per-flight array fields allowed).
+    sensors : str or SensorPreset
+    rng : numpy.random.Generator
+        The source of every sensor-error draw of this record.
+    accel_pos_ft : (3,) accelerometer position relative to the c.g. (ft, body axes)
+    meta : dict, optional
+        Extra metadata; the geometry, sensor and thrust-line entries are added.
+    """
+    preset = sensor_preset(sensors)
+    t = np.asarray(sim.t_s, float)
+    nb = sim.x.shape[0]
+    # Mass block per flight (any AircraftParams field may be a per-flight array).
+    pf = params.broadcast_flat((nb,))
+    mass_block = {c: float(np.broadcast_to(pf[k], (nb,))[i]) for c, k in (
+        ("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"), ("iyy_slugft2", "jy_slugft2"),
+        ("izz_slugft2", "jz_slugft2"), ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))}
+    x, u, xd = sim.x[i], sim.u[i], sim.xdot[i]
+    a_cg = np.stack([sim.outputs[k][i] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
+    a_s = accelerometer_reading(a_cg, x[:, 9:12], xd[:, 9:12], accel_pos_ft)
+    true = {
+        "alpha_rad": x[:, 7], "beta_rad": x[:, 8], "vt_fps": x[:, 6],
+        "mach": sim.outputs["mach"][i], "alt_ft": x[:, 2],
+        "qbar_psf": sim.outputs["qbar_psf"][i],
+        "phi_rad": x[:, 3], "theta_rad": x[:, 4], "psi_rad": x[:, 5],
+        "p_rps": x[:, 9], "q_rps": x[:, 10], "r_rps": x[:, 11],
+        "ax_fps2": a_s[:, 0], "ay_fps2": a_s[:, 1], "az_fps2": a_s[:, 2],
+        "elevator_deg": u[:, 1], "aileron_deg": u[:, 2], "rudder_deg": u[:, 3],
+        "lef_deg": u[:, 4], "thrust_lbf": u[:, 0],
+    }
+    meas = apply_sensors(true, preset, rng, t)
+    cols = {"t_s": t}
+    cols.update({k: meas[k] for k in MEASURED_COLUMNS if k != "t_s"})
+    cols.update({c: np.full(t.size, v) for c, v in mass_block.items()})
+    truth = dict(true)
+    truth.update({
+        "ax_cg_fps2": a_cg[:, 0], "ay_cg_fps2": a_cg[:, 1], "az_cg_fps2": a_cg[:, 2],
+        "pdot_rps2": xd[:, 9], "qdot_rps2": xd[:, 10], "rdot_rps2": xd[:, 11],
+        "elevator_cmd_deg": sim.u_cmd[i, :, 1], "aileron_cmd_deg": sim.u_cmd[i, :, 2],
+        "rudder_cmd_deg": sim.u_cmd[i, :, 3], "lef_cmd_deg": sim.u_cmd[i, :, 4],
+    })
+    for name in ("cx", "cy", "cz", "cl", "cm", "cn", "cm_ref", "cn_ref"):
+        truth[name] = getattr(sim.coefficients, name)[i]
+    truth["cl_ref"] = truth["cl"]     # the reference point lies on the x axis
+    cols.update({TRUTH_PREFIX + k: v for k, v in truth.items()})
+    out_meta = dict(meta or {})
+    out_meta.update({
+        "sensor_preset": preset.name, "dt_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
+        "s_ft2": float(params.s_ft2), "b_ft": float(params.b_ft),
+        "cbar_ft": float(params.cbar_ft), "xcg_ref_cbar": float(params.xcg_ref),
+        "accel_pos_ft": [float(v) for v in accel_pos_ft],
+        "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
+        "heng_slugft2ps": float(params.heng_slugft2ps)})
+    return FlightLog(pd.DataFrame(cols), out_meta)
