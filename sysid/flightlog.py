@@ -124,21 +124,26 @@ def validate_log(log, min_samples=3):
     return log
 
 
-def checked_columns(log, extra=(), min_samples=3):
+def checked_columns(log, extra=(), min_samples=3, required=None, required_meta=REQUIRED_META):
     """Validate a log and return its schema columns (and ``extra`` ones) as 1-D arrays.
 
     One pandas selection serves the checks and the caller (the preprocessing).
+    ``required`` (default: every measured and mass column) and ``required_meta`` let a
+    consumer that needs fewer channels (e.g. the in-flight weight-and-balance
+    estimator, which has no mass columns to read) check just those; the checks on a
+    column apply when it is required.
     """
     if not isinstance(log, FlightLog):
         raise FlightLogError(f"expected a FlightLog, got {type(log).__name__}.")
     df, name = log.data, log.name
-    schema = list(MEASURED_COLUMNS) + list(MASS_COLUMNS)
+    schema = (list(MEASURED_COLUMNS) + list(MASS_COLUMNS) if required is None
+              else list(dict.fromkeys(["t_s"] + list(required))))
     present = set(df.columns)
     missing = [c for c in schema if c not in present]
     if missing:
         raise FlightLogError(f"log {name!r} lacks the column(s) {missing}; see "
                              "docs/flight-log.md for the schema.")
-    missing_meta = [k for k in REQUIRED_META if k not in log.meta]
+    missing_meta = [k for k in required_meta if k not in log.meta]
     if missing_meta:
         raise FlightLogError(f"log {name!r} lacks the metadata {missing_meta}; see "
                              "docs/flight-log.md.")
@@ -174,7 +179,7 @@ def checked_columns(log, extra=(), min_samples=3):
     if n > 1 and np.abs(dt - dt.mean()).max() > 1e-6 * dt.mean():
         raise FlightLogError(f"log {name!r}: time is not uniformly sampled (intervals from "
                              f"{dt.min():.6g} to {dt.max():.6g} s); resample it first.")
-    qbar = col["qbar_psf"]
+    qbar = col.get("qbar_psf", np.ones(1))
     if (qbar <= 0).any():
         i = int(np.flatnonzero(qbar <= 0)[0])
         raise FlightLogError(f"log {name!r}: qbar_psf = {qbar[i]:.6g} <= 0 at row {i}; the "
@@ -182,12 +187,14 @@ def checked_columns(log, extra=(), min_samples=3):
     limits = {"alpha_rad": np.pi / 2, "beta_rad": np.pi / 2, "theta_rad": np.pi / 2,
               "phi_rad": np.pi}
     for c, lim in limits.items():
+        if c not in col:
+            continue
         v = np.abs(col[c]).max()
         if v > lim:
             raise FlightLogError(f"log {name!r}: column {c!r} reaches {v:.4g}, beyond "
                                  f"{lim:.4g} rad: it looks like degrees. Convert to radians "
                                  "(the column name declares rad).")
     for c in MASS_COLUMNS:
-        if c != "xcg_cbar" and col[c].min() <= 0:
+        if c != "xcg_cbar" and c in col and col[c].min() <= 0:
             raise FlightLogError(f"log {name!r}: {c} must be positive, found {col[c].min():.6g}.")
     return col

@@ -9,6 +9,10 @@ Presets (:data:`SENSOR_PRESETS`):
     A realistic flight-test grade: white Gaussian noise per channel, a constant bias
     per channel drawn once per record, and no delay. ``flight_test_delayed`` adds a
     20 ms delay to the air-data channels (alpha, beta, airspeed, Mach, altitude, qbar).
+``flight_test_noise``
+    The ``flight_test`` noise without biases: a calibrated system (the in-flight
+    weight-and-balance estimator needs it, since a vane bias of 0.05 deg alone moves
+    the weight estimate by a few hundred lbf; see ``docs/weight-balance.md``).
 
 Noise and bias figures (1 sigma) are typical of a flight-test data-acquisition
 system with a vane air-data boom, an inertial measurement unit and surface
@@ -72,6 +76,7 @@ _AIR_DATA = ("alpha_rad", "beta_rad", "vt_fps", "mach", "alt_ft", "qbar_psf")
 SENSOR_PRESETS = {
     "ideal": SensorPreset("ideal"),
     "flight_test": SensorPreset("flight_test", dict(_NOISE), dict(_BIAS)),
+    "flight_test_noise": SensorPreset("flight_test_noise", dict(_NOISE)),
     "flight_test_delayed": SensorPreset("flight_test_delayed", dict(_NOISE), dict(_BIAS),
                                         {c: 0.02 for c in _AIR_DATA}),
 }

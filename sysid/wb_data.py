@@ -31,8 +31,9 @@ from f16_model.units import RAD2DEG
 
 from .errors import SysidError
 
-__all__ = ["WBSpec", "QBAR_LIMIT_PSF", "ALPHA_MAX_DEG", "mach_range", "wb_trims",
-           "training_spec", "evaluation_spec", "WBDataError", "GAMMA_MAX_DEG"]
+__all__ = ["WBSpec", "WBEnvelope", "WBEnvelopeError", "QBAR_LIMIT_PSF", "ALPHA_MAX_DEG",
+           "mach_range", "wb_trims", "training_spec", "evaluation_spec", "WBDataError",
+           "GAMMA_MAX_DEG", "ALT_RANGE_FT"]
 
 QBAR_LIMIT_PSF = 900.0
 ALPHA_MAX_DEG = 20.0
@@ -40,11 +41,74 @@ ALPHA_MAX_DEG = 20.0
 #: so maximum thrust at low speed trims in a near-vertical climb, where cos(theta) in
 #: the weight relation tends to 0 (the paper's transport never gets there).
 GAMMA_MAX_DEG = 30.0
+#: The weight-and-balance envelope's altitude range (ft): sea level to 40,000 ft.
+ALT_RANGE_FT = (0.0, 40000.0)
 THRUST_SETTINGS = ("idle", "max", "level")
 
 
 class WBDataError(SysidError, ValueError):
     """A weight-and-balance data set cannot be generated as asked."""
+
+
+class WBEnvelopeError(WBDataError):
+    """A flight condition lies outside the envelope the networks were trained on."""
+
+
+@dataclass(frozen=True)
+class WBEnvelope:
+    """The flight envelope covered by a training set (where the networks may be used).
+
+    Mach limits per training altitude (linearly interpolated between them), and the
+    ranges of alpha and flight-path angle; built by :meth:`from_trims`.
+    """
+
+    alt_ft: tuple
+    mach_lo: tuple
+    mach_hi: tuple
+    alpha_deg: tuple
+    gamma_deg: tuple
+
+    @classmethod
+    def from_trims(cls, df):
+        g = df.groupby("alt_ft")["mach"]
+        lo, hi = g.min(), g.max()
+        gam = np.degrees(df["gamma_rad"].to_numpy())
+        alpha = np.degrees(df["alpha_rad"].to_numpy())
+        return cls(tuple(map(float, lo.index)), tuple(map(float, lo.to_numpy(float))),
+                   tuple(map(float, hi.to_numpy(float))), (float(alpha.min()), float(alpha.max())),
+                   (float(gam.min()), float(gam.max())))
+
+    def mach_limits(self, alt_ft):
+        """(Mach_min, Mach_max) at ``alt_ft`` (NaN outside the altitude range)."""
+        alt = np.asarray(alt_ft, float)
+        out = alt < self.alt_ft[0] - 1e-9
+        out |= alt > self.alt_ft[-1] + 1e-9
+        lo = np.where(out, np.nan, np.interp(alt, self.alt_ft, self.mach_lo))
+        hi = np.where(out, np.nan, np.interp(alt, self.alt_ft, self.mach_hi))
+        return lo, hi
+
+    def violations(self, mach, alt_ft, alpha_deg, gamma_deg):
+        """For each point, '' when inside, else what is outside and the valid range."""
+        mach, alt = np.atleast_1d(np.asarray(mach, float)), np.atleast_1d(np.asarray(alt_ft, float))
+        alpha = np.atleast_1d(np.asarray(alpha_deg, float))
+        gam = np.atleast_1d(np.asarray(gamma_deg, float))
+        lo, hi = self.mach_limits(alt)
+        msgs = []
+        for m, h, a, gm, ml, mh in zip(mach, alt, alpha, gam, lo, hi):
+            bad = []
+            if np.isnan(ml):
+                bad.append(f"altitude {h:.0f} ft outside {self.alt_ft[0]:.0f}-"
+                           f"{self.alt_ft[-1]:.0f} ft")
+            elif not ml - 1e-9 <= m <= mh + 1e-9:
+                bad.append(f"Mach {m:.3f} outside {ml:.3f}-{mh:.3f} at {h:.0f} ft")
+            if not self.alpha_deg[0] <= a <= self.alpha_deg[1]:
+                bad.append(f"alpha {a:.2f} deg outside {self.alpha_deg[0]:.2f}-"
+                           f"{self.alpha_deg[1]:.2f} deg")
+            if not self.gamma_deg[0] <= gm <= self.gamma_deg[1]:
+                bad.append(f"gamma {gm:.2f} deg outside {self.gamma_deg[0]:.2f}-"
+                           f"{self.gamma_deg[1]:.2f} deg")
+            msgs.append("; ".join(bad))
+        return msgs
 
 
 @dataclass(frozen=True)
@@ -60,13 +124,53 @@ class WBSpec:
     noise_xcg: float = 0.0
     n_mach: int = 0                  # > 0: this many regularly spaced Mach per altitude
 
+    def __post_init__(self):
+        base = AircraftParams()
+        for name in self.thrusts:
+            _setting_kwargs(name, base)
+        if not self.altitudes_ft or not self.weights_lbf or not self.xcgs:
+            raise WBDataError("a WBSpec needs at least one altitude, weight and c.g.")
+        bad = [h for h in self.altitudes_ft if not ALT_RANGE_FT[0] <= h <= ALT_RANGE_FT[1]]
+        if bad:
+            raise WBDataError(f"altitude(s) {bad} ft outside the weight-and-balance envelope "
+                              f"{ALT_RANGE_FT[0]:.0f}-{ALT_RANGE_FT[1]:.0f} ft.")
+        if min(self.weights_lbf) <= 0 or not all(np.isfinite(self.weights_lbf)):
+            raise WBDataError(f"weights must be positive and finite (lbf), got {self.weights_lbf}.")
+        if not all(0.0 <= x <= 1.0 for x in self.xcgs):
+            raise WBDataError(f"c.g. positions are fractions of cbar in [0, 1], got {self.xcgs}.")
+        if self.n_mach <= 0 and not self.mach_step > 0:
+            raise WBDataError("give a positive mach_step or n_mach.")
 
-def training_spec():
-    """About 120 Mach/altitude points x 4 weights x 4 c.g. x 3 thrusts, noisy labels."""
+
+def _setting_kwargs(name, base):
+    """Trim arguments of a thrust setting: 'idle', 'max', 'level' or 'gamma:<deg>'."""
+    if name == "level":
+        return {}
+    if name in ("idle", "max"):
+        return {"thrust_lbf": base.thrust_idle_lbf if name == "idle" else base.thrust_max_lbf}
+    if name.startswith("gamma:"):
+        try:
+            return {"gamma_deg": float(name[6:])}
+        except ValueError:
+            pass
+    raise WBDataError(f"unknown thrust setting {name!r}; valid: 'idle', 'max', 'level' and "
+                      "'gamma:<deg>' (a fixed flight-path angle, thrust free).")
+
+
+def training_spec(climb_gamma_deg=()):
+    """About 120 Mach/altitude points x 4 weights x 4 c.g. x 3 thrusts, noisy labels.
+
+    ``climb_gamma_deg``: extra settings at these fixed flight-path angles (thrust free),
+    e.g. ``(10.0,)``. The paper's idle/maximum/level settings leave this aircraft
+    (thrust above its weight) without trims between level flight and the ~30 deg
+    maximum-thrust climbs, where the networks then extrapolate; see
+    ``docs/weight-balance.md``.
+    """
     return WBSpec(altitudes_ft=tuple(np.arange(0.0, 40001.0, 5000.0)), mach_step=0.0,
                   n_mach=13, weights_lbf=tuple(np.linspace(18000.0, 30000.0, 4)),
                   xcgs=tuple(np.linspace(0.20, 0.40, 4)), noise_weight_lbf=200.0,
-                  noise_xcg=0.015)
+                  noise_xcg=0.015,
+                  thrusts=THRUST_SETTINGS + tuple(f"gamma:{g:g}" for g in climb_gamma_deg))
 
 
 def evaluation_spec():
@@ -138,8 +242,7 @@ def wb_trims(spec, seed=0, chunk=20000, progress=None):
         for name in np.unique(setting):
             sel = np.flatnonzero(setting == name)
             psel = base.with_weight(g[sel, 2], g[sel, 3])
-            kw = {} if name == "level" else {
-                "thrust_lbf": base.thrust_idle_lbf if name == "idle" else base.thrust_max_lbf}
+            kw = _setting_kwargs(name, base)
             tr = trim(mach=g[sel, 0], alt_ft=g[sel, 1], params=psel, balance="sideslip",
                       alpha_max_deg=ALPHA_MAX_DEG, errors="ignore", **kw)
             ok = tr.success & (np.abs(tr.gamma_rad) <= np.radians(GAMMA_MAX_DEG))

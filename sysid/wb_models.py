@@ -41,6 +41,14 @@ def _inputs(df):
         np.asarray(cols["theta_rad"], float)[:, None]
 
 
+def _envelope(train):
+    from .wb_data import WBEnvelope
+
+    if {"alt_ft", "mach", "alpha_rad", "gamma_rad"} <= set(train.columns):
+        return WBEnvelope.from_trims(train)
+    return None
+
+
 def _trunk(keras, x_in, mean, var, hidden, name, outputs=1):
     norm = keras.layers.Normalization(mean=mean, variance=var, dtype="float64",
                                       name=f"{name}_norm")
@@ -91,9 +99,11 @@ def build_xnn(cz_model, mean, var, hidden=7):
 class WBModels:
     """The trained pair: :meth:`predict` gives weight (lbf) and c.g. (fraction of cbar)."""
 
-    def __init__(self, wnn, cz_model, xnn, cm_model, results):
+    def __init__(self, wnn, cz_model, xnn, cm_model, results, envelope=None):
         self.wnn, self.cz_model, self.xnn, self.cm_model = wnn, cz_model, xnn, cm_model
         self.results = results
+        #: :class:`sysid.wb_data.WBEnvelope` of the training set (None if unknown).
+        self.envelope = envelope
 
     def predict(self, df):
         x, q, th = _inputs(df)
@@ -149,7 +159,7 @@ def fit_wb(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
         xnn.compile(optimizer=keras.optimizers.Adam(1e-2), loss="mse")
         h = xnn.fit(x, yx, epochs=epochs, batch_size=len(yx), verbose=0)
         results["xnn"] = {"epochs": epochs, "rmse_cbar": float(np.sqrt(h.history["loss"][-1]))}
-    return WBModels(wnn, cz_model, xnn, cm_model, results)
+    return WBModels(wnn, cz_model, xnn, cm_model, results, _envelope(train))
 
 
 
@@ -182,10 +192,11 @@ def build_wxnn(mean, var, hidden=7):
 class WXNNModel:
     """The trained one-part WXNN, with the interface of :class:`WBModels`."""
 
-    def __init__(self, wxnn, coef_model, results):
+    def __init__(self, wxnn, coef_model, results, envelope=None):
         import keras
 
         self.wxnn, self.coef_model, self.results = wxnn, coef_model, results
+        self.envelope = envelope
         x4 = keras.Input((len(INPUTS),), dtype="float64")
         c = coef_model(x4)
         pick = [keras.layers.Lambda(lambda a, i=i: a[:, i:i + 1], dtype="float64")(c)
@@ -244,4 +255,4 @@ def fit_wxnn(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
     lab = y * scale
     res["rmse_lbf"] = float(np.sqrt(np.mean((out[:, 0] - lab[:, 0]) ** 2)) * W_SCALE)
     res["rmse_cbar"] = float(np.sqrt(np.mean((out[:, 1] - lab[:, 1]) ** 2)))
-    return WXNNModel(wxnn, coef_model, {"wxnn": res})
+    return WXNNModel(wxnn, coef_model, {"wxnn": res}, _envelope(train))
