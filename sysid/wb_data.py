@@ -190,10 +190,27 @@ def mach_range(alt_ft, weights_lbf, xcgs, alpha_max_deg=ALPHA_MAX_DEG,
     alt = np.atleast_1d(np.asarray(alt_ft, float))
     machs = np.arange(0.10, 0.8001, 0.005)
     w, x = np.meshgrid(weights_lbf, xcgs, indexing="ij")
-    p = AircraftParams().with_weight(w.ravel()[None, None, :], x.ravel()[None, None, :])
-    tr = trim(mach=machs[None, :, None], alt_ft=alt[:, None, None], params=p,
-              balance="sideslip", alpha_max_deg=alpha_max_deg, errors="ignore")
-    ok = tr.success.all(axis=-1)                          # (alt, mach)
+    w, x = w.ravel(), x.ravel()
+
+    def all_trim(mach, alts, rows):
+        p = AircraftParams().with_weight(w[rows][None, None, :], x[rows][None, None, :])
+        tr = trim(mach=mach[None, :, None], alt_ft=alts[:, None, None], params=p, balance="sideslip",
+                  alpha_max_deg=alpha_max_deg, errors="ignore")
+        return tr.success.all(axis=-1)
+
+    # Where every row trims, the heaviest rows trim: screen the Mach grid on them alone,
+    # then confirm with the whole grid from the first candidate up. The answer is the
+    # whole-grid one by construction; the screen is cheap because the heaviest rows
+    # (most lift, so most alpha and elevator) are the binding ones, so the first
+    # candidate is almost always confirmed.
+    heavy = np.flatnonzero(w == w.max())
+    ok_heavy = all_trim(machs, alt, heavy)                            # (alt, mach)
+    ok = np.zeros_like(ok_heavy)
+    for i in range(alt.size):
+        for j in np.flatnonzero(ok_heavy[i]):
+            if all_trim(machs[j:j + 1], alt[i:i + 1], np.arange(w.size))[0, 0]:
+                ok[i, j] = True
+                break
     a = speed_of_sound_fps(alt)
     rho = 2.377e-3 * (1 - 0.703e-5 * alt) ** 4.14
     m_qbar = np.sqrt(2 * qbar_limit_psf / rho) / a

@@ -11,11 +11,15 @@ import json
 import time
 from pathlib import Path
 
+import dataclasses
+
 import numpy as np
+import pandas as pd
 
 from .report import Report
 from .wb_data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .neutral_point import SMALL_STEP_DEG, neutral_points
+from .wb_inflight import estimate_weight_balance, simulate_wb_flights
 from .wb_models import fit_wb, fit_wxnn
 
 __all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
@@ -26,8 +30,16 @@ TARGETS = {"weight_p99_lbf": 180.0, "weight_max_lbf": 310.0, "xcg_p99": 0.010,
            "xcg_max": 0.016}
 #: The paper's neutral-point result: within 5 % MAC for 99 % of the evaluation points.
 NP_TOLERANCE = 0.05
-#: Trained variants: (label, trainer, method).
-VARIANTS = (("lm", fit_wb, "lm"), ("adam", fit_wb, "adam"), ("wxnn_lm", fit_wxnn, "lm"))
+#: Trained variants: (label, trainer, method, training set).
+VARIANTS = (("lm", fit_wb, "lm", "paper"), ("adam", fit_wb, "adam", "paper"),
+            ("wxnn_lm", fit_wxnn, "lm", "paper"), ("lm_climb", fit_wb, "lm", "climb"))
+LABELS = {"lm": "WNN+XNN, LM", "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM",
+          "lm_climb": "WNN+XNN, LM, + 10-deg climbs"}
+#: Extra training setting of the ``lm_climb`` variant, and the climb-evaluation settings.
+CLIMB_TRAIN_GAMMA_DEG = (10.0,)
+CLIMB_EVAL_SETTINGS = ("gamma:3", "gamma:6", "gamma:15")
+#: The hidden weight and c.g. of the simulated in-flight records.
+INFLIGHT_TRUTH = (25300.0, 0.31)
 
 
 def _quick_specs():
@@ -41,10 +53,17 @@ def _quick_specs():
     return train, ev
 
 
+def _climb_eval(ev, n=5):
+    """The evaluation grid at fixed climb angles (thrust free), n weights x n c.g."""
+    return dataclasses.replace(ev, weights_lbf=tuple(np.linspace(18000.0, 30000.0, n)),
+                               xcgs=tuple(np.linspace(0.20, 0.40, n)),
+                               thrusts=CLIMB_EVAL_SETTINGS)
+
+
 WB_PRESETS = {
-    "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150},
+    "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150, "climb_n": 3},
     "paper": {"specs": lambda: (training_spec(), evaluation_spec()), "adam_epochs": 3000,
-              "lm_iter": 300},
+              "lm_iter": 300, "climb_n": 5},
 }
 
 
@@ -80,6 +99,26 @@ def _maps(data, ew, ex, path):
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def _inflight(models, seed, variants=("lm", "lm_climb"),
+              sensors=("flight_test_noise", "flight_test")):
+    """Estimator on simulated climb/cruise/descent logs at the hidden truth."""
+    w_true, x_true = INFLIGHT_TRUTH
+    out = {}
+    for sens in sensors:
+        logs = simulate_wb_flights(w_true, x_true, sensors=sens, seed=seed)
+        for v in variants:
+            rows = []
+            for log in logs:
+                seg = estimate_weight_balance(log, models[v]).segments
+                for r in seg.itertuples(index=False):
+                    rows.append({"phase": log.name, "t_start_s": float(r.t_start_s),
+                                 "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
+                                 "weight_error_lbf": float(r.weight_lbf - w_true),
+                                 "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
+            out[f"{sens}/{v}"] = rows
+    return out
 
 
 def _np_stats(npd):
@@ -168,19 +207,31 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     t0 = time.perf_counter()
     evald = wb_trims(eval_spec, seed=seed)
     times["evaluation_data"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    train_climb = wb_trims(dataclasses.replace(
+        train_spec, thrusts=train_spec.thrusts + tuple(f"gamma:{g:g}" for g in
+                                                       CLIMB_TRAIN_GAMMA_DEG)), seed=seed)
+    climbd = wb_trims(_climb_eval(eval_spec, cfg["climb_n"]), seed=seed)
+    times["climb_data"] = time.perf_counter() - t0
     say(f"data: {len(train)} training trims, {len(evald)} evaluation trims")
+    sets = {"paper": train, "climb": train_climb}
     results = {}
     models = {}
-    for method, trainer, how in VARIANTS:
+    for method, trainer, how, which in VARIANTS:
         t0 = time.perf_counter()
-        models[method] = trainer(train, method=how, seed=seed, max_iter=cfg["lm_iter"],
+        models[method] = trainer(sets[which], method=how, seed=seed, max_iter=cfg["lm_iter"],
                                  epochs=cfg["adam_epochs"])
         times[f"train_{method}"] = time.perf_counter() - t0
         ew, ex = _errors(models[method], evald)
-        tw, tx = _errors(models[method], train)
+        tw, tx = _errors(models[method], sets[which])
+        cw, cx = _errors(models[method], climbd)
         results[method] = {"training": models[method].results,
-                           "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx)}
+                           "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx),
+                           "climb_evaluation": _stats(cw, cx)}
         say(f"{method}: {results[method]['evaluation']}")
+    t0 = time.perf_counter()
+    inflight = _inflight(models, seed)
+    times["in_flight"] = time.perf_counter() - t0
     ew, ex = _errors(models["lm"], evald)
     tw, tx = _errors(models["lm"], train)
     noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
@@ -204,9 +255,9 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           "layers, trained in sequence. Regenerate with: "
           + (command or f"python -m sysid.compare weight-balance --preset {preset} --out {out}"))
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items()))
-    labels = {"lm": "WNN+XNN, LM", "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM"}
+    labels = LABELS
     rows = []
-    for method, _, _ in VARIANTS:
+    for method, _, _, _ in VARIANTS:
         e = results[method]["evaluation"]
         rows.append([labels[method], e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
                      e["xcg_max"] * 100])
@@ -215,9 +266,46 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     rep.h(1, "Errors on the evaluation set")
     rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
                "c.g. max [% cbar]"], rows)
+    rep.p("Climb evaluation set: the evaluation grid at fixed flight-path angles "
+          f"{', '.join(c[6:] for c in CLIMB_EVAL_SETTINGS)} deg (thrust free; "
+          f"{len(climbd)} trims), none of which is a training setting. The paper's "
+          "idle/maximum/level settings give this aircraft (thrust above its weight) no "
+          "trims between level flight and the near-30-deg maximum-thrust climbs; the "
+          f"'+ 10-deg climbs' variant adds a fixed {CLIMB_TRAIN_GAMMA_DEG[0]:g}-deg climb "
+          f"setting to the training set ({len(train_climb)} trims).")
+    rows = [[labels[m]] + [results[m]["climb_evaluation"][k] * (100 if "xcg" in k else 1)
+                           for k in ("weight_p99_lbf", "weight_max_lbf", "xcg_p99", "xcg_max")]
+            for m, _, _, _ in VARIANTS]
+    rep.table(["training (climb evaluation)", "weight p99 [lbf]", "weight max [lbf]",
+               "c.g. p99 [% cbar]", "c.g. max [% cbar]"], rows)
+    rep.h(1, "In flight: estimates from simulated flight logs")
+    rep.p(f"Climb (Mach 0.6, 10,000 ft, +5 deg), cruise (Mach 0.75, 25,000 ft) and descent "
+          f"(Mach 0.5, 15,000 ft, -3 deg), 90 s each, at {INFLIGHT_TRUTH[0]:.0f} lbf and c.g. "
+          f"{INFLIGHT_TRUTH[1]:.2f} cbar (not told to the estimator), thrust and elevator "
+          "held from trim, with a 1-deg elevator doublet at 25 s and a 2-deg aileron doublet "
+          "at 55 s. `sysid.wb_inflight.estimate_weight_balance` finds the steady, wings-level "
+          "segments (default `SteadyDetector`) and averages the networks over each, with "
+          "the measured load factor. Largest absolute segment errors:")
+    rows = []
+    for key, segs in inflight.items():
+        sens, v = key.split("/")
+        rows.append([sens, labels[v], len(segs),
+                     max(abs(r["weight_error_lbf"]) for r in segs),
+                     max(abs(r["xcg_error"]) for r in segs) * 100])
+    rep.table(["sensors", "networks", "segments", "max abs. weight error [lbf]",
+               "max abs. c.g. error [% cbar]"], rows)
+    rep.p("`flight_test_noise` is the flight-test sensor noise without biases; "
+          "`flight_test` adds constant biases drawn per record (alpha and beta 0.05 deg "
+          "1-sigma), which enter the weight directly through Cz(alpha). Segments "
+          "(flight_test_noise, + 10-deg climbs):")
+    rep.table(["phase", "t start [s]", "t end [s]", "weight [lbf]", "error [lbf]",
+               "c.g. [cbar]", "error [% cbar]"],
+              [[r["phase"], r["t_start_s"], r["t_end_s"], r["weight_lbf"],
+                r["weight_error_lbf"], r["xcg"], r["xcg_error"] * 100]
+               for r in inflight["flight_test_noise/lm_climb"]])
     rep.h(1, "Training")
     rows = []
-    for method, _, _ in VARIANTS:
+    for method, _, _, _ in VARIANTS:
         for net, tr in results[method]["training"].items():
             rows.append([labels[method], net.upper(),
                          str(tr.get("iterations", tr.get("epochs"))), tr.get("reason", "epochs"),
@@ -226,7 +314,7 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
                          times[f"train_{method}"]])
     rep.table(["variant", "network", "iterations/epochs", "stop", "RMSE vs labels [lbf]",
                "RMSE vs labels [% cbar]", "variant wall [s]"], rows)
-    for method, _, _ in VARIANTS:
+    for method, _, _, _ in VARIANTS:
         tt = results[method]["training_vs_truth"]
         rep.p(f"{labels[method]}: on the training set the RMSE against the truth is "
               f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar "
@@ -254,8 +342,8 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
             rows.append([label if col == "xn_ref_small" else f"{labels[variant]}: {label}",
                          st[col]["within_5pct_mac"] * 100, st[col]["p99"] * 100,
                          st[col]["max"] * 100])
-    rep.table(["estimate", "within 5 % MAC [%]", "p99 |error| [% MAC]",
-               "max |error| [% MAC]"], rows)
+    rep.table(["estimate", "within 5 % MAC [%]", "p99 abs. error [% MAC]",
+               "max abs. error [% MAC]"], rows)
     g = np_results["lm"]["gamma_term_per_rad"]
     rep.p("The paper's eq. (17) gamma term, (1/Cz) dCm/dgamma, is the distance of the "
           "neutral point from the thrust axis (eq. A18): zero in this plant, whose thrust "
@@ -268,6 +356,7 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
             "the paper's Fig. 11")
     rep.write(out)
     results["neutral_point"] = np_results
+    results["in_flight"] = inflight
     summary = {"config": {"preset": preset, "seed": seed}, "versions": _versions(),
                "wall_times_s": times, "targets": TARGETS, "results": results,
                "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}

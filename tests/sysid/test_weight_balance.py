@@ -61,3 +61,46 @@ def test_wb_data_small_grid():
     # at sea level the 900 lbf/ft^2 limit comes before Mach 0.8
     assert_allclose(0.5 * 2.377e-3 * (hi * np.sqrt(1.4 * 1716.3 * 519.0)) ** 2, 900.0,
                     rtol=1e-9)
+
+
+def test_stall_limit_equals_the_whole_grid_search():
+    """mach_range screens on the heaviest rows first; the answer must be the lowest Mach
+    (0.005 grid) at which every weight and c.g. trims, found by trimming them all."""
+    from sysid.wb_data import ALPHA_MAX_DEG, mach_range
+
+    weights, xcgs = (18000.0, 24000.0, 30000.0), (0.2, 0.3, 0.4)
+    alts = np.array([0.0, 25000.0, 40000.0])
+    machs = np.arange(0.10, 0.8001, 0.005)
+    w, x = np.meshgrid(weights, xcgs, indexing="ij")
+    p = AircraftParams().with_weight(w.ravel()[None, None, :], x.ravel()[None, None, :])
+    tr = trim(mach=machs[None, :, None], alt_ft=alts[:, None, None], params=p,
+              balance="sideslip", alpha_max_deg=ALPHA_MAX_DEG, errors="ignore")
+    first = machs[np.argmax(tr.success.all(axis=-1), axis=1)]
+    got = [lo for lo, _ in mach_range(alts, weights, xcgs)]
+    assert_allclose(got, first, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("fidelity", ["hifi", "lofi"])
+def test_thrust_has_no_pitching_moment_and_no_z_force(fidelity):
+    """The paper's eq. (17) gamma term is the neutral point's distance from the thrust
+    axis (eq. A18); in this plant thrust acts along body x through the c.g., so thrust
+    (hence gamma at fixed Mach, alpha, elevator) changes neither q_dot nor the body z
+    specific force, and the term vanishes."""
+    from f16_model import Controls, State, plant
+
+    rng = np.random.default_rng(0)
+    n = 50
+    st = State(alt_ft=rng.uniform(0, 40000, n), vt_fps=rng.uniform(300, 800, n),
+               alpha_rad=np.radians(rng.uniform(-2, 20, n)),
+               beta_rad=np.radians(rng.uniform(-3, 3, n)),
+               theta_rad=np.radians(rng.uniform(-20, 30, n)),
+               p_rps=rng.uniform(-0.2, 0.2, n), q_rps=rng.uniform(-0.2, 0.2, n),
+               r_rps=rng.uniform(-0.2, 0.2, n))
+    ctl = dict(elevator_deg=rng.uniform(-10, 10, n), aileron_deg=rng.uniform(-5, 5, n),
+               rudder_deg=rng.uniform(-5, 5, n), lef_deg=rng.uniform(0, 20, n))
+    lo = plant(st, Controls(thrust_lbf=1000.0, **ctl), fidelity=fidelity)
+    hi = plant(st, Controls(thrust_lbf=19000.0, **ctl), fidelity=fidelity)
+    q = 10      # q_dot in the state-derivative order
+    assert_allclose(hi.xdot[:, q], lo.xdot[:, q], rtol=0, atol=1e-12)
+    assert_allclose(hi.az_fps2, lo.az_fps2, rtol=0, atol=1e-12)
+    assert np.all(hi.ax_fps2 - lo.ax_fps2 > 10.0)      # thrust is along body x
