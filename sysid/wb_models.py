@@ -36,9 +36,24 @@ def _inputs(df):
     missing = [c for c in INPUTS + ("qbar_psf", "theta_rad") if c not in cols]
     if missing:
         raise WBModelError(f"the data lacks the column(s) {missing}.")
+    for c in INPUTS + ("qbar_psf", "theta_rad"):
+        bad = ~np.isfinite(np.asarray(cols[c], float))
+        if bad.any():
+            raise WBModelError(f"column {c!r} has {int(bad.sum())} NaN/inf value(s), the first "
+                               f"at row {int(np.flatnonzero(bad)[0])}; nothing was dropped.")
     x = np.stack([np.asarray(cols[c], float) for c in INPUTS], axis=-1)
     return x, np.asarray(cols["qbar_psf"], float)[:, None], \
         np.asarray(cols["theta_rad"], float)[:, None]
+
+
+def _check_labels(train):
+    for c in ("weight_label_lbf", "xcg_label"):
+        if c not in train.columns:
+            raise WBModelError(f"the training data lacks the label column {c!r}.")
+        bad = ~np.isfinite(train[c].to_numpy(float))
+        if bad.any():
+            raise WBModelError(f"label column {c!r} has {int(bad.sum())} NaN/inf value(s), "
+                               f"the first at row {int(np.flatnonzero(bad)[0])}.")
 
 
 def _envelope(train):
@@ -133,6 +148,7 @@ def fit_wb(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
     if method not in ("lm", "adam"):
         raise WBModelError(f"method must be 'lm' or 'adam', got {method!r}.")
     x, q, th = _inputs(train)
+    _check_labels(train)
     xw = np.concatenate([x, q, th], axis=1)
     yw = train["weight_label_lbf"].to_numpy(float)[:, None] / W_SCALE
     yx = train["xcg_label"].to_numpy(float)[:, None]
@@ -228,6 +244,7 @@ def fit_wxnn(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
     if method not in ("lm", "adam"):
         raise WBModelError(f"method must be 'lm' or 'adam', got {method!r}.")
     x, q, th = _inputs(train)
+    _check_labels(train)
     xw = np.concatenate([x, q, th], axis=1)
     scale = np.array([noise_weight_lbf / W_SCALE, noise_xcg])
     y = np.stack([train["weight_label_lbf"].to_numpy(float) / W_SCALE,

@@ -117,3 +117,17 @@ def test_wxnn_fixed_layers_are_the_physics(trained):
     np.testing.assert_allclose(w, -sub.qbar_psf * 300.0 * cz / np.cos(sub.theta_rad),
                                rtol=1e-12)
     np.testing.assert_allclose(xcg, 0.35 + cm / cz, rtol=1e-12)
+
+
+def test_nan_in_training_data_is_a_clear_error(trained):
+    train, _ = trained
+    bad = train.copy()
+    bad.loc[7, "elevator_deg"] = np.nan
+    with pytest.raises(WBModelError, match=r"'elevator_deg' has 1 NaN/inf value.*row 7"):
+        fit_wb(bad)
+    bad = train.copy()
+    bad.loc[3, "xcg_label"] = np.inf
+    with pytest.raises(WBModelError, match=r"'xcg_label' has 1 NaN/inf.*row 3"):
+        fit_wb(bad)
+    with pytest.raises(WBModelError, match="weight_label_lbf"):
+        fit_wb(train.drop(columns="weight_label_lbf"))
