@@ -28,8 +28,8 @@ from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
 from .kinematics import accelerometer_reading
 from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 
-__all__ = ["fly_points", "log_from_simulation", "point_rng", "SizingResult", "size_inputs", "requirement_met",
-           "INPUT_START_S", "RESPONSE_WINDOW_S"]
+__all__ = ["fly_points", "log_from_simulation", "point_rng", "SizingResult", "size_inputs",
+           "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S"]
 
 _CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
 _RESPONSE_INDEX = {"alpha": 7, "phi": 3, "beta": 8}
@@ -104,8 +104,8 @@ def size_inputs(points, tr, fidelity, params, iterations=6, dt_s=0.01):
     """Batched secant search of the input amplitude that meets each point's target.
 
     Each iteration simulates every point for the input length plus
-    :data:`RESPONSE_WINDOW_S` with the current amplitude (tables clamped). Amplitudes are limited to the surface travel
-    left by the trim deflection. Points with a given amplitude keep it.
+    :data:`RESPONSE_WINDOW_S` with the current amplitude (tables clamped). Amplitudes are
+    limited to the surface travel left by the trim deflection. Points with a given amplitude keep it.
     """
     dur = max(_input_duration_s(p) for p in points)
     t = np.arange(int(round((INPUT_START_S + dur + RESPONSE_WINDOW_S) / dt_s)) + 1) * dt_s

@@ -20,13 +20,13 @@ from f16_model.actuators import lef_static_deg
 from f16_model.atmosphere import atmosphere, speed_of_sound_fps
 from f16_model.units import DEG2RAD
 
+from .wb_models import XCG_REF
+
 __all__ = ["reference_neutral_point", "network_neutral_point", "network_gamma_term",
            "neutral_points", "SMALL_STEP_DEG"]
 
 #: The "small step" of the reference central differences (deg).
 SMALL_STEP_DEG = 0.01
-
-XCG_REF = 0.35
 
 
 def _plant_cz_cm(df, dalpha_deg):

@@ -194,8 +194,8 @@ def mach_range(alt_ft, weights_lbf, xcgs, alpha_max_deg=ALPHA_MAX_DEG,
 
     def all_trim(mach, alts, rows):
         p = AircraftParams().with_weight(w[rows][None, None, :], x[rows][None, None, :])
-        tr = trim(mach=mach[None, :, None], alt_ft=alts[:, None, None], params=p, balance="sideslip",
-                  alpha_max_deg=alpha_max_deg, errors="ignore")
+        tr = trim(mach=mach[None, :, None], alt_ft=alts[:, None, None], params=p,
+                  balance="sideslip", alpha_max_deg=alpha_max_deg, errors="ignore")
         return tr.success.all(axis=-1)
 
     # Where every row trims, the heaviest rows trim: screen the Mach grid on them alone,

@@ -13,6 +13,8 @@ Adam sees numbers of order one. Layers are float64 so that Levenberg–Marquardt
 
 import numpy as np
 
+from f16_model import AircraftParams
+
 from .errors import SysidError
 
 __all__ = ["INPUTS", "W_SCALE", "build_wnn", "build_xnn", "build_wxnn", "fit_wb",
@@ -21,8 +23,9 @@ __all__ = ["INPUTS", "W_SCALE", "build_wnn", "build_xnn", "build_wxnn", "fit_wb"
 #: Network inputs (columns of :func:`sysid.wb_data.wb_trims`), in order.
 INPUTS = ("mach", "alpha_deg", "elevator_deg", "gamma_deg")
 W_SCALE = 24000.0
-S_FT2 = 300.0
-XCG_REF = 0.35
+#: Reference area (ft^2) and reference point (cbar) of the fixed layers: the plant's.
+S_FT2 = float(AircraftParams().s_ft2)
+XCG_REF = float(AircraftParams().xcg_ref)
 
 
 class WBModelError(SysidError, ValueError):

@@ -14,7 +14,6 @@ from pathlib import Path
 import dataclasses
 
 import numpy as np
-import pandas as pd
 
 from .report import Report
 from .wb_data import WBSpec, evaluation_spec, training_spec, wb_trims
