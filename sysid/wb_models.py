@@ -18,7 +18,8 @@ from f16_model import AircraftParams
 from .errors import SysidError
 
 __all__ = ["INPUTS", "W_SCALE", "build_wnn", "build_xnn", "build_wxnn", "fit_wb",
-           "fit_wxnn", "WBModels", "WXNNModel", "WBModelError"]
+           "fit_wxnn", "WBModels", "WXNNModel", "WBModelError", "save_wb_models",
+           "load_wb_models"]
 
 #: Network inputs (columns of :func:`sysid.wb_data.wb_trims`), in order.
 INPUTS = ("mach", "alpha_deg", "elevator_deg", "gamma_deg")
@@ -117,9 +118,11 @@ def build_xnn(cz_model, mean, var, hidden=7):
 class WBModels:
     """The trained pair: :meth:`predict` gives weight (lbf) and c.g. (fraction of cbar)."""
 
-    def __init__(self, wnn, cz_model, xnn, cm_model, results, envelope=None):
+    def __init__(self, wnn, cz_model, xnn, cm_model, results, envelope=None, norm=None):
         self.wnn, self.cz_model, self.xnn, self.cm_model = wnn, cz_model, xnn, cm_model
         self.results = results
+        #: (mean, variance, hidden) the networks were built with (for saving).
+        self.norm = norm
         #: :class:`sysid.wb_data.WBEnvelope` of the training set (None if unknown).
         self.envelope = envelope
 
@@ -178,7 +181,8 @@ def fit_wb(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
         xnn.compile(optimizer=keras.optimizers.Adam(1e-2), loss="mse")
         h = xnn.fit(x, yx, epochs=epochs, batch_size=len(yx), verbose=0)
         results["xnn"] = {"epochs": epochs, "rmse_cbar": float(np.sqrt(h.history["loss"][-1]))}
-    return WBModels(wnn, cz_model, xnn, cm_model, results, _envelope(train))
+    return WBModels(wnn, cz_model, xnn, cm_model, results, _envelope(train),
+                    (mean, var, hidden))
 
 
 
@@ -211,11 +215,11 @@ def build_wxnn(mean, var, hidden=7):
 class WXNNModel:
     """The trained one-part WXNN, with the interface of :class:`WBModels`."""
 
-    def __init__(self, wxnn, coef_model, results, envelope=None):
+    def __init__(self, wxnn, coef_model, results, envelope=None, norm=None):
         import keras
 
         self.wxnn, self.coef_model, self.results = wxnn, coef_model, results
-        self.envelope = envelope
+        self.envelope, self.norm = envelope, norm
         x4 = keras.Input((len(INPUTS),), dtype="float64")
         c = coef_model(x4)
         pick = [keras.layers.Lambda(lambda a, i=i: a[:, i:i + 1], dtype="float64")(c)
@@ -253,7 +257,8 @@ def fit_wxnn(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
     y = np.stack([train["weight_label_lbf"].to_numpy(float) / W_SCALE,
                   train["xcg_label"].to_numpy(float)], axis=1) / scale
     keras.utils.set_random_seed(int(seed))
-    wxnn, coef_model = build_wxnn(x.mean(axis=0), x.var(axis=0), hidden)
+    mean, var = x.mean(axis=0), x.var(axis=0)
+    wxnn, coef_model = build_wxnn(mean, var, hidden)
     # Start from the label-implied mean coefficients: a random start can put Cz near 0,
     # where the fixed xcg layer Cm/Cz is singular and LM stalls (seen on the quick set).
     cz_lab = -train["weight_label_lbf"].to_numpy(float) * np.cos(th[:, 0]) / (q[:, 0] * S_FT2)
@@ -275,4 +280,70 @@ def fit_wxnn(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
     lab = y * scale
     res["rmse_lbf"] = float(np.sqrt(np.mean((out[:, 0] - lab[:, 0]) ** 2)) * W_SCALE)
     res["rmse_cbar"] = float(np.sqrt(np.mean((out[:, 1] - lab[:, 1]) ** 2)))
-    return WXNNModel(wxnn, coef_model, {"wxnn": res}, _envelope(train))
+    return WXNNModel(wxnn, coef_model, {"wxnn": res}, _envelope(train), (mean, var, hidden))
+
+
+def save_wb_models(models, folder):
+    """Save trained networks (:class:`WBModels` or :class:`WXNNModel`) into ``folder``.
+
+    Writes ``wb_weights.npz`` (every layer weight) and ``wb_models.json`` (kind, input
+    normalisation, hidden size, envelope, training results), each atomically.
+    """
+    import dataclasses
+    import io
+    import json
+    from pathlib import Path
+
+    from .storage import atomic_write
+
+    if getattr(models, "norm", None) is None:
+        raise WBModelError("these networks carry no build information (train them with "
+                           "fit_wb or fit_wxnn to save them).")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    kind = "wxnn" if isinstance(models, WXNNModel) else "wnn_xnn"
+    nets = {"wxnn": models.wxnn} if kind == "wxnn" else {"wnn": models.wnn, "xnn": models.xnn}
+    arrays = {f"{name}_{i}": w for name, net in nets.items()
+              for i, w in enumerate(net.get_weights())}
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write(folder / "wb_weights.npz", lambda f: f.write(buf.getvalue()))
+    mean, var, hidden = models.norm
+    meta = {"kind": kind, "mean": [float(v) for v in mean], "var": [float(v) for v in var],
+            "hidden": int(hidden), "results": models.results,
+            "envelope": None if models.envelope is None else dataclasses.asdict(models.envelope),
+            "counts": {name: len(net.get_weights()) for name, net in nets.items()}}
+    text = json.dumps(meta, indent=1, default=float).encode()
+    atomic_write(folder / "wb_models.json", lambda f: f.write(text))
+    return folder
+
+
+def load_wb_models(folder):
+    """Load networks saved by :func:`save_wb_models`; they predict identically."""
+    import json
+    from pathlib import Path
+
+    from .wb_data import WBEnvelope
+
+    folder = Path(folder)
+    try:
+        meta = json.loads((folder / "wb_models.json").read_text())
+        with np.load(folder / "wb_weights.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        mean, var, hidden = np.array(meta["mean"]), np.array(meta["var"]), meta["hidden"]
+        weights = {name: [arrays[f"{name}_{i}"] for i in range(n)]
+                   for name, n in meta["counts"].items()}
+    except (OSError, ValueError, KeyError) as err:
+        raise WBModelError(f"cannot load weight-and-balance networks from {folder}: {err}.") \
+            from None
+    env = None if meta["envelope"] is None else WBEnvelope(
+        **{k: tuple(v) for k, v in meta["envelope"].items()})
+    if meta["kind"] == "wxnn":
+        net, coef = build_wxnn(mean, var, hidden)
+        net.set_weights(weights["wxnn"])
+        return WXNNModel(net, coef, meta["results"], env, (mean, var, hidden))
+    wnn, cz_model = build_wnn(mean, var, hidden)
+    wnn.set_weights(weights["wnn"])
+    xnn, cm_model = build_xnn(cz_model, mean, var, hidden)
+    xnn.set_weights(weights["xnn"])
+    return WBModels(wnn, cz_model, xnn, cm_model, meta["results"], env, (mean, var, hidden))

@@ -131,3 +131,22 @@ def test_nan_in_training_data_is_a_clear_error(trained):
         fit_wb(bad)
     with pytest.raises(WBModelError, match="weight_label_lbf"):
         fit_wb(train.drop(columns="weight_label_lbf"))
+
+
+def test_save_and_load_predict_identically(trained, tmp_path):
+    from sysid.wb_models import fit_wxnn, load_wb_models, save_wb_models
+
+    train, m = trained
+    sub = train.iloc[::11]
+    wx = fit_wxnn(sub, seed=0, max_iter=3)
+    for models, name in ((m, "two"), (wx, "one")):
+        save_wb_models(models, tmp_path / name)
+        back = load_wb_models(tmp_path / name)
+        for a, b in zip(models.predict(train), back.predict(train)):
+            assert np.array_equal(a, b)
+        for a, b in zip(models.implicit(train), back.implicit(train)):
+            assert np.array_equal(a, b)
+        assert back.envelope == models.envelope and back.results == models.results
+    (tmp_path / "two" / "wb_weights.npz").write_bytes(b"broken")
+    with pytest.raises(WBModelError, match="cannot load"):
+        load_wb_models(tmp_path / "two")
