@@ -92,6 +92,8 @@ def test_no_steady_segment_is_a_clear_error(models, flights):
     turning = _replace(flights[1], phi_rad=np.radians(30.0))
     with pytest.raises(NoSteadySegmentError, match=r"phi\| <= 2.0 deg: fails on 100 %"):
         estimate_weight_balance(turning, models)
+    with pytest.raises(WBDataError, match="window_s must be a positive number"):
+        SteadyDetector(window_s=0.0)
 
 
 def test_nan_and_missing_channels_are_clear_errors(models, flights):
@@ -138,3 +140,32 @@ def test_same_seed_same_result():
     l2 = simulate_wb_flights(WEIGHT_LBF, XCG, phases=(WBFlightPhase("c", 0.6, 10000.0, 0.0,
                                                                     3.0),), seed=2)
     assert l1[0].equals(l2[0])
+
+
+def test_command_line_estimates_from_files(models, flights, tmp_path, capsys):
+    import pandas as pd
+
+    from sysid.storage import write_parquet
+    from sysid.wb_estimate import main
+    from sysid.wb_inflight import ESTIMATOR_COLUMNS
+    from sysid.wb_models import save_wb_models
+
+    save_wb_models(models, tmp_path / "nets")
+    cruise = flights[1]
+    write_parquet(cruise, tmp_path / "cruise.parquet")
+    cruise.data[list(ESTIMATOR_COLUMNS)].to_csv(tmp_path / "cruise.csv", index=False)
+    out = tmp_path / "segments.csv"
+    assert main([str(tmp_path / "cruise.parquet"), str(tmp_path / "cruise.csv"),
+                 "--models", str(tmp_path / "nets"), "--csv", str(out)]) == 0
+    got = pd.read_csv(out)
+    ref = estimate_weight_balance(cruise, models).segments
+    for name in ("cruise.parquet", "cruise.csv"):
+        part = got[got.log.str.endswith(name)]
+        np.testing.assert_allclose(part.weight_lbf, ref.weight_lbf, rtol=1e-9)   # CSV text
+        np.testing.assert_allclose(part.xcg, ref.xcg, rtol=1e-9)
+    assert "weight_lbf" in capsys.readouterr().out
+    # bad input: exit code 2 and the reason
+    assert main([str(tmp_path / "missing.parquet"), "--models", str(tmp_path / "nets")]) == 2
+    assert "no such Parquet file" in capsys.readouterr().err
+    assert main([str(tmp_path / "cruise.csv"), "--models", str(tmp_path / "none")]) == 2
+    assert "cannot load" in capsys.readouterr().err
