@@ -104,20 +104,55 @@ def _inflight(models, seed, variants=("lm", "lm_climb"),
               sensors=("flight_test_noise", "flight_test")):
     """Estimator on simulated climb/cruise/descent logs at the hidden truth."""
     w_true, x_true = INFLIGHT_TRUTH
-    out = {}
+    out, plots = {}, []
     for sens in sensors:
         logs = simulate_wb_flights(w_true, x_true, sensors=sens, seed=seed)
         for v in variants:
             rows = []
             for log in logs:
-                seg = estimate_weight_balance(log, models[v]).segments
+                est = estimate_weight_balance(log, models[v])
+                if sens == sensors[0] and v == variants[-1]:
+                    plots.append((log, est))
+                seg = est.segments
                 for r in seg.itertuples(index=False):
                     rows.append({"phase": log.name, "t_start_s": float(r.t_start_s),
                                  "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
                                  "weight_error_lbf": float(r.weight_lbf - w_true),
                                  "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
             out[f"{sens}/{v}"] = rows
-    return out
+    return out, plots
+
+
+def _inflight_figure(plots, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w_true, x_true = INFLIGHT_TRUTH
+    fig, axes = plt.subplots(3, len(plots), figsize=(4.2 * len(plots), 7.5), sharex=True,
+                             squeeze=False)
+    for k, (log, est) in enumerate(plots):
+        ax = axes[:, k]
+        d = log.data
+        ax[0].plot(d["t_s"], np.degrees(d["alpha_rad"]), lw=0.6, color="C0")
+        ax[0].set_title(f"{log.name}: alpha [deg], steady segments shaded", fontsize=9)
+        s = est.samples
+        ax[1].plot(s["t_s"], s["weight_lbf"], ".", ms=0.8, color="C7")
+        ax[1].axhline(w_true, color="k", lw=0.8)
+        ax[1].set_title("weight [lbf]: samples, segment means, truth", fontsize=9)
+        ax[2].plot(s["t_s"], s["xcg"] * 100, ".", ms=0.8, color="C7")
+        ax[2].axhline(x_true * 100, color="k", lw=0.8)
+        ax[2].set_title("c.g. [% cbar]", fontsize=9)
+        for r in est.segments.itertuples(index=False):
+            ax[0].axvspan(r.t_start_s, r.t_end_s, color="C2", alpha=0.15)
+            ax[1].plot([r.t_start_s, r.t_end_s], [r.weight_lbf] * 2, color="C3", lw=2)
+            ax[2].plot([r.t_start_s, r.t_end_s], [r.xcg * 100] * 2, color="C3", lw=2)
+        ax[1].set_ylim(w_true - 1500, w_true + 1500)
+        ax[2].set_ylim(x_true * 100 - 6, x_true * 100 + 6)
+        ax[2].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
 
 
 def _np_stats(npd):
@@ -229,8 +264,9 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
                            "climb_evaluation": _stats(cw, cx)}
         say(f"{method}: {results[method]['evaluation']}")
     t0 = time.perf_counter()
-    inflight = _inflight(models, seed)
+    inflight, plots = _inflight(models, seed)
     times["in_flight"] = time.perf_counter() - t0
+    _inflight_figure(plots, out / "figures" / "wb_in_flight.png")
     ew, ex = _errors(models["lm"], evald)
     tw, tx = _errors(models["lm"], train)
     noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
@@ -302,6 +338,9 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
               [[r["phase"], r["t_start_s"], r["t_end_s"], r["weight_lbf"],
                 r["weight_error_lbf"], r["xcg"], r["xcg_error"] * 100]
                for r in inflight["flight_test_noise/lm_climb"]])
+    rep.img("figures/wb_in_flight.png", "In-flight estimates (flight_test_noise, + 10-deg "
+            "climbs): alpha with the detected steady segments, per-sample and segment-mean "
+            "weight and c.g. against the hidden truth")
     rep.h(1, "Training")
     rows = []
     for method, _, _, _ in VARIANTS:

@@ -64,7 +64,8 @@ def test_quick_weight_balance_report(tmp_path):
     for f in ("report.md", "report.html", "figures/wb_error_maps.png",
               "figures/wb_error_histograms.png"):
         assert (out / f).is_file()
-    for f in ("figures/np_error_map.png", "figures/np_error_histogram.png"):
+    for f in ("figures/np_error_map.png", "figures/np_error_histogram.png",
+              "figures/wb_in_flight.png"):
         assert (out / f).is_file()
     lm, adam = s["results"]["lm"]["evaluation"], s["results"]["adam"]["evaluation"]
     assert lm["weight_p99_lbf"] < adam["weight_p99_lbf"]      # LM beats 300 Adam epochs
