@@ -86,6 +86,11 @@ def _versions():
     return out
 
 
+def _config_hash(doc, n):
+    """The first ``n`` hex digits of the SHA-256 of a JSON document (keys sorted)."""
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:n]
+
+
 def _model_specs(campaign, comparisons, data_key, train_cfg):
     specs = []
     if "features" in comparisons:
@@ -106,7 +111,7 @@ def _model_specs(campaign, comparisons, data_key, train_cfg):
         key_doc = {"data": data_key, "coefficient": s["coefficient"],
                    "target": COEFFICIENTS[s["coefficient"]][0], "features": fs.to_dict(),
                    "train_points": s["train_points"], "training": train_cfg}
-        s["key"] = hashlib.sha256(json.dumps(key_doc, sort_keys=True).encode()).hexdigest()[:16]
+        s["key"] = _config_hash(key_doc, 16)
     return specs
 
 
@@ -410,7 +415,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     data_key = {"campaign": hashlib.sha256(campaign_to_toml(campaign).encode()).hexdigest(),
                 "fidelity": fidelity, "sensors": sensors, "seed": int(seed),
                 "differentiator": DEFAULT_METHOD}
-    data_path = cache / f"data_{hashlib.sha256(json.dumps(data_key, sort_keys=True).encode()).hexdigest()[:12]}.parquet"
+    data_path = cache / f"data_{_config_hash(data_key, 12)}.parquet"
     if not data_path.exists():
         tmp = data_path.with_suffix(".tmp")
         data.to_parquet(tmp, index=False)

@@ -28,7 +28,7 @@ from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
 from .kinematics import accelerometer_reading
 from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 
-__all__ = ["fly_points", "log_from_simulation", "point_rng", "SizingResult", "size_inputs",
+__all__ = ["fly_points", "logs_from_simulation", "point_rng", "SizingResult", "size_inputs",
            "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S"]
 
 _CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
@@ -105,7 +105,8 @@ def size_inputs(points, tr, fidelity, params, iterations=6, dt_s=0.01):
 
     Each iteration simulates every point for the input length plus
     :data:`RESPONSE_WINDOW_S` with the current amplitude (tables clamped). Amplitudes are
-    limited to the surface travel left by the trim deflection. Points with a given amplitude keep it.
+    limited to the surface travel left by the trim deflection. Points with a given
+    amplitude keep it.
     """
     dur = max(_input_duration_s(p) for p in points)
     t = np.arange(int(round((INPUT_START_S + dur + RESPONSE_WINDOW_S) / dt_s)) + 1) * dt_s
@@ -175,7 +176,7 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
     peak = _peak_response_deg(points, sim, tr.state.to_array(), campaign.hold_s)
     (a_lo, a_hi), (_, b_hi), (_, e_hi) = (HIFI_RANGE_DEG[k] for k in
                                           ("alpha_deg", "beta_deg", "elevator_deg"))
-    logs = []
+    metas = []
     for i, p in enumerate(points):
         x, u = sim.x[i], sim.u[i]
         met, desired = requirement_met(p, float(peak[i]))
@@ -200,38 +201,50 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
                 "alpha_rad": float(tr.state.alpha_rad[i]), "phi_rad": float(tr.state.phi_rad[i]),
                 "vt_fps": float(tr.state.vt_fps[i])},
         }
-        logs.append(log_from_simulation(sim, i, params, preset, point_rng(seed, p.name),
-                                        accel_pos_ft, meta))
-    return logs
+        metas.append(meta)
+    return logs_from_simulation(sim, params, preset,
+                                [point_rng(seed, p.name) for p in points], accel_pos_ft, metas)
 
 
-def log_from_simulation(sim, i, params, sensors, rng, accel_pos_ft=DEFAULT_ACCEL_POS_FT,
-                        meta=None):
-    """The :class:`FlightLog` of flight ``i`` of a simulation, through a sensor model.
+def logs_from_simulation(sim, params, sensors, rngs, accel_pos_ft=DEFAULT_ACCEL_POS_FT,
+                         metas=None):
+    """One :class:`FlightLog` per flight of a simulation, through a sensor model.
 
     Parameters
     ----------
     sim : SimResult
-        A batch from :func:`f16_model.simulate.simulate`.
-    i : int
-        The flight (batch row).
+        A batch of B flights from :func:`f16_model.simulate.simulate`.
     params : AircraftParams
         The parameters it was flown with (per-flight array fields allowed).
     sensors : str or SensorPreset
-    rng : numpy.random.Generator
-        The source of every sensor-error draw of this record.
+    rngs : sequence of numpy.random.Generator, length B
+        The source of every sensor-error draw of each record, used in flight order (the
+        same generator may be given for several flights).
     accel_pos_ft : (3,) accelerometer position relative to the c.g. (ft, body axes)
-    meta : dict, optional
-        Extra metadata; the geometry, sensor and thrust-line entries are added.
+    metas : sequence of dict, optional
+        Extra metadata per flight; the geometry, sensor and thrust-line entries are added.
     """
     preset = sensor_preset(sensors)
-    t = np.asarray(sim.t_s, float)
     nb = sim.x.shape[0]
+    metas = [{}] * nb if metas is None else list(metas)
     # Mass block per flight (any AircraftParams field may be a per-flight array).
     pf = params.broadcast_flat((nb,))
-    mass_block = {c: float(np.broadcast_to(pf[k], (nb,))[i]) for c, k in (
+    mass_block = {c: np.broadcast_to(pf[k], (nb,)) for c, k in (
         ("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"), ("iyy_slugft2", "jy_slugft2"),
         ("izz_slugft2", "jz_slugft2"), ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))}
+    geometry = {
+        "s_ft2": float(params.s_ft2), "b_ft": float(params.b_ft),
+        "cbar_ft": float(params.cbar_ft), "xcg_ref_cbar": float(params.xcg_ref),
+        "accel_pos_ft": [float(v) for v in accel_pos_ft],
+        "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
+        "heng_slugft2ps": float(params.heng_slugft2ps)}
+    return [_log(sim, i, preset, rng, accel_pos_ft,
+                 {c: float(v[i]) for c, v in mass_block.items()}, dict(meta) | geometry)
+            for i, (rng, meta) in enumerate(zip(rngs, metas))]
+
+
+def _log(sim, i, preset, rng, accel_pos_ft, mass, meta):
+    t = np.asarray(sim.t_s, float)
     x, u, xd = sim.x[i], sim.u[i], sim.xdot[i]
     a_cg = np.stack([sim.outputs[k][i] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
     a_s = accelerometer_reading(a_cg, x[:, 9:12], xd[:, 9:12], accel_pos_ft)
@@ -248,7 +261,7 @@ def log_from_simulation(sim, i, params, sensors, rng, accel_pos_ft=DEFAULT_ACCEL
     meas = apply_sensors(true, preset, rng, t)
     cols = {"t_s": t}
     cols.update({k: meas[k] for k in MEASURED_COLUMNS if k != "t_s"})
-    cols.update({c: np.full(t.size, v) for c, v in mass_block.items()})
+    cols.update({c: np.full(t.size, v) for c, v in mass.items()})
     truth = dict(true)
     truth.update({
         "ax_cg_fps2": a_cg[:, 0], "ay_cg_fps2": a_cg[:, 1], "az_cg_fps2": a_cg[:, 2],
@@ -260,12 +273,6 @@ def log_from_simulation(sim, i, params, sensors, rng, accel_pos_ft=DEFAULT_ACCEL
         truth[name] = getattr(sim.coefficients, name)[i]
     truth["cl_ref"] = truth["cl"]     # the reference point lies on the x axis
     cols.update({TRUTH_PREFIX + k: v for k, v in truth.items()})
-    out_meta = dict(meta or {})
-    out_meta.update({
-        "sensor_preset": preset.name, "dt_s": float(t[1] - t[0]) if t.size > 1 else 0.0,
-        "s_ft2": float(params.s_ft2), "b_ft": float(params.b_ft),
-        "cbar_ft": float(params.cbar_ft), "xcg_ref_cbar": float(params.xcg_ref),
-        "accel_pos_ft": [float(v) for v in accel_pos_ft],
-        "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
-        "heng_slugft2ps": float(params.heng_slugft2ps)})
-    return FlightLog(pd.DataFrame(cols), out_meta)
+    meta.update({"sensor_preset": preset.name,
+                 "dt_s": float(t[1] - t[0]) if t.size > 1 else 0.0})
+    return FlightLog(pd.DataFrame(cols), meta)

@@ -179,8 +179,8 @@ def checked_columns(log, extra=(), min_samples=3, required=None, required_meta=R
     if n > 1 and np.abs(dt - dt.mean()).max() > 1e-6 * dt.mean():
         raise FlightLogError(f"log {name!r}: time is not uniformly sampled (intervals from "
                              f"{dt.min():.6g} to {dt.max():.6g} s); resample it first.")
-    qbar = col.get("qbar_psf", np.ones(1))
-    if (qbar <= 0).any():
+    qbar = col.get("qbar_psf")
+    if qbar is not None and (qbar <= 0).any():
         i = int(np.flatnonzero(qbar <= 0)[0])
         raise FlightLogError(f"log {name!r}: qbar_psf = {qbar[i]:.6g} <= 0 at row {i}; the "
                              "coefficients need a positive dynamic pressure.")

@@ -19,13 +19,13 @@ Trims that do not exist (alpha above 20 deg, thrust or surfaces out of range) an
 idle/maximum-thrust trims steeper than :data:`GAMMA_MAX_DEG` are left out and counted.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 
 from f16_model import AircraftParams, aero_coefficients
-from f16_model.atmosphere import speed_of_sound_fps
+from f16_model.atmosphere import atmosphere, speed_of_sound_fps
 from f16_model.trim import trim
 from f16_model.units import RAD2DEG
 
@@ -141,6 +141,10 @@ class WBSpec:
         if self.n_mach <= 0 and not self.mach_step > 0:
             raise WBDataError("give a positive mach_step or n_mach.")
 
+    def with_climbs(self, gamma_deg):
+        """This spec plus settings at fixed flight-path angles (thrust free), in deg."""
+        return replace(self, thrusts=self.thrusts + tuple(f"gamma:{g:g}" for g in gamma_deg))
+
 
 def _setting_kwargs(name, base):
     """Trim arguments of a thrust setting: 'idle', 'max', 'level' or 'gamma:<deg>'."""
@@ -169,8 +173,7 @@ def training_spec(climb_gamma_deg=()):
     return WBSpec(altitudes_ft=tuple(np.arange(0.0, 40001.0, 5000.0)), mach_step=0.0,
                   n_mach=13, weights_lbf=tuple(np.linspace(18000.0, 30000.0, 4)),
                   xcgs=tuple(np.linspace(0.20, 0.40, 4)), noise_weight_lbf=200.0,
-                  noise_xcg=0.015,
-                  thrusts=THRUST_SETTINGS + tuple(f"gamma:{g:g}" for g in climb_gamma_deg))
+                  noise_xcg=0.015).with_climbs(climb_gamma_deg)
 
 
 def evaluation_spec():
@@ -185,7 +188,8 @@ def mach_range(alt_ft, weights_lbf, xcgs, alpha_max_deg=ALPHA_MAX_DEG,
     """(Mach_min, Mach_max) per altitude: stall limit to min(0.8, qbar limit).
 
     The stall limit is the lowest Mach on a 0.005 grid at which every weight and c.g.
-    trims level with alpha <= ``alpha_max_deg`` (one vectorised batch of trims).
+    trims level with alpha <= ``alpha_max_deg`` (a batch of trims of the heaviest rows
+    over the Mach grid, then a batch confirming the candidates with every row).
     """
     alt = np.atleast_1d(np.asarray(alt_ft, float))
     machs = np.arange(0.10, 0.8001, 0.005)
@@ -193,10 +197,10 @@ def mach_range(alt_ft, weights_lbf, xcgs, alpha_max_deg=ALPHA_MAX_DEG,
     w, x = w.ravel(), x.ravel()
 
     def all_trim(mach, alts, rows):
-        p = AircraftParams().with_weight(w[rows][None, None, :], x[rows][None, None, :])
-        tr = trim(mach=mach[None, :, None], alt_ft=alts[:, None, None], params=p,
-                  balance="sideslip", alpha_max_deg=alpha_max_deg, errors="ignore")
-        return tr.success.all(axis=-1)
+        """Whether every (weight, c.g.) row trims; rows broadcast along the last axis."""
+        p = AircraftParams().with_weight(w[rows], x[rows])
+        return trim(mach=mach, alt_ft=alts, params=p, balance="sideslip",
+                    alpha_max_deg=alpha_max_deg, errors="ignore").success.all(axis=-1)
 
     # Where every row trims, the heaviest rows trim: screen the Mach grid on them alone,
     # then confirm with the whole grid from the first candidate up. The answer is the
@@ -204,24 +208,25 @@ def mach_range(alt_ft, weights_lbf, xcgs, alpha_max_deg=ALPHA_MAX_DEG,
     # (most lift, so most alpha and elevator) are the binding ones, so the first
     # candidate is almost always confirmed.
     heavy = np.flatnonzero(w == w.max())
-    ok_heavy = all_trim(machs, alt, heavy)                            # (alt, mach)
-    ok = np.zeros_like(ok_heavy)
-    for i in range(alt.size):
-        for j in np.flatnonzero(ok_heavy[i]):
-            if all_trim(machs[j:j + 1], alt[i:i + 1], np.arange(w.size))[0, 0]:
-                ok[i, j] = True
-                break
-    a = speed_of_sound_fps(alt)
-    rho = 2.377e-3 * (1 - 0.703e-5 * alt) ** 4.14
-    m_qbar = np.sqrt(2 * qbar_limit_psf / rho) / a
+    candidates = all_trim(machs[None, :, None], alt[:, None, None], heavy)   # (alt, mach)
+    first = np.full(alt.size, -1)
+    pending = np.flatnonzero(candidates.any(axis=1))
+    while pending.size:                      # usually one pass: one batch of trims
+        j = np.argmax(candidates[pending], axis=1)
+        ok = all_trim(machs[j][:, None], alt[pending][:, None], slice(None))
+        first[pending[ok]] = j[ok]
+        candidates[pending[~ok], j[~ok]] = False
+        pending = pending[~ok][candidates[pending[~ok]].any(axis=1)]
+    # Mach at which qbar reaches the limit: qbar scales with Mach^2 at fixed altitude.
+    qbar_mach1 = atmosphere(alt, speed_of_sound_fps(alt)).qbar_psf
+    m_qbar = np.sqrt(qbar_limit_psf / qbar_mach1)
     out = []
     for i in range(alt.size):
         hi = min(0.8, float(m_qbar[i]))
-        good = np.flatnonzero(ok[i] & (machs <= hi + 1e-9))
-        if good.size == 0:
+        if first[i] < 0 or machs[first[i]] > hi + 1e-9:
             raise WBDataError(f"no Mach at {alt[i]:.0f} ft trims every weight and c.g. with "
                               f"alpha <= {alpha_max_deg} deg below Mach {hi:.3f}.")
-        out.append((float(machs[good[0]]), hi))
+        out.append((float(machs[first[i]]), hi))
     return out
 
 
@@ -253,7 +258,6 @@ def wb_trims(spec, seed=0, chunk=20000, progress=None):
     base = AircraftParams()
     for start in range(0, len(grid), chunk):
         g = grid[start:start + chunk]
-        p = base.with_weight(g[:, 2], g[:, 3])
         setting = np.asarray(spec.thrusts)[g[:, 4].astype(int)]
         rows = []
         for name in np.unique(setting):
@@ -272,7 +276,6 @@ def wb_trims(spec, seed=0, chunk=20000, progress=None):
                 "thrust_lbf": tr.controls.thrust_lbf[ok], "thrust_setting": name,
                 "weight_lbf": g[sel, 2][ok], "xcg": g[sel, 3][ok],
                 "cz": co.cz[ok], "cm_ref": co.cm_ref[ok]}))
-        del p
         frames += rows
         if progress:
             progress(min(start + chunk, len(grid)), len(grid))

@@ -38,13 +38,14 @@ from f16_model.simulate import simulate
 from f16_model.trim import trim
 from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
-from .flight import log_from_simulation
-from .flightlog import checked_columns
+from .flight import logs_from_simulation
+from .flightlog import FlightLog, checked_columns
 from .wb_data import WBDataError, WBEnvelopeError
 from .wb_models import S_FT2, XCG_REF, WBModelError
 
 __all__ = ["SteadyDetector", "NoSteadySegmentError", "WBEstimate", "estimate_weight_balance",
-           "WBFlightPhase", "DEFAULT_PHASES", "simulate_wb_flights", "ESTIMATOR_COLUMNS"]
+           "WBFlightPhase", "DEFAULT_PHASES", "fly_wb_phases", "wb_flight_logs",
+           "simulate_wb_flights", "ESTIMATOR_COLUMNS"]
 
 #: The log channels the estimator reads.
 ESTIMATOR_COLUMNS = ("t_s", "alpha_rad", "mach", "alt_ft", "qbar_psf", "phi_rad",
@@ -209,12 +210,12 @@ def estimate_weight_balance(log, models, detector=None, outside="raise",
             "Loosen the SteadyDetector or give a log with steady flight.")
     alpha_deg = col["alpha_rad"] * RAD2DEG
     gamma_deg = (col["theta_rad"] - col["alpha_rad"]) * RAD2DEG
+    env = getattr(models, "envelope", None)
     rows, samples, dropped = [], [], []
-    for k, s in enumerate(seg.itertuples(index=False)):
+    for s in seg.itertuples(index=False):
         sl = slice(int(s.i_start), int(s.i_stop))
         cond = {"mach": col["mach"][sl].mean(), "alt_ft": col["alt_ft"][sl].mean(),
                 "alpha_deg": alpha_deg[sl].mean(), "gamma_deg": gamma_deg[sl].mean()}
-        env = getattr(models, "envelope", None)
         why = env.violations(**cond)[0] if env is not None else ""
         if why:
             if outside == "raise":
@@ -269,14 +270,13 @@ DEFAULT_PHASES = (WBFlightPhase("climb", 0.60, 10000.0, 5.0),
                   WBFlightPhase("descent", 0.50, 15000.0, -3.0))
 
 
-def simulate_wb_flights(weight_lbf, xcg, phases=DEFAULT_PHASES, sensors="flight_test",
-                        seed=0, dt_s=0.01):
-    """Fly ``phases`` (one batch) at a weight and c.g.; one :class:`FlightLog` each.
+def fly_wb_phases(weight_lbf, xcg, phases=DEFAULT_PHASES, dt_s=0.01):
+    """Fly ``phases`` (one batch) at a weight and c.g.; returns ``(sim, params)``.
 
     Each record starts trimmed (wings level, ``balance='sideslip'``, thrust and elevator
     then held) and carries a 1-deg elevator doublet and a 2-deg aileron doublet (1-s
-    pulses) at the phase's times, so that the log has steady and unsteady parts. The
-    truth travels in the ``true_*`` columns and ``meta['weight_lbf']``.
+    pulses) at the phase's times, so that the log has steady and unsteady parts. All
+    records run for the longest phase's duration; :func:`wb_flight_logs` cuts them.
     """
     phases = tuple(phases)
     if not phases:
@@ -293,15 +293,33 @@ def simulate_wb_flights(weight_lbf, xcg, phases=DEFAULT_PHASES, sensors="flight_
             cmd[i, :, 1] += doublet(t, 1.0, 1.0, start_s=p.elevator_doublet_s)
         if p.aileron_doublet_s >= 0:
             cmd[i, :, 2] += doublet(t, 2.0, 1.0, start_s=p.aileron_doublet_s)
-    sim = simulate(tr.state, cmd, dt_s=dt_s, params=params)
+    return simulate(tr.state, cmd, dt_s=dt_s, params=params), params
+
+
+def wb_flight_logs(sim, params, phases=DEFAULT_PHASES, sensors="flight_test", seed=0):
+    """The logs of a :func:`fly_wb_phases` batch through a sensor model, one per phase.
+
+    The truth travels in the ``true_*`` columns and ``meta['weight_lbf']``; one
+    generator seeded with ``seed`` draws the sensor errors of the records in order.
+    """
+    phases = tuple(phases)
+    dt_s = float(sim.t_s[1] - sim.t_s[0])
+    weight = float(np.broadcast_to(params.weight_lbf, (len(phases),))[0])
     rng = np.random.default_rng(seed)
-    logs = []
-    for i, p in enumerate(phases):
+    logs = logs_from_simulation(sim, params, sensors, [rng] * len(phases), metas=[{
+        "test_point": p.name, "mach": p.mach, "alt_ft": p.alt_ft, "gamma_deg": p.gamma_deg,
+        "weight_lbf": weight, "seed": int(seed)} for p in phases])
+    out = []
+    for log, p in zip(logs, phases):
         n = int(round(p.duration_s / dt_s)) + 1
-        log = log_from_simulation(sim, i, params, sensors, rng, meta={
-            "test_point": p.name, "mach": p.mach, "alt_ft": p.alt_ft,
-            "gamma_deg": p.gamma_deg, "weight_lbf": float(weight_lbf), "seed": int(seed)})
-        if n < nt:
-            log = type(log)(log.data.iloc[:n].reset_index(drop=True), log.meta)
-        logs.append(log)
-    return logs
+        out.append(log if n >= len(log.data) else
+                   FlightLog(log.data.iloc[:n].reset_index(drop=True), log.meta))
+    return out
+
+
+def simulate_wb_flights(weight_lbf, xcg, phases=DEFAULT_PHASES, sensors="flight_test",
+                        seed=0, dt_s=0.01):
+    """Fly ``phases`` at a weight and c.g. and log them: one :class:`FlightLog` each
+    (:func:`fly_wb_phases`, then :func:`wb_flight_logs`)."""
+    sim, params = fly_wb_phases(weight_lbf, xcg, phases, dt_s)
+    return wb_flight_logs(sim, params, phases, sensors, seed)

@@ -41,23 +41,24 @@ def _inputs(df):
     if missing:
         raise WBModelError(f"the data lacks the column(s) {missing}.")
     for c in INPUTS + ("qbar_psf", "theta_rad"):
-        bad = ~np.isfinite(np.asarray(cols[c], float))
-        if bad.any():
-            raise WBModelError(f"column {c!r} has {int(bad.sum())} NaN/inf value(s), the first "
-                               f"at row {int(np.flatnonzero(bad)[0])}; nothing was dropped.")
+        _check_finite(f"column {c!r}", cols[c])
     x = np.stack([np.asarray(cols[c], float) for c in INPUTS], axis=-1)
     return x, np.asarray(cols["qbar_psf"], float)[:, None], \
         np.asarray(cols["theta_rad"], float)[:, None]
+
+
+def _check_finite(what, values):
+    bad = ~np.isfinite(np.asarray(values, float))
+    if bad.any():
+        raise WBModelError(f"{what} has {int(bad.sum())} NaN/inf value(s), the first at row "
+                           f"{int(np.flatnonzero(bad)[0])}; nothing was dropped.")
 
 
 def _check_labels(train):
     for c in ("weight_label_lbf", "xcg_label"):
         if c not in train.columns:
             raise WBModelError(f"the training data lacks the label column {c!r}.")
-        bad = ~np.isfinite(train[c].to_numpy(float))
-        if bad.any():
-            raise WBModelError(f"label column {c!r} has {int(bad.sum())} NaN/inf value(s), "
-                               f"the first at row {int(np.flatnonzero(bad)[0])}.")
+        _check_finite(f"label column {c!r}", train[c])
 
 
 def _envelope(train):
@@ -78,6 +79,28 @@ def _trunk(keras, x_in, mean, var, hidden, name, outputs=1):
     return keras.layers.Dense(outputs, dtype="float64", name=name)(h)
 
 
+def _split_inputs(keras):
+    """The (n, 6) model input ``[x (4), qbar, theta]``, its three parts, and the (n, 4)
+    input of a trainable trunk."""
+    xin = keras.Input((len(INPUTS) + 2,), dtype="float64", name="x_qbar_theta")
+    x = keras.layers.Lambda(lambda a: a[:, :4], dtype="float64", name="x")(xin)
+    q = keras.layers.Lambda(lambda a: a[:, 4:5], dtype="float64", name="qbar_psf")(xin)
+    th = keras.layers.Lambda(lambda a: a[:, 5:6], dtype="float64", name="theta_rad")(xin)
+    return xin, x, q, th, keras.Input((len(INPUTS),), dtype="float64", name="x4")
+
+
+def _weight_fixed(cz, qbar, theta):
+    """Fixed layer, eq. (13) on Keras tensors: ``W / W_SCALE = -qbar S Cz / cos(theta)``."""
+    import keras
+
+    return -qbar * S_FT2 * cz / (keras.ops.cos(theta) * W_SCALE)
+
+
+def _xcg_fixed(cm, cz):
+    """Fixed layer, eq. (14): ``xcg = xcg_ref + Cm_ref / Cz``."""
+    return XCG_REF + cm / cz
+
+
 def build_wnn(mean, var, hidden=7):
     """WNN as a Keras model ``[Mach, alpha, elevator, gamma, qbar, theta] (n,6) -> W/W_SCALE``.
 
@@ -87,16 +110,11 @@ def build_wnn(mean, var, hidden=7):
     """
     import keras
 
-    xin = keras.Input((len(INPUTS) + 2,), dtype="float64", name="x_qbar_theta")
-    x = keras.layers.Lambda(lambda a: a[:, :4], dtype="float64", name="x")(xin)
-    q = keras.layers.Lambda(lambda a: a[:, 4:5], dtype="float64", name="qbar_psf")(xin)
-    th = keras.layers.Lambda(lambda a: a[:, 5:6], dtype="float64", name="theta_rad")(xin)
-    x4 = keras.Input((len(INPUTS),), dtype="float64", name="x4")
+    xin, x, q, th, x4 = _split_inputs(keras)
     cz_model = keras.Model(x4, _trunk(keras, x4, mean, var, hidden, "cz"), name="wnn_cz")
     cz = cz_model(x)
-    w = keras.layers.Lambda(
-        lambda a: -a[1] * S_FT2 * a[0] / (keras.ops.cos(a[2]) * W_SCALE),
-        dtype="float64", name="weight_fixed")([cz, q, th])
+    w = keras.layers.Lambda(lambda a: _weight_fixed(*a), dtype="float64",
+                            name="weight_fixed")([cz, q, th])
     return keras.Model(xin, w, name="wnn"), cz_model
 
 
@@ -110,7 +128,7 @@ def build_xnn(cz_model, mean, var, hidden=7):
     cz_model.trainable = False
     x = keras.Input((len(INPUTS),), dtype="float64", name="x")
     cm = _trunk(keras, x, mean, var, hidden, "cm_ref")
-    xcg = keras.layers.Lambda(lambda a: XCG_REF + a[0] / a[1], dtype="float64",
+    xcg = keras.layers.Lambda(lambda a: _xcg_fixed(*a), dtype="float64",
                               name="xcg_fixed")([cm, cz_model(x)])
     return keras.Model(x, xcg, name="xnn"), keras.Model(x, cm, name="xnn_cm")
 
@@ -185,7 +203,6 @@ def fit_wb(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
                     (mean, var, hidden))
 
 
-
 def build_wxnn(mean, var, hidden=7):
     """One-part WXNN (the paper's Fig. 2): one trunk, two outputs, both fixed layers.
 
@@ -196,18 +213,13 @@ def build_wxnn(mean, var, hidden=7):
     """
     import keras
 
-    xin = keras.Input((len(INPUTS) + 2,), dtype="float64", name="x_qbar_theta")
-    x = keras.layers.Lambda(lambda a: a[:, :4], dtype="float64", name="x")(xin)
-    q = keras.layers.Lambda(lambda a: a[:, 4:5], dtype="float64", name="qbar_psf")(xin)
-    th = keras.layers.Lambda(lambda a: a[:, 5:6], dtype="float64", name="theta_rad")(xin)
-    x4 = keras.Input((len(INPUTS),), dtype="float64", name="x4")
+    xin, x, q, th, x4 = _split_inputs(keras)
     coef_model = keras.Model(x4, _trunk(keras, x4, mean, var, hidden, "cz_cm_ref", 2),
                              name="wxnn_coefficients")
     c = coef_model(x)
     out = keras.layers.Lambda(
-        lambda a: keras.ops.concatenate(
-            [-a[1] * S_FT2 * a[0][:, :1] / (keras.ops.cos(a[2]) * W_SCALE),
-             XCG_REF + a[0][:, 1:2] / a[0][:, :1]], axis=1),
+        lambda a: keras.ops.concatenate([_weight_fixed(a[0][:, :1], a[1], a[2]),
+                                         _xcg_fixed(a[0][:, 1:2], a[0][:, :1])], axis=1),
         dtype="float64", name="weight_xcg_fixed")([c, q, th])
     return keras.Model(xin, out, name="wxnn"), coef_model
 

@@ -18,7 +18,7 @@ import numpy as np
 from .report import Report
 from .wb_data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .neutral_point import SMALL_STEP_DEG, neutral_points
-from .wb_inflight import estimate_weight_balance, simulate_wb_flights
+from .wb_inflight import estimate_weight_balance, fly_wb_phases, wb_flight_logs
 from .wb_models import fit_wb, fit_wxnn
 
 __all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
@@ -102,24 +102,30 @@ def _maps(data, ew, ex, path):
 
 def _inflight(models, seed, variants=("lm", "lm_climb"),
               sensors=("flight_test_noise", "flight_test")):
-    """Estimator on simulated climb/cruise/descent logs at the hidden truth."""
+    """Estimator on simulated climb/cruise/descent logs at the hidden truth.
+
+    One simulation, logged through each sensor preset; with the first preset also the
+    paper's steady load factor (``cos(theta)``) beside the measured one.
+    """
     w_true, x_true = INFLIGHT_TRUTH
     out, plots = {}, []
+    sim, params = fly_wb_phases(w_true, x_true)
     for sens in sensors:
-        logs = simulate_wb_flights(w_true, x_true, sensors=sens, seed=seed)
+        logs = wb_flight_logs(sim, params, sensors=sens, seed=seed)
         for v in variants:
-            rows = []
-            for log in logs:
-                est = estimate_weight_balance(log, models[v])
-                if sens == sensors[0] and v == variants[-1]:
-                    plots.append((log, est))
-                seg = est.segments
-                for r in seg.itertuples(index=False):
-                    rows.append({"phase": log.name, "t_start_s": float(r.t_start_s),
-                                 "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
-                                 "weight_error_lbf": float(r.weight_lbf - w_true),
-                                 "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
-            out[f"{sens}/{v}"] = rows
+            for lf in ("measured", "steady") if sens == sensors[0] else ("measured",):
+                rows = []
+                for log in logs:
+                    est = estimate_weight_balance(log, models[v], load_factor=lf)
+                    if sens == sensors[0] and v == variants[-1] and lf == "measured":
+                        plots.append((log, est))
+                    for r in est.segments.itertuples(index=False):
+                        rows.append({
+                            "phase": log.name, "t_start_s": float(r.t_start_s),
+                            "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
+                            "weight_error_lbf": float(r.weight_lbf - w_true),
+                            "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
+                out[f"{sens}/{v}/{lf}"] = rows
     return out, plots
 
 
@@ -242,15 +248,12 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     evald = wb_trims(eval_spec, seed=seed)
     times["evaluation_data"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    train_climb = wb_trims(dataclasses.replace(
-        train_spec, thrusts=train_spec.thrusts + tuple(f"gamma:{g:g}" for g in
-                                                       CLIMB_TRAIN_GAMMA_DEG)), seed=seed)
+    train_climb = wb_trims(train_spec.with_climbs(CLIMB_TRAIN_GAMMA_DEG), seed=seed)
     climbd = wb_trims(_climb_eval(eval_spec, cfg["climb_n"]), seed=seed)
     times["climb_data"] = time.perf_counter() - t0
     say(f"data: {len(train)} training trims, {len(evald)} evaluation trims")
     sets = {"paper": train, "climb": train_climb}
-    results = {}
-    models = {}
+    results, models, errors = {}, {}, {}
     for method, trainer, how, which in VARIANTS:
         t0 = time.perf_counter()
         models[method] = trainer(sets[which], method=how, seed=seed, max_iter=cfg["lm_iter"],
@@ -258,6 +261,7 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
         times[f"train_{method}"] = time.perf_counter() - t0
         ew, ex = _errors(models[method], evald)
         tw, tx = _errors(models[method], sets[which])
+        errors[method] = (ew, ex, tw, tx)
         cw, cx = _errors(models[method], climbd)
         results[method] = {"training": models[method].results,
                            "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx),
@@ -267,8 +271,7 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     inflight, plots = _inflight(models, seed)
     times["in_flight"] = time.perf_counter() - t0
     _inflight_figure(plots, out / "figures" / "wb_in_flight.png")
-    ew, ex = _errors(models["lm"], evald)
-    tw, tx = _errors(models["lm"], train)
+    ew, ex, tw, tx = errors["lm"]
     noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
         (train["xcg_label"] - train["xcg"]).to_numpy()
     _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
@@ -320,15 +323,16 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           "held from trim, with a 1-deg elevator doublet at 25 s and a 2-deg aileron doublet "
           "at 55 s. `sysid.wb_inflight.estimate_weight_balance` finds the steady, wings-level "
           "segments (default `SteadyDetector`) and averages the networks over each, with "
-          "the measured load factor. Largest absolute segment errors:")
+          "the measured load factor n = -az/g or, as the paper's eq. (13), cos(theta). "
+          "Largest absolute segment errors:")
     rows = []
     for key, segs in inflight.items():
-        sens, v = key.split("/")
-        rows.append([sens, labels[v], len(segs),
+        sens, v, lf = key.split("/")
+        rows.append([sens, labels[v], lf, len(segs),
                      max(abs(r["weight_error_lbf"]) for r in segs),
                      max(abs(r["xcg_error"]) for r in segs) * 100])
-    rep.table(["sensors", "networks", "segments", "max abs. weight error [lbf]",
-               "max abs. c.g. error [% cbar]"], rows)
+    rep.table(["sensors", "networks", "load factor", "segments",
+               "max abs. weight error [lbf]", "max abs. c.g. error [% cbar]"], rows)
     rep.p("`flight_test_noise` is the flight-test sensor noise without biases; "
           "`flight_test` adds constant biases drawn per record (alpha and beta 0.05 deg "
           "1-sigma), which enter the weight directly through Cz(alpha). Segments "
@@ -337,7 +341,7 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
                "c.g. [cbar]", "error [% cbar]"],
               [[r["phase"], r["t_start_s"], r["t_end_s"], r["weight_lbf"],
                 r["weight_error_lbf"], r["xcg"], r["xcg_error"] * 100]
-               for r in inflight["flight_test_noise/lm_climb"]])
+               for r in inflight["flight_test_noise/lm_climb/measured"]])
     rep.img("figures/wb_in_flight.png", "In-flight estimates (flight_test_noise, + 10-deg "
             "climbs): alpha with the detected steady segments, per-sample and segment-mean "
             "weight and c.g. against the hidden truth")

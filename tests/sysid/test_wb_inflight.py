@@ -36,8 +36,7 @@ def _manoeuvre_windows(phase_log):
 
 
 def test_estimates_agree_with_the_hidden_truth(models, flights):
-    """Measured (seed 3): |weight error| <= 44 lbf, |c.g. error| <= 0.16 % cbar on every
-    segment; the targets are the paper-derived p99 figures (180 lbf, 1 % cbar)."""
+    """Every segment within the paper-derived p99 figures (180 lbf, 1 % cbar)."""
     for log in flights:
         est = estimate_weight_balance(log, models)
         seg = est.segments

@@ -107,14 +107,13 @@ def test_wxnn_fixed_layers_are_the_physics(trained):
 
     train, _ = trained
     sub = train.iloc[::50]
-    x = sub[["mach", "alpha_deg", "elevator_deg"]].to_numpy()
     net, coef = build_wxnn(np.zeros(4), np.ones(4))
     m = WXNNModel(net, coef, {})
     n_trainable = sum(int(np.prod(v.shape)) for v in net.trainable_variables)
     assert n_trainable == (4 * 7 + 7) + (7 * 7 + 7) + (7 * 2 + 2)
     w, xcg = m.predict(sub)
     cz, cm = m.implicit(sub)
-    assert x.shape[0] == w.shape[0]
+    assert w.shape == xcg.shape == (len(sub),)
     np.testing.assert_allclose(w, -sub.qbar_psf * 300.0 * cz / np.cos(sub.theta_rad),
                                rtol=1e-12)
     np.testing.assert_allclose(xcg, 0.35 + cm / cz, rtol=1e-12)
