@@ -18,10 +18,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sysid.campaign import thesis_campaign  # noqa: E402
-from sysid.differentiate import DEFAULT_METHOD, differentiate  # noqa: E402
-from sysid.flight import fly_points  # noqa: E402
-from sysid.preprocess import preprocess_logs  # noqa: E402
+from sysid.coefficients.differentiate import DEFAULT_METHOD, differentiate  # noqa: E402
+from sysid.coefficients.preprocess import preprocess_logs  # noqa: E402
+from sysid.flighttest.campaign import thesis_campaign  # noqa: E402
+from sysid.flighttest.flight import fly_points  # noqa: E402
 
 CANDIDATES = [("central", {}), ("savgol", {"window_s": 0.11}), ("savgol", {"window_s": 0.15}),
               ("savgol", {"window_s": 0.21}), ("savgol", {"window_s": 0.31}),

@@ -1,4 +1,4 @@
-"""The project's Levenberg–Marquardt (:func:`sysid.lm.fit_lm`) against the
+"""The project's Levenberg–Marquardt (:func:`sysid.weight_balance.lm.fit_lm`) against the
 ``tf-levenberg-marquardt`` library on the WNN of the weight-and-balance paper preset.
 
 The library needs ``keras.config.set_floatx('float64')`` process-wide (it builds its
@@ -29,9 +29,9 @@ def main():
     import tensorflow as tf
 
     keras.config.set_floatx("float64")
-    from sysid.lm import fit_lm
-    from sysid.wb_data import training_spec, wb_trims
-    from sysid.wb_models import W_SCALE, _inputs, build_wnn
+    from sysid.weight_balance.data import training_spec, wb_trims
+    from sysid.weight_balance.lm import fit_lm
+    from sysid.weight_balance.models import W_SCALE, _inputs, build_wnn
 
     train = wb_trims(training_spec(), seed=0)
     x, q, th = _inputs(train)
@@ -50,7 +50,7 @@ def main():
     r = fit_lm(m, xw, y, max_iter=300, noise_floor=(200.0 / W_SCALE) ** 2)
     dt = time.perf_counter() - t0
     rm, p99 = score(m)
-    print(f"sysid.lm.fit_lm: {r.iterations} iterations ({r.reason}) in {dt:.1f} s; RMSE vs "
+    print(f"sysid.weight_balance.lm.fit_lm: {r.iterations} iterations ({r.reason}) in {dt:.1f} s; RMSE vs "
           f"labels {rm:.1f} lbf, p99 vs truth {p99:.1f} lbf")
     for epochs in (r.iterations, 200):
         keras.utils.set_random_seed(0)

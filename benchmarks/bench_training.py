@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 def main(n_samples=44000, n_inputs=15):
     import keras
 
-    from sysid.models import build_network
+    from sysid.identification.regressor import build_network
 
     a = keras.ops.convert_to_tensor(np.random.default_rng(0).standard_normal((2048, 2048)),
                                     dtype="float32")
@@ -60,12 +60,12 @@ def main(n_samples=44000, n_inputs=15):
 
 
 def accuracy_check():
-    from sysid.campaign import thesis_campaign
-    from sysid.datasets import coefficient_data
-    from sysid.features import LONGITUDINAL_FS2
-    from sysid.flight import fly_points
-    from sysid.models import CoefficientRegressor
-    from sysid.preprocess import preprocess_logs
+    from sysid.coefficients.preprocess import preprocess_logs
+    from sysid.flighttest.campaign import thesis_campaign
+    from sysid.flighttest.flight import fly_points
+    from sysid.identification.datasets import coefficient_data
+    from sysid.identification.features import LONGITUDINAL_FS2
+    from sysid.identification.regressor import CoefficientRegressor
 
     camp = thesis_campaign()
     data = preprocess_logs(fly_points(camp.select("short_period"), camp, sensors="flight_test"))

@@ -3,7 +3,7 @@ evaluation grid (~350,000 trims; target under 2 minutes), hi-fi, wings level.
 
 Baseline in the same run: the stall-limit search (the lowest Mach at which every weight
 and c.g. trims) by trimming the whole weight x c.g. grid at every Mach, against
-:func:`sysid.wb_data.mach_range`, which screens on the heaviest weight first; on three
+:func:`sysid.weight_balance.data.mach_range`, which screens on the heaviest weight first; on three
 altitudes of the evaluation grid.
 
 Run: ``python benchmarks/bench_wb_data.py``
@@ -19,8 +19,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from f16_model import AircraftParams  # noqa: E402
 from f16_model.trim import trim  # noqa: E402
-from sysid.wb_data import (ALPHA_MAX_DEG, evaluation_spec, mach_range,  # noqa: E402
-                           training_spec, wb_trims)
+from sysid.weight_balance.data import (  # noqa: E402
+    ALPHA_MAX_DEG,
+    evaluation_spec,
+    mach_range,
+    training_spec,
+    wb_trims,
+)
 
 
 def full_grid_stall_mach(alts, weights, xcgs):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sysid.wb_report import run_wb  # noqa: E402
+from sysid.weight_balance.report import run_wb  # noqa: E402
 
 
 def main(argv=None):

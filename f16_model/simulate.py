@@ -97,19 +97,35 @@ class SimResult:
 
 
 class _Progress:
+    """``progress=True``: a bar on a terminal, plain lines every 25 % elsewhere (no ``\\r``
+    in log files); a callable is called as ``progress(k, total)`` after each log step."""
+
     def __init__(self, enabled, total, label="simulate"):
-        self.enabled, self.total, self.label, self.last = enabled, total, label, -1
+        self.total, self.label, self.last = total, label, -1
+        self.call = enabled if callable(enabled) else None
+        self.enabled = bool(enabled)
+        try:
+            self.tty = self.enabled and self.call is None and sys.stderr.isatty()
+        except (AttributeError, ValueError):
+            self.tty = False
 
     def update(self, k):
+        if self.call is not None:
+            self.call(k, self.total)
+            return
         if not self.enabled:
             return
         pct = int(100 * k / self.total)
-        if pct // 5 != self.last // 5 or k == self.total:
+        step = 5 if self.tty else 25
+        if pct // step != self.last // step or k == self.total:
             self.last = pct
-            bar = "#" * (pct // 5)
-            sys.stderr.write(f"\r{self.label}: [{bar:<20}] {pct:3d}%")
-            if k == self.total:
-                sys.stderr.write("\n")
+            if self.tty:
+                bar = "#" * (pct // 5)
+                sys.stderr.write(f"\r{self.label}: [{bar:<20}] {pct:3d}%")
+                if k == self.total:
+                    sys.stderr.write("\n")
+            else:
+                sys.stderr.write(f"{self.label}: {pct:3d}% ({k}/{self.total} steps)\n")
             sys.stderr.flush()
 
 
@@ -142,8 +158,9 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     out_of_range : {'raise', 'clamp'}
         A flight leaving the hi-fi tables raises :class:`OutOfTableRangeError` naming
         the flight and time, unless ``'clamp'``.
-    progress : bool
-        Print a progress bar to stderr.
+    progress : bool or callable
+        True: progress on stderr (a bar on a terminal, a line every 25 % otherwise). A
+        callable is called as ``progress(k, total)`` after each of the ``total`` log steps.
 
     Returns
     -------

@@ -2,7 +2,8 @@
 
 from f16_model.errors import F16Error
 
-__all__ = ["SysidError", "PreprocessingError", "FlightLogError", "CampaignError"]
+__all__ = ["SysidError", "PreprocessingError", "FlightLogError", "CampaignError",
+           "CompareError"]
 
 
 class SysidError(F16Error):
@@ -19,3 +20,7 @@ class PreprocessingError(SysidError, ValueError):
 
 class CampaignError(SysidError, ValueError):
     """A campaign definition is invalid or cannot be flown."""
+
+
+class CompareError(SysidError, ValueError):
+    """A comparison or report cannot run as configured (unknown preset, bad option)."""

@@ -6,9 +6,12 @@ Blocks: ``("h", level, text)``, ``("p", text)``, ``("table", header, rows)``,
 
 import html
 import os
+import platform
 from pathlib import Path
 
-__all__ = ["Report", "fmt"]
+from .backend import load_keras
+
+__all__ = ["Report", "fmt", "versions"]
 
 
 def fmt(x):
@@ -22,6 +25,31 @@ def fmt(x):
     if xf != xf:
         return "-"
     return f"{xf:.5g}" if abs(xf) >= 1e-3 or xf == 0 else f"{xf:.4e}"
+
+
+def versions():
+    """Versions of Python, NumPy, pandas, Keras (and its backend) and this package.
+
+    Recorded in every report's ``summary.json`` so that a figure can be traced to the
+    software that produced it.
+    """
+    import numpy as np
+    import pandas as pd
+
+    out = {"python": platform.python_version(), "numpy": np.__version__,
+           "pandas": pd.__version__}
+    try:
+        keras = load_keras()
+        out["keras"] = keras.__version__
+        out["keras_backend"] = keras.backend.backend()
+    except ImportError:           # pragma: no cover - the ml extra is required to train
+        pass
+    try:
+        from importlib.metadata import version
+        out["f16-sysid"] = version("f16-sysid")
+    except Exception:             # noqa: BLE001 - not installed as a distribution
+        out["f16-sysid"] = "source"
+    return out
 
 
 class Report:

@@ -2,8 +2,8 @@
 
 import pytest
 
-from sysid.campaign import quick_campaign
-from sysid.flight import fly_points
+from sysid.flighttest.campaign import quick_campaign
+from sysid.flighttest.flight import fly_points
 
 
 @pytest.fixture(scope="session")

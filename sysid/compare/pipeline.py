@@ -1,0 +1,340 @@
+"""``python -m sysid.compare``: campaign, preprocessing, training, evaluation, report.
+
+Two comparisons of the thesis:
+
+``features`` (chapter 5)
+    For each of CD, CL, Cm, CY, Cl, Cn a model per feature set (Tables 5.1 / 5.2),
+    scored on the validation manoeuvres of the coefficient's manoeuvre types.
+``envelope`` (chapter 6)
+    Cm models trained on the campaign's cases (thesis: six envelope-coverage cases) with
+    the complex longitudinal feature set, scored on the linear-region, nonlinear-region
+    and all validation short-period manoeuvres.
+
+Every stage is cached under the output folder: the campaign (a resumable campaign
+folder), the modelling data set, and each trained model under a hash of its whole
+configuration (data, feature set, target, training points, network and training
+settings), so a re-run or a run after an interruption trains only what is missing.
+"""
+
+import argparse
+import hashlib
+import json
+import shutil
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import pandas as pd
+
+from f16_model.errors import F16Error
+
+from ..coefficients.differentiate import DEFAULT_METHOD
+from ..coefficients.preprocess import preprocess_logs
+from ..errors import CompareError
+from ..flighttest.campaign import campaign_to_toml
+from ..flighttest.campaign import preset as campaign_preset
+from ..flighttest.flight import fly_campaign
+from ..flighttest.sensors import SENSOR_PRESETS
+from ..identification.datasets import COEFFICIENTS, coefficient_data
+from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2
+from ..identification.metrics import score
+from ..progress import Progress, say
+from ..report import versions
+from .report import plot_envelope, plot_features, write_report
+from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
+
+__all__ = ["PRESETS", "CompareError", "run", "main"]
+
+#: Preset -> campaign, protocol and training settings (the network is the thesis'
+#: 10 x 128 ReLU). ``quick`` follows a reduced protocol (campaign ``reduced``: 8 training
+#: and 3 validation manoeuvres per type), so its report quotes no thesis figure.
+PRESETS = {
+    "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 30, "patience": 8,
+              "batch_size": 1024},
+    "thesis": {"campaign": "thesis", "protocol": "thesis", "epochs": 200, "patience": 15,
+               "batch_size": 1024},
+}
+#: Presets of ``python -m sysid.compare weight-balance`` (see sysid.weight_balance.report).
+WB_PRESET_NAMES = ("quick", "paper")
+_NETWORK = "10 x 128 ReLU"
+_FS_BY_GROUP = {"longitudinal": ("long_fs1", "long_fs2"), "lateral": ("lat_fs1", "lat_fs2")}
+_ENVELOPE_FS = LONGITUDINAL_FS2
+
+
+def _config_hash(doc, n):
+    """The first ``n`` hex digits of the SHA-256 of a JSON document (keys sorted)."""
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:n]
+
+
+def _model_specs(campaign, comparisons, data_key, train_cfg):
+    specs = []
+    if "features" in comparisons:
+        for coef, (_, _, group) in COEFFICIENTS.items():
+            for i, fs in enumerate(_FS_BY_GROUP[group], start=1):
+                specs.append({"kind": "features", "coefficient": coef, "feature_set": fs,
+                              "fs_index": i, "train_points": None})
+    if "envelope" in comparisons:
+        if not campaign.cases:
+            raise CompareError(f"campaign {campaign.name!r} defines no cases for the "
+                               "envelope comparison; add [cases] to its definition.")
+        for case, members in campaign.cases.items():
+            specs.append({"kind": "envelope", "coefficient": "Cm",
+                          "feature_set": _ENVELOPE_FS.name, "case": case,
+                          "train_points": sorted(members)})
+    for s in specs:
+        fs = FEATURE_SETS[s["feature_set"]]
+        key_doc = {"data": data_key, "coefficient": s["coefficient"],
+                   "target": COEFFICIENTS[s["coefficient"]][0], "features": fs.to_dict(),
+                   "train_points": s["train_points"], "training": train_cfg}
+        s["key"] = _config_hash(key_doc, 16)
+    return specs
+
+
+def _label(spec):
+    return f"{spec['kind']} {spec['coefficient']} {spec.get('case', spec['feature_set'])}"
+
+
+def _train(spec, data_path, cache_dir, train_cfg, progress_desc=None):
+    """Train one model into the cache unless it is there; returns True if it was cached.
+
+    Runs in worker processes too (``--jobs``), so it returns nothing heavier than a flag.
+    ``progress_desc``: show the epochs under this label (single process only).
+    """
+    from ..identification.regressor import CoefficientRegressor
+
+    folder = Path(cache_dir) / spec["key"]
+    if (folder / "model.json").exists():
+        return True
+    data = pd.read_parquet(data_path)
+    cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
+    est = CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target, **train_cfg)
+    with Progress(train_cfg["epochs"], progress_desc or "", unit="epoch",
+                  enabled=progress_desc is not None) as bar:
+        est.fit(cd.train, progress=bar)
+    tmp = folder.with_name(folder.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    est.save(tmp)
+    tmp.rename(folder)          # atomic: a cache entry is complete or absent
+    return False
+
+
+def _load(spec, cache_dir):
+    from ..identification.regressor import CoefficientRegressor, ModelError
+
+    folder = Path(cache_dir) / spec["key"]
+    try:
+        return CoefficientRegressor.load(folder)
+    except ModelError as err:
+        raise CompareError(f"corrupt cache entry {folder}: {err}") from None
+
+
+def _train_all(specs, data_path, cache_dir, train_cfg, jobs, show):
+    n = len(specs)
+    flags = []
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+            futs = [pool.submit(_train, s, data_path, cache_dir, train_cfg) for s in specs]
+            for k, (s, f) in enumerate(zip(specs, futs), start=1):
+                flags.append(f.result())
+                say(f"  [{k}/{n}] {_label(s)}" + (" (cached)" if flags[-1] else " trained"),
+                    show)
+    else:
+        for k, s in enumerate(specs, start=1):
+            if (Path(cache_dir) / s["key"] / "model.json").exists():
+                _load(s, cache_dir)          # a corrupt entry stops the run here
+                flags.append(True)
+                say(f"  [{k}/{n}] {_label(s)} (cached)", show)
+                continue
+            flags.append(_train(s, data_path, cache_dir, train_cfg,
+                                f"  [{k}/{n}] {_label(s)}" if show else None))
+    return {s["key"]: _load(s, cache_dir) for s in specs}, sum(flags)
+
+
+def _metrics_table(frame, target, pred_col):
+    return score(frame[target].to_numpy(), frame[pred_col].to_numpy())
+
+
+def _evaluate(specs, models, data):
+    results = {"features": {}, "envelope": {}}
+    predictions = {}
+    for s in specs:
+        cd = coefficient_data(data, s["coefficient"], s["train_points"])
+        val = cd.validation.copy()
+        val["prediction"] = models[s["key"]].predict(val)
+        predictions[s["key"]] = val
+        per_point = {str(tp): score(g[cd.target].to_numpy(), g["prediction"].to_numpy())
+                     for tp, g in val.groupby("test_point", observed=True)}
+        per_region = {str(rg): score(g[cd.target].to_numpy(), g["prediction"].to_numpy())
+                      for rg, g in val.groupby("region", observed=True)}
+        entry = {"overall": _metrics_table(val, cd.target, "prediction"),
+                 "per_region": per_region, "per_manoeuvre": per_point,
+                 "n_train_samples": int(len(cd.train)), "n_validation_samples": int(len(val)),
+                 "epochs_run": int(models[s["key"]].epochs_run_), "model_key": s["key"]}
+        if s["kind"] == "features":
+            results["features"].setdefault(s["coefficient"], {})[s["feature_set"]] = entry
+        else:
+            results["envelope"][s["case"]] = entry
+    return results, predictions
+
+
+def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
+        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None):
+    """Run the pipeline and write the report folder; returns the summary dict.
+
+    Parameters
+    ----------
+    comparison : {'features', 'envelope', 'all'}
+    preset : {'quick', 'thesis'}
+        ``quick``: the reduced protocol (about a minute); ``thesis``: the thesis'.
+    out : str or path-like
+        Report folder; its ``cache/`` keeps the campaign, data and models.
+    seed : int
+        Seeds the sensor noise and the training.
+    fidelity : {'hifi', 'lofi'}
+    sensors : str
+        Sensor preset (:data:`sysid.flighttest.sensors.SENSOR_PRESETS`).
+    jobs : int
+        Parallel training processes.
+    epochs : int, optional
+        Overrides the preset's epoch limit.
+    quiet : bool
+        No progress output.
+    command : str, optional
+        The command line recorded in the report.
+    """
+    if comparison not in ("features", "envelope", "all"):
+        raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
+    if preset not in PRESETS:
+        hint = (" ('paper' is a preset of the weight-balance comparison: "
+                "python -m sysid.compare weight-balance --preset paper)"
+                if preset in WB_PRESET_NAMES else "")
+        raise CompareError(f"unknown preset {preset!r} for the {comparison} comparison; "
+                           f"valid: {', '.join(sorted(PRESETS))}{hint}.")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise CompareError(f"jobs must be a positive integer, got {jobs!r}.")
+    show = not quiet
+    out = Path(out)
+    cache = out / "cache"
+    cache.mkdir(parents=True, exist_ok=True)
+    cfg_p = PRESETS[preset]
+    train_cfg = {"epochs": int(epochs or cfg_p["epochs"]), "patience": cfg_p["patience"],
+                 "batch_size": cfg_p["batch_size"], "seed": int(seed)}
+    campaign = campaign_preset(cfg_p["campaign"])
+    comparisons = ("features", "envelope") if comparison == "all" else (comparison,)
+    timings = {}
+
+    t0 = time.perf_counter()
+    say(f"campaign {campaign.name}: {len(campaign.points)} manoeuvres ({fidelity}, "
+        f"{sensors}); trimming and sizing the inputs", show)
+    logs = fly_campaign(campaign, cache / f"campaign_{fidelity}_{sensors}_{seed}",
+                        fidelity=fidelity, sensors=sensors, seed=seed, progress=show)
+    timings["campaign"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    say("preprocessing into total coefficients", show)
+    data = preprocess_logs(logs)
+    data_key = {"campaign": hashlib.sha256(campaign_to_toml(campaign).encode()).hexdigest(),
+                "fidelity": fidelity, "sensors": sensors, "seed": int(seed),
+                "differentiator": DEFAULT_METHOD}
+    data_path = cache / f"data_{_config_hash(data_key, 12)}.parquet"
+    if not data_path.exists():
+        tmp = data_path.with_suffix(".tmp")
+        data.to_parquet(tmp, index=False)
+        tmp.replace(data_path)
+    timings["preprocessing"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    specs = _model_specs(campaign, comparisons, data_key, train_cfg)
+    say(f"training {len(specs)} models ({jobs} job(s)); cache {cache / 'models'}", show)
+    models, cached = _train_all(specs, data_path, cache / "models", train_cfg, jobs, show)
+    timings["training"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    say("evaluating on the validation manoeuvres and plotting", show)
+    results, predictions = _evaluate(specs, models, data)
+    figdir = out / "figures"
+    figdir.mkdir(exist_ok=True)
+    counts = campaign.counts()
+    cfg = {"comparison": comparison, "preset": preset, "protocol": cfg_p["protocol"],
+           "fidelity": fidelity, "sensors": sensors, "seed": int(seed), "jobs": jobs,
+           "training": train_cfg, "network": _NETWORK, "campaign": campaign.name,
+           "campaign_counts": "; ".join(f"{m.replace('_', ' ')} {c['train']} training + "
+                                        f"{c['validation']} validation"
+                                        for m, c in counts.items()),
+           "envelope_feature_set": _ENVELOPE_FS.name, "differentiator": DEFAULT_METHOD,
+           "command": command or f"python -m sysid.compare {comparison} --preset {preset} "
+                                 f"--out {out} --seed {seed} --fidelity {fidelity} "
+                                 f"--sensors {sensors}"}
+    figures = {"features": plot_features(specs, predictions, figdir),
+               "envelope": plot_envelope(specs, results, predictions, figdir,
+                                         with_thesis=cfg["protocol"] == "thesis")}
+    timings["evaluation"] = time.perf_counter() - t0
+    report_path = write_report(out, cfg, results, figures, timings, specs, cached)
+    summary = {"config": cfg, "versions": versions(), "wall_times_s": timings,
+               "models": {"total": len(specs), "from_cache": cached},
+               "results": results}
+    if cfg["protocol"] == "thesis":
+        summary["thesis"] = {"features": {k: {str(i): list(v) for i, v in d.items()}
+                                          for k, d in FEATURE_SET_RESULTS.items()},
+                             "envelope": ENVELOPE_RESULTS}
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=1, default=float))
+    tmp.replace(out / "summary.json")
+    say(f"report: {report_path}", show)
+    return summary
+
+
+def main(argv=None):
+    """``python -m sysid.compare``; returns the exit status (0, or 2 on an error)."""
+    ap = argparse.ArgumentParser(
+        prog="python -m sysid.compare",
+        description="Fly the campaign, preprocess it into total coefficients, train the "
+                    "Keras models, evaluate them on the validation manoeuvres and write a "
+                    "report folder (report.md, report.html, figures/, summary.json). "
+                    "Every stage is cached in OUT/cache: re-running trains only what is "
+                    "missing.")
+    ap.add_argument("comparison", nargs="?", default="all",
+                    choices=("features", "envelope", "all", "weight-balance"),
+                    help="which comparison to run (default: all); weight-balance runs the "
+                         "in-flight weight and balance identification instead")
+    ap.add_argument("--preset", default="quick", choices=("quick", "thesis", "paper"),
+                    help="features/envelope/all: quick (a reduced protocol, about a "
+                         "minute) or thesis (the thesis' 128-manoeuvre protocol); "
+                         "weight-balance: quick or paper (the paper's protocol) "
+                         "(default: quick)")
+    ap.add_argument("--out", default=None,
+                    help="report folder (default: reports/<preset>, or "
+                         "reports/weight_balance_<preset>)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of sensors and training (0)")
+    ap.add_argument("--fidelity", default="hifi", choices=("hifi", "lofi"),
+                    help="aerodynamic model flown: hifi (NASA TP-1538 tables) or lofi "
+                         "(Stevens & Lewis tables) (default: hifi)")
+    ap.add_argument("--sensors", default="flight_test", choices=sorted(SENSOR_PRESETS),
+                    help="sensor preset (default: flight_test)")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="parallel training processes (default: 1; this machine has 2 cores)")
+    ap.add_argument("--epochs", type=int, default=None,
+                    help="override the preset's epoch limit (e.g. for a smoke test)")
+    ap.add_argument("--quiet", action="store_true", help="no progress output")
+    args = ap.parse_args(argv)
+    command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
+    try:
+        if args.comparison == "weight-balance":
+            if args.preset not in WB_PRESET_NAMES:
+                raise CompareError(
+                    f"preset {args.preset!r} belongs to the features/envelope/all "
+                    f"comparisons; weight-balance takes {' or '.join(WB_PRESET_NAMES)}.")
+            from ..weight_balance.report import run_wb
+            run_wb(args.preset, args.out or f"reports/weight_balance_{args.preset}", args.seed,
+                   args.quiet, command=command)
+            return 0
+        out = args.out or f"reports/{args.preset}"
+        run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
+            args.jobs, args.epochs, args.quiet, command=command)
+    except (F16Error, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,359 @@
+"""Flight-test campaigns: test points over the Mach/altitude envelope, as data.
+
+A :class:`Campaign` is a frozen list of :class:`TestPoint` s plus the record settings.
+Presets: :func:`thesis_campaign` (the MSc thesis, chapter 2) and
+:func:`quick_campaign` (a handful of manoeuvres for tests and demos). Campaigns load
+from TOML (:func:`load_campaign`) so that experiments are data, not code.
+
+Envelope regions
+----------------
+Following the thesis (section 2.2.2: "between 0.4 Mach and 0.6-0.7 Mach is considered
+the linear flight region"), a point is **linear** when ``0.4 <= Mach <= 0.7`` and
+**nonlinear** otherwise: below Mach 0.4 the trim alpha approaches the stall region
+(alpha 10-20 deg at 30,000 ft), above Mach 0.7 the dynamic pressure, elevator and flap
+deflections are large. (This plant's tables do not depend on Mach, so "transonic" here
+means high dynamic pressure, not compressibility.) :func:`classify_region` is the rule.
+"""
+
+import tomllib
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from ..errors import CampaignError
+
+__all__ = [
+    "MANOEUVRE_TYPES", "REGIONS", "ROLES", "TestPoint", "Campaign", "classify_region",
+    "thesis_campaign", "reduced_campaign", "quick_campaign", "load_campaign",
+    "campaign_to_toml", "preset", "REQUIREMENTS", "REDUCED_TRAIN", "REDUCED_VALIDATION",
+]
+
+#: Manoeuvre type -> (excited control, input shape, measured response).
+MANOEUVRE_TYPES = {
+    "short_period": ("elevator_deg", "3211", "alpha"),
+    "bank_to_bank": ("aileron_deg", "121", "phi"),
+    "dutch_roll": ("rudder_deg", "121", "beta"),
+}
+REGIONS = ("linear", "nonlinear")
+ROLES = ("train", "validation")
+
+#: Table 2.1 of the thesis. short period: peak alpha excursion from trim, desired within
+#: [3, 5] deg (the thesis excites "+/-3 to 5 deg"), acceptable up to 8 deg; bank to bank
+#: and Dutch roll: peak bank / sideslip within a 20 % band of the target.
+REQUIREMENTS = {
+    "short_period": {"desired_deg": (3.0, 5.0), "acceptable_deg": (3.0, 8.0),
+                     "aim_deg": 4.0},
+    "bank_to_bank": {"band": 0.20},
+    "dutch_roll": {"band": 0.20},
+}
+
+_DEFAULT_PULSE_S = {"short_period": 0.4, "bank_to_bank": 1.0, "dutch_roll": 0.75}
+
+
+def classify_region(mach):
+    """'linear' for 0.4 <= Mach <= 0.7, else 'nonlinear' (thesis section 2.2.2)."""
+    m = float(mach)
+    return "linear" if 0.4 - 1e-9 <= m <= 0.7 + 1e-9 else "nonlinear"
+
+
+@dataclass(frozen=True)
+class TestPoint:
+    """One manoeuvre of a campaign.
+
+    Attributes
+    ----------
+    name : str
+        Unique identifier, e.g. ``'sp_m0.50_h10k'``.
+    manoeuvre : {'short_period', 'bank_to_bank', 'dutch_roll'}
+    mach : float
+    alt_ft : float
+    target : float
+        Response target: peak alpha excursion (deg) for the short period; target bank
+        angle (deg) for bank to bank; target sideslip (deg) for the Dutch roll.
+    amplitude : float or None
+        Input amplitude (deg). ``None``: sized automatically to meet the target.
+    pulse_width_s : float
+        Unit pulse width of the 3-2-1-1 or 1-2-1.
+    region : {'linear', 'nonlinear'}
+    role : {'train', 'validation'}
+    """
+
+    __test__ = False   # not a pytest class
+
+    name: str
+    manoeuvre: str
+    mach: float
+    alt_ft: float
+    target: float
+    region: str
+    role: str
+    amplitude: float = None
+    pulse_width_s: float = None
+
+    def __post_init__(self):
+        if self.manoeuvre not in MANOEUVRE_TYPES:
+            raise CampaignError(f"test point {self.name!r}: manoeuvre {self.manoeuvre!r} is not "
+                                f"one of {sorted(MANOEUVRE_TYPES)}.")
+        if self.region not in REGIONS:
+            raise CampaignError(f"test point {self.name!r}: region must be one of {REGIONS}.")
+        if self.role not in ROLES:
+            raise CampaignError(f"test point {self.name!r}: role must be one of {ROLES}.")
+        if not (0.05 < self.mach < 1.2):
+            raise CampaignError(f"test point {self.name!r}: Mach {self.mach} outside (0.05, 1.2).")
+        if not (0.0 <= self.alt_ft <= 50000.0):
+            raise CampaignError(f"test point {self.name!r}: altitude {self.alt_ft} ft outside "
+                                "[0, 50000] ft.")
+        if self.pulse_width_s is None:
+            object.__setattr__(self, "pulse_width_s", _DEFAULT_PULSE_S[self.manoeuvre])
+        if self.pulse_width_s <= 0:
+            raise CampaignError(f"test point {self.name!r}: pulse_width_s must be positive.")
+        if not self.target > 0:
+            raise CampaignError(f"test point {self.name!r}: target must be positive.")
+
+    @property
+    def control(self):
+        return MANOEUVRE_TYPES[self.manoeuvre][0]
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A flight-test campaign: test points and how each manoeuvre is recorded.
+
+    Attributes
+    ----------
+    name : str
+    points : tuple of TestPoint
+    hold_s : float
+        Trim hold before the input (thesis section 2.1.2: 5-10 s).
+    record_s : float
+        Length of every record (s), from the start of the trim hold.
+    log_rate_hz : float
+    substeps : int
+        RK4 steps per logged sample.
+    cases : dict of str -> tuple of str
+        Named subsets of the training points (e.g. the envelope-coverage cases of the
+        thesis, chapter 6), by test-point name.
+    """
+
+    name: str
+    points: tuple
+    hold_s: float = 5.0
+    record_s: float = 20.0
+    log_rate_hz: float = 100.0
+    substeps: int = 2
+    cases: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "points", tuple(self.points))
+        names = [p.name for p in self.points]
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise CampaignError(f"campaign {self.name!r}: duplicate test-point names {dup}.")
+        if not self.points:
+            raise CampaignError(f"campaign {self.name!r} has no test points.")
+        if not (5.0 <= self.hold_s <= 10.0):
+            raise CampaignError(f"hold_s = {self.hold_s} s: the thesis holds trim 5-10 s.")
+        if self.log_rate_hz <= 0 or self.record_s <= self.hold_s:
+            raise CampaignError("log_rate_hz must be positive and record_s longer than hold_s.")
+        for case, members in self.cases.items():
+            unknown = sorted(set(members) - set(names))
+            if unknown:
+                raise CampaignError(f"case {case!r} names unknown test points {unknown}.")
+            if not members:
+                raise CampaignError(f"case {case!r} is empty.")
+        object.__setattr__(self, "cases", {k: tuple(v) for k, v in self.cases.items()})
+
+    def select(self, manoeuvre=None, role=None, region=None):
+        """Test points filtered by manoeuvre type, role and region."""
+        return tuple(p for p in self.points
+                     if (manoeuvre is None or p.manoeuvre == manoeuvre)
+                     and (role is None or p.role == role)
+                     and (region is None or p.region == region))
+
+    def counts(self):
+        """{manoeuvre: {'train': n, 'validation': n}}."""
+        out = {}
+        for m in MANOEUVRE_TYPES:
+            out[m] = {r: len(self.select(m, r)) for r in ROLES}
+        return out
+
+    def point(self, name):
+        for p in self.points:
+            if p.name == name:
+                return p
+        raise CampaignError(f"campaign {self.name!r} has no test point {name!r}.")
+
+    def replace(self, **changes):
+        return replace(self, **changes)
+
+
+def _pt(man, mach, alt_ft, target, role="train"):
+    tag = {"short_period": "sp", "bank_to_bank": "btb", "dutch_roll": "dr"}[man]
+    name = f"{tag}_m{mach:.3f}_h{alt_ft / 1000:.0f}k_t{target:g}"
+    return TestPoint(name, man, float(mach), float(alt_ft), float(target),
+                     classify_region(mach), role)
+
+
+#: The thesis' four validation conditions (Mach, altitude ft), all manoeuvre types.
+THESIS_VALIDATION = ((0.65, 30000.0), (0.35, 30000.0), (0.80, 10000.0), (0.50, 10000.0))
+
+
+def thesis_campaign():
+    """The thesis' campaign (chapter 2): 26 short-period, 53 bank-to-bank, 49 Dutch-roll.
+
+    Mach 0.3-0.8 at 10,000 / 20,000 / 30,000 ft; the linear middle at 20,000 ft is
+    sparse, the nonlinear corners (high speed at 10,000 ft, low speed at 30,000 ft) dense.
+    Short period: 22 training points (11 linear, 11 nonlinear) + 4 validation.
+    Bank to bank: 25 training conditions, 24 flown at both target bank angles
+    (30 and 60 deg) and one at 30 deg only (49), + 4 validation. Dutch roll: 23 training
+    conditions, 22 at both target sideslips (5 and 10 deg) and one at 5 deg only (45),
+    + 4 validation. Validation bank/sideslip targets alternate between the two levels.
+    The chapter 6 envelope-coverage cases are defined on the short-period points.
+    """
+    sp_train = [
+        # nonlinear (11): high speed at low altitude, low speed at high altitude
+        (0.30, 10e3), (0.35, 10e3), (0.75, 10e3), (0.775, 10e3),
+        (0.30, 20e3), (0.80, 20e3),
+        (0.30, 30e3), (0.325, 30e3), (0.375, 30e3), (0.75, 30e3), (0.80, 30e3),
+        # linear (11): sparse at 20,000 ft
+        (0.40, 10e3), (0.60, 10e3), (0.70, 10e3),
+        (0.45, 20e3), (0.55, 20e3), (0.65, 20e3),
+        (0.40, 30e3), (0.45, 30e3), (0.50, 30e3), (0.55, 30e3), (0.70, 30e3),
+    ]
+    points = [_pt("short_period", m, h, 4.0) for m, h in sp_train]
+    points += [_pt("short_period", m, h, 4.0, "validation") for m, h in THESIS_VALIDATION]
+    lat = [(0.30, 10e3), (0.35, 10e3), (0.40, 10e3), (0.45, 10e3), (0.55, 10e3),
+           (0.60, 10e3), (0.65, 10e3), (0.70, 10e3), (0.75, 10e3), (0.775, 10e3),
+           (0.30, 20e3), (0.40, 20e3), (0.50, 20e3), (0.60, 20e3), (0.70, 20e3),
+           (0.80, 20e3),
+           (0.30, 30e3), (0.325, 30e3), (0.375, 30e3), (0.40, 30e3), (0.45, 30e3),
+           (0.50, 30e3), (0.55, 30e3), (0.70, 30e3), (0.75, 30e3)]
+    for man, targets, conds in (("bank_to_bank", (30.0, 60.0), lat),
+                                ("dutch_roll", (5.0, 10.0),
+                                 [c for c in lat if c not in ((0.45, 10e3), (0.55, 30e3))])):
+        for i, (m, h) in enumerate(conds):
+            for t in (targets if i < len(conds) - 1 else targets[:1]):
+                points.append(_pt(man, m, h, t))
+        for i, (m, h) in enumerate(THESIS_VALIDATION):
+            points.append(_pt(man, m, h, targets[i % 2], "validation"))
+    sp = {(p.mach, p.alt_ft): p.name for p in points
+          if p.manoeuvre == "short_period" and p.role == "train"}
+    corners_nl = [sp[(0.30, 10e3)], sp[(0.775, 10e3)], sp[(0.30, 30e3)], sp[(0.80, 30e3)]]
+    corners_l = [sp[(0.40, 10e3)], sp[(0.70, 10e3)], sp[(0.40, 30e3)], sp[(0.70, 30e3)]]
+    nl_all = [sp[c] for c in sp_train[:11]]
+    lin_all = [sp[c] for c in sp_train[11:]]
+    cases = {
+        "1_nonlinear_sparse": tuple(corners_nl),
+        "2_nonlinear_dense": tuple(n for n in nl_all if n != sp[(0.30, 20e3)]),
+        "3_linear_sparse": tuple(corners_l),
+        "4_linear_dense": tuple(lin_all),
+        "5_full_sparse": tuple(corners_nl + corners_l),
+        "6_full_dense": tuple(nl_all + lin_all),
+    }
+    return Campaign("thesis", tuple(points), cases=cases)
+
+
+def quick_campaign():
+    """Six manoeuvres (one training and one validation per type) for tests and demos."""
+    pts = [_pt("short_period", 0.5, 20000.0, 4.0), _pt("short_period", 0.65, 30000.0, 4.0,
+                                                       "validation"),
+           _pt("bank_to_bank", 0.5, 20000.0, 30.0), _pt("bank_to_bank", 0.65, 30000.0, 30.0,
+                                                        "validation"),
+           _pt("dutch_roll", 0.5, 20000.0, 5.0), _pt("dutch_roll", 0.65, 30000.0, 5.0,
+                                                     "validation")]
+    return Campaign("quick", tuple(pts), record_s=15.0,
+                    cases={"sp_train": tuple(p.name for p in pts if p.role == "train"
+                                             and p.manoeuvre == "short_period")})
+
+
+#: Training conditions (Mach, altitude ft) of :func:`reduced_campaign`: four linear-region
+#: and four nonlinear-region points around the thesis' validation conditions.
+REDUCED_TRAIN = ((0.30, 10000.0), (0.40, 10000.0), (0.70, 10000.0), (0.55, 20000.0),
+                 (0.80, 20000.0), (0.30, 30000.0), (0.45, 30000.0), (0.75, 30000.0))
+#: Validation conditions of :func:`reduced_campaign`: three of the thesis' four (two
+#: linear, one near stall), each inside the training conditions' Mach-altitude hull.
+REDUCED_VALIDATION = ((0.50, 10000.0), (0.65, 30000.0), (0.35, 30000.0))
+
+
+def reduced_campaign():
+    """A reduced thesis protocol: 8 training and 3 validation manoeuvres per type.
+
+    The training conditions (:data:`REDUCED_TRAIN`) span the thesis envelope (Mach
+    0.3-0.8, 10,000-30,000 ft) with four linear and four nonlinear points; bank-to-bank
+    and Dutch-roll targets alternate between the thesis' two levels (30/60 deg, 5/10
+    deg). Validation uses three of the thesis' four conditions
+    (:data:`REDUCED_VALIDATION`), so every validation manoeuvre lies inside the training
+    envelope. Records are 15 s. Cases (chapter 6 on the short-period points):
+    ``linear`` (the four linear points), ``nonlinear`` (the four nonlinear ones) and
+    ``full`` (all eight). This is the campaign of ``python -m sysid.compare --preset
+    quick``: it is not the thesis protocol, and its figures are not the thesis'.
+    """
+    targets = {"short_period": (4.0, 4.0), "bank_to_bank": (30.0, 60.0),
+               "dutch_roll": (5.0, 10.0)}
+    points = []
+    for man, levels in targets.items():
+        points += [_pt(man, m, h, levels[i % 2]) for i, (m, h) in enumerate(REDUCED_TRAIN)]
+        points += [_pt(man, m, h, levels[i % 2], "validation")
+                   for i, (m, h) in enumerate(REDUCED_VALIDATION)]
+    sp = [p for p in points if p.manoeuvre == "short_period" and p.role == "train"]
+    cases = {"linear": tuple(p.name for p in sp if p.region == "linear"),
+             "nonlinear": tuple(p.name for p in sp if p.region == "nonlinear"),
+             "full": tuple(p.name for p in sp)}
+    return Campaign("reduced", tuple(points), record_s=15.0, cases=cases)
+
+
+def preset(name):
+    """A campaign preset by name: 'thesis', 'reduced' or 'quick'."""
+    presets = {"thesis": thesis_campaign, "reduced": reduced_campaign,
+               "quick": quick_campaign}
+    if name not in presets:
+        raise CampaignError(f"unknown campaign preset {name!r}; valid: {sorted(presets)}.")
+    return presets[name]()
+
+
+def load_campaign(path):
+    """Read a campaign from a TOML file (see :func:`campaign_to_toml` for the layout)."""
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise CampaignError(f"cannot read campaign file {path}: {err}") from None
+    try:
+        points = []
+        for raw in doc.get("points", []):
+            raw = dict(raw)
+            if "mach" in raw:
+                raw.setdefault("region", classify_region(raw["mach"]))
+            points.append(TestPoint(**raw))
+        settings = dict(doc.get("campaign", {}))
+        cases = {k: tuple(v) for k, v in doc.get("cases", {}).items()}
+        return Campaign(points=tuple(points), cases=cases, **settings)
+    except TypeError as err:
+        raise CampaignError(f"campaign file {path}: {err} (each [[points]] entry needs name, "
+                            "manoeuvre, mach, alt_ft, target and role)") from None
+
+
+def _toml_value(v):
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (tuple, list)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def campaign_to_toml(campaign):
+    """Serialise a campaign to TOML text (round-trips through :func:`load_campaign`)."""
+    lines = ["[campaign]"]
+    for k in ("name", "hold_s", "record_s", "log_rate_hz", "substeps"):
+        lines.append(f"{k} = {_toml_value(getattr(campaign, k))}")
+    if campaign.cases:
+        lines += ["", "[cases]"]
+        for k, v in campaign.cases.items():
+            lines.append(f"{k} = {_toml_value(list(v))}")
+    for p in campaign.points:
+        lines += ["", "[[points]]"]
+        for k, v in asdict(p).items():
+            if v is not None:
+                lines.append(f"{k} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"

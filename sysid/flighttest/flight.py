@@ -1,0 +1,336 @@
+"""Flying a campaign: trim, size the inputs, fly all manoeuvres in one batch, log them.
+
+The whole campaign is one vectorised batch through :func:`f16_model.simulate.simulate`.
+Input amplitudes not given by the campaign are sized per test point to meet the
+thesis' Table 2.1 requirements (see :data:`sysid.flighttest.campaign.REQUIREMENTS`) by a few
+batched secant iterations on short simulations; every manoeuvre records its achieved
+peak response and whether the requirement was met.
+"""
+
+import sys
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from f16_model import AircraftParams
+from f16_model.actuators import DEFAULT_ACTUATORS
+from f16_model.aero import HIFI_RANGE_DEG
+from f16_model.errors import TrimError
+from f16_model.manoeuvres import manoeuvre_duration_s, one_two_one, three_two_one_one
+from f16_model.simulate import simulate
+from f16_model.trim import trim
+from f16_model.units import RAD2DEG
+
+from ..errors import CampaignError, FlightLogError
+from ..kinematics import accelerometer_reading
+from .campaign import MANOEUVRE_TYPES, REQUIREMENTS
+from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
+from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
+from .storage import CampaignStore
+
+__all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "SizingResult", "size_inputs",
+           "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S"]
+
+_CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
+_RESPONSE_INDEX = {"alpha": 7, "phi": 3, "beta": 8}
+_FIRST_GUESS_DEG = {"short_period": 1.0, "bank_to_bank": 3.0, "dutch_roll": 3.0}
+#: In sizing runs the input starts this long after the (trimmed) start.
+INPUT_START_S = 0.5
+#: The response requirement is judged from the input start to this long after its end
+#: (the thesis: the bank angle is reached "in 1 second"; later drift, e.g. the spiral
+#: mode at low speed, is not part of the manoeuvre).
+RESPONSE_WINDOW_S = 3.0
+
+
+def point_rng(seed, name):
+    """The random generator of one test point: depends on the seed and the name only,
+    so a resumed or re-ordered campaign draws the same noise."""
+    return np.random.default_rng([int(seed), zlib.crc32(name.encode())])
+
+
+def _input_shape(point, t_s, amplitude, start_s):
+    shape = MANOEUVRE_TYPES[point.manoeuvre][1]
+    fn = three_two_one_one if shape == "3211" else one_two_one
+    return fn(t_s, amplitude, point.pulse_width_s, start_s=start_s)
+
+
+def _commands(points, tr, amplitudes, t_s, start_s):
+    cmd = np.repeat(tr.controls.to_array()[:, None, :4], t_s.size, axis=1)
+    for i, p in enumerate(points):
+        cmd[i, :, _CONTROL_INDEX[p.control]] += _input_shape(p, t_s, amplitudes[i], start_s)
+    return cmd
+
+
+def _input_duration_s(point):
+    return manoeuvre_duration_s(MANOEUVRE_TYPES[point.manoeuvre][1], point.pulse_width_s)
+
+
+def _peak_response_deg(points, sim, trim_x, start_s):
+    """Peak excursion from trim of each manoeuvre's response (deg), measured from the
+    input start to :data:`RESPONSE_WINDOW_S` after the input ends."""
+    idx = np.array([_RESPONSE_INDEX[MANOEUVRE_TYPES[p.manoeuvre][2]] for p in points])
+    rows = np.arange(len(points))
+    resp = np.abs(sim.x[rows, :, idx] - trim_x[rows, idx][:, None])
+    end = np.array([start_s + _input_duration_s(p) + RESPONSE_WINDOW_S for p in points])
+    inside = (sim.t_s[None, :] >= start_s) & (sim.t_s[None, :] <= end[:, None] + 1e-9)
+    return np.where(inside, resp, 0.0).max(axis=1) * RAD2DEG
+
+
+def requirement_met(point, peak_deg):
+    """(met, desired) for a manoeuvre's achieved peak response (deg)."""
+    req = REQUIREMENTS[point.manoeuvre]
+    if point.manoeuvre == "short_period":
+        lo, hi = req["acceptable_deg"]
+        dlo, dhi = req["desired_deg"]
+        return bool(lo <= peak_deg <= hi), bool(dlo <= peak_deg <= dhi)
+    ok = abs(peak_deg - point.target) <= req["band"] * point.target
+    return bool(ok), bool(ok)
+
+
+def _aim(point):
+    return REQUIREMENTS["short_period"]["aim_deg"] if point.manoeuvre == "short_period" \
+        else point.target
+
+
+@dataclass(frozen=True)
+class SizingResult:
+    """Sized amplitudes (deg) and the peak responses of the last sizing run (deg)."""
+
+    amplitude_deg: np.ndarray
+    peak_deg: np.ndarray
+
+
+def size_inputs(points, tr, fidelity, params, iterations=6, dt_s=0.01):
+    """Batched secant search of the input amplitude that meets each point's target.
+
+    Each iteration simulates every point for the input length plus
+    :data:`RESPONSE_WINDOW_S` with the current amplitude (tables clamped). Amplitudes are
+    limited to the surface travel left by the trim deflection. Points with a given
+    amplitude keep it.
+    """
+    dur = max(_input_duration_s(p) for p in points)
+    t = np.arange(int(round((INPUT_START_S + dur + RESPONSE_WINDOW_S) / dt_s)) + 1) * dt_s
+    aim = np.array([_aim(p) for p in points])
+    fixed = np.array([p.amplitude is not None for p in points])
+    lims = DEFAULT_ACTUATORS.as_arrays()[1]
+    trim_u = tr.controls.to_array()
+    travel = np.array([lims[_CONTROL_INDEX[p.control] - 1]
+                       - abs(trim_u[i, _CONTROL_INDEX[p.control]]) for i, p in enumerate(points)])
+    amp = np.array([p.amplitude if p.amplitude is not None else _FIRST_GUESS_DEG[p.manoeuvre]
+                    for p in points], float)
+    x0 = tr.state.to_array()
+    prev_a = prev_y = None
+    peak = None
+    for _ in range(iterations):
+        sim = simulate(x0, _commands(points, tr, amp, t, INPUT_START_S), dt_s=dt_s,
+                       params=params, fidelity=fidelity, out_of_range="clamp")
+        peak = _peak_response_deg(points, sim, x0, INPUT_START_S)
+        if prev_a is None:
+            new = amp * aim / np.maximum(peak, 1e-6)
+        else:
+            slope = (peak - prev_y) / np.where(amp != prev_a, amp - prev_a, 1.0)
+            new = np.where((amp != prev_a) & (slope > 0), amp + (aim - peak) / np.where(
+                slope > 0, slope, 1.0), amp * aim / np.maximum(peak, 1e-6))
+        prev_a, prev_y = amp, peak
+        new = np.clip(new, 0.05, np.maximum(travel, 0.05))
+        amp = np.where(fixed, amp, new)
+    return SizingResult(amp, peak)
+
+
+def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, params=None,
+               accel_pos_ft=DEFAULT_ACCEL_POS_FT, progress=False):
+    """Trim, size and fly test points as one batch; return one :class:`FlightLog` each.
+
+    Parameters
+    ----------
+    points : sequence of TestPoint
+    campaign : Campaign
+        Record settings (hold, length, log rate, RK4 substeps).
+    fidelity : {'hifi', 'lofi'}
+    sensors : str or SensorPreset
+    seed : int
+        With the test-point name, fixes every random draw of a record.
+    params : AircraftParams, optional
+    accel_pos_ft : (3,) accelerometer position relative to the c.g. (ft, body axes)
+    progress : bool
+        Progress bar on the main simulation.
+    """
+    points = list(points)
+    if not points:
+        return []
+    preset = sensor_preset(sensors)
+    params = AircraftParams() if params is None else params
+    mach = np.array([p.mach for p in points])
+    alt = np.array([p.alt_ft for p in points])
+    try:
+        tr = trim(mach=mach, alt_ft=alt, params=params, fidelity=fidelity)
+    except TrimError as err:
+        names = [points[i].name for i in err.failed]
+        raise CampaignError(f"test point(s) {names} cannot be trimmed: {err}") from None
+    sizing = size_inputs(points, tr, fidelity, params, dt_s=1.0 / campaign.log_rate_hz)
+    dt = 1.0 / campaign.log_rate_hz
+    t = np.arange(int(round(campaign.record_s / dt)) + 1) * dt
+    sim = simulate(tr.state, _commands(points, tr, sizing.amplitude_deg, t, campaign.hold_s),
+                   dt_s=dt, substeps=campaign.substeps, params=params, fidelity=fidelity,
+                   out_of_range="clamp", progress=progress)
+    peak = _peak_response_deg(points, sim, tr.state.to_array(), campaign.hold_s)
+    (a_lo, a_hi), (_, b_hi), (_, e_hi) = (HIFI_RANGE_DEG[k] for k in
+                                          ("alpha_deg", "beta_deg", "elevator_deg"))
+    metas = []
+    for i, p in enumerate(points):
+        x, u = sim.x[i], sim.u[i]
+        met, desired = requirement_met(p, float(peak[i]))
+        # The flight was clamped at the table edges somewhere (hi-fi only).
+        alpha_deg = x[:, 7] * RAD2DEG
+        ranges_left = fidelity == "hifi" and bool(
+            (alpha_deg < a_lo).any() or (alpha_deg > a_hi).any()
+            or (np.abs(x[:, 8] * RAD2DEG) > b_hi).any() or (np.abs(u[:, 1]) > e_hi).any())
+        meta = {
+            "campaign": campaign.name, "test_point": p.name, "manoeuvre": p.manoeuvre,
+            "region": p.region, "role": p.role, "mach": p.mach, "alt_ft": p.alt_ft,
+            "target_deg": p.target, "pulse_width_s": p.pulse_width_s,
+            "amplitude_deg": float(sizing.amplitude_deg[i]),
+            "amplitude_sized": p.amplitude is None,
+            "control": p.control, "peak_response_deg": float(peak[i]),
+            "requirement_met": met, "requirement_desired": desired,
+            "left_tables": ranges_left,
+            "fidelity": fidelity, "seed": int(seed), "hold_s": campaign.hold_s,
+            "trim": {k: float(v) for k, v in zip(
+                ("thrust_lbf", "elevator_deg", "aileron_deg", "rudder_deg", "lef_deg"),
+                tr.controls.to_array()[i])} | {
+                "alpha_rad": float(tr.state.alpha_rad[i]), "phi_rad": float(tr.state.phi_rad[i]),
+                "vt_fps": float(tr.state.vt_fps[i])},
+        }
+        metas.append(meta)
+    return logs_from_simulation(sim, params, preset,
+                                [point_rng(seed, p.name) for p in points], accel_pos_ft, metas)
+
+
+def logs_from_simulation(sim, params, sensors, rngs, accel_pos_ft=DEFAULT_ACCEL_POS_FT,
+                         metas=None):
+    """One :class:`FlightLog` per flight of a simulation, through a sensor model.
+
+    Parameters
+    ----------
+    sim : SimResult
+        A batch of B flights from :func:`f16_model.simulate.simulate`.
+    params : AircraftParams
+        The parameters it was flown with (per-flight array fields allowed).
+    sensors : str or SensorPreset
+    rngs : sequence of numpy.random.Generator, length B
+        The source of every sensor-error draw of each record, used in flight order (the
+        same generator may be given for several flights).
+    accel_pos_ft : (3,) accelerometer position relative to the c.g. (ft, body axes)
+    metas : sequence of dict, optional
+        Extra metadata per flight; the geometry, sensor and thrust-line entries are added.
+    """
+    preset = sensor_preset(sensors)
+    nb = sim.x.shape[0]
+    metas = [{}] * nb if metas is None else list(metas)
+    # Mass block per flight (any AircraftParams field may be a per-flight array).
+    pf = params.broadcast_flat((nb,))
+    mass_block = {c: np.broadcast_to(pf[k], (nb,)) for c, k in (
+        ("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"), ("iyy_slugft2", "jy_slugft2"),
+        ("izz_slugft2", "jz_slugft2"), ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))}
+    geometry = {
+        "s_ft2": float(params.s_ft2), "b_ft": float(params.b_ft),
+        "cbar_ft": float(params.cbar_ft), "xcg_ref_cbar": float(params.xcg_ref),
+        "accel_pos_ft": [float(v) for v in accel_pos_ft],
+        "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
+        "heng_slugft2ps": float(params.heng_slugft2ps)}
+    return [_log(sim, i, preset, rng, accel_pos_ft,
+                 {c: float(v[i]) for c, v in mass_block.items()}, dict(meta) | geometry)
+            for i, (rng, meta) in enumerate(zip(rngs, metas))]
+
+
+def _log(sim, i, preset, rng, accel_pos_ft, mass, meta):
+    t = np.asarray(sim.t_s, float)
+    x, u, xd = sim.x[i], sim.u[i], sim.xdot[i]
+    a_cg = np.stack([sim.outputs[k][i] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
+    a_s = accelerometer_reading(a_cg, x[:, 9:12], xd[:, 9:12], accel_pos_ft)
+    true = {
+        "alpha_rad": x[:, 7], "beta_rad": x[:, 8], "vt_fps": x[:, 6],
+        "mach": sim.outputs["mach"][i], "alt_ft": x[:, 2],
+        "qbar_psf": sim.outputs["qbar_psf"][i],
+        "phi_rad": x[:, 3], "theta_rad": x[:, 4], "psi_rad": x[:, 5],
+        "p_rps": x[:, 9], "q_rps": x[:, 10], "r_rps": x[:, 11],
+        "ax_fps2": a_s[:, 0], "ay_fps2": a_s[:, 1], "az_fps2": a_s[:, 2],
+        "elevator_deg": u[:, 1], "aileron_deg": u[:, 2], "rudder_deg": u[:, 3],
+        "lef_deg": u[:, 4], "thrust_lbf": u[:, 0],
+    }
+    meas = apply_sensors(true, preset, rng, t)
+    cols = {"t_s": t}
+    cols.update({k: meas[k] for k in MEASURED_COLUMNS if k != "t_s"})
+    cols.update({c: np.full(t.size, v) for c, v in mass.items()})
+    truth = dict(true)
+    truth.update({
+        "ax_cg_fps2": a_cg[:, 0], "ay_cg_fps2": a_cg[:, 1], "az_cg_fps2": a_cg[:, 2],
+        "pdot_rps2": xd[:, 9], "qdot_rps2": xd[:, 10], "rdot_rps2": xd[:, 11],
+        "elevator_cmd_deg": sim.u_cmd[i, :, 1], "aileron_cmd_deg": sim.u_cmd[i, :, 2],
+        "rudder_cmd_deg": sim.u_cmd[i, :, 3], "lef_cmd_deg": sim.u_cmd[i, :, 4],
+    })
+    for name in ("cx", "cy", "cz", "cl", "cm", "cn", "cm_ref", "cn_ref"):
+        truth[name] = getattr(sim.coefficients, name)[i]
+    truth["cl_ref"] = truth["cl"]     # the reference point lies on the x axis
+    cols.update({TRUTH_PREFIX + k: v for k, v in truth.items()})
+    meta.update({"sensor_preset": preset.name,
+                 "dt_s": float(t[1] - t[0]) if t.size > 1 else 0.0})
+    return FlightLog(pd.DataFrame(cols), meta)
+
+
+def fly_campaign(campaign, folder=None, fidelity="hifi", sensors="ideal", seed=0,
+                 params=None, accel_pos_ft=DEFAULT_ACCEL_POS_FT, progress=False,
+                 batch_size=None):
+    """Fly a campaign, optionally into a resumable campaign folder.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    folder : str or path-like, optional
+        ``None``: fly every test point and return the logs. Otherwise a campaign folder
+        (:class:`~sysid.flighttest.storage.CampaignStore`): only the test points not done yet are flown, each saved
+        as it comes, and the logs are read back from the folder.
+    fidelity, sensors, seed, params, accel_pos_ft
+        As for :func:`fly_points`. With a folder, they must match the
+        folder's settings, and ``params`` must have scalar fields.
+    progress : bool
+        Progress bar on the simulation and, with a folder, a one-line summary on stderr.
+    batch_size : int, optional
+        With a folder: fly the missing points in chunks of this many, saving after each
+        chunk, so that an interruption loses at most one chunk. ``None``: one batch.
+
+    Returns
+    -------
+    list of FlightLog
+        One per test point, in campaign order.
+
+    Raises
+    ------
+    FlightLogError
+        The folder holds another campaign or other settings, or a bad ``batch_size``.
+    CampaignError
+        A test point cannot be trimmed.
+    """
+    kw = dict(fidelity=fidelity, sensors=sensors, seed=seed, params=params,
+              accel_pos_ft=accel_pos_ft, progress=progress)
+    if folder is None:
+        return fly_points(campaign.points, campaign, **kw)
+    if batch_size is not None and (isinstance(batch_size, bool)
+                                   or not isinstance(batch_size, (int, np.integer))
+                                   or batch_size < 1):
+        raise FlightLogError(f"batch_size must be a positive integer or None, got "
+                             f"{batch_size!r}.")
+    store = CampaignStore.open(folder, campaign, fidelity=fidelity, sensors=sensors,
+                               seed=seed, accel_pos_ft=accel_pos_ft, params=params)
+    done = store.done()
+    todo = [p for p in campaign.points if p.name not in done]
+    if progress:
+        print(f"{len(campaign.points) - len(todo)} of {len(campaign.points)} manoeuvres "
+              f"already done, flying {len(todo)}", file=sys.stderr)
+    size = len(todo) if batch_size is None else int(batch_size)
+    for start in range(0, len(todo), max(size, 1)):
+        for log in fly_points(todo[start:start + size], campaign, **kw):
+            store.save(log)
+    return store.load_all()

@@ -1,0 +1,866 @@
+"""Storing flight logs on disk: Parquet and MATLAB files, and resumable campaign folders.
+
+Files
+-----
+* :func:`write_parquet` / :func:`read_parquet`: one Parquet file per manoeuvre (pyarrow);
+  the metadata dict travels as JSON under the schema-metadata key :data:`META_KEY`.
+* :func:`write_mat` / :func:`read_mat`: one MATLAB ``.mat`` file (v5, :mod:`scipy.io`)
+  per manoeuvre, one column vector per log column, named after the column, plus
+  ``columns`` (cell array: the column order), ``dtypes`` (cell array of NumPy dtype
+  names) and ``meta_json`` (the metadata as a JSON string). In MATLAB,
+  ``S = load('file.mat')`` gives a struct with one field per column;
+  ``jsondecode(S.meta_json)`` the metadata.
+
+Both round trips are lossless: :meth:`FlightLog.equals` holds between the log written and
+the log read back (bit-identical columns, same column order, same metadata). The index of
+the DataFrame is not stored: logs read back have a default ``RangeIndex``.
+
+Every write is atomic (:func:`atomic_write`): the bytes go to a temporary file in the
+target's folder, are flushed and ``fsync``-ed, and the temporary file then replaces the
+target with :func:`os.replace`. A crash mid-write leaves either the previous target or
+none, never a half-written one.
+
+Campaign folders
+----------------
+:class:`CampaignStore` keeps one Parquet file per test point and a ``manifest.json``
+(the campaign as TOML, the run settings, and per test point its file, status, number of
+rows and SHA-256). This module only reads and writes; flying a campaign into a folder,
+resuming where it stopped, is :func:`sysid.flighttest.flight.fly_campaign`. One process
+at a time may write to a campaign folder.
+"""
+
+import contextlib
+import hashlib
+import json
+import os
+import re
+import secrets
+import tempfile
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import scipy.io as sio
+
+from f16_model import AircraftParams
+
+from ..errors import FlightLogError
+from .campaign import campaign_to_toml, load_campaign
+from .flightlog import FlightLog
+from .sensors import DEFAULT_ACCEL_POS_FT, sensor_preset
+
+__all__ = [
+    "META_KEY", "FORMAT_VERSION", "MANIFEST_NAME", "MAT_RESERVED", "atomic_write",
+    "write_parquet", "read_parquet", "write_mat", "read_mat", "check_mat_names",
+    "CampaignStore", "export_mat",
+]
+
+#: Parquet schema-metadata key under which the log's metadata (JSON) is stored.
+META_KEY = b"f16_sysid_meta"
+#: Version of the campaign-folder layout written by this module.
+FORMAT_VERSION = 1
+#: File name of a campaign folder's manifest.
+MANIFEST_NAME = "manifest.json"
+#: Variable names of a ``.mat`` file that are not columns.
+MAT_RESERVED = ("columns", "dtypes", "meta_json")
+
+_FIDELITIES = ("hifi", "lofi")
+_MATLAB_KEYWORDS = frozenset(
+    "break case catch classdef continue else elseif end for function global if "
+    "otherwise parfor persistent return spmd switch try while".split())
+_MATLAB_NAMELENGTHMAX = 63
+_MATLAB_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+_SAFE_FILE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*\Z")
+_CHUNK = 1 << 20
+
+
+# --------------------------------------------------------------------------------------
+# Atomic writes
+# --------------------------------------------------------------------------------------
+
+def _open_temp(folder, name):
+    """Create ``folder/.name.<random>.tmp`` exclusively (mode 0o666 less the umask)."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    for _ in range(100):
+        tmp = folder / f".{name}.{secrets.token_hex(4)}.tmp"
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"cannot create a temporary file for {name!r} in {folder}.")
+
+
+def _fsync_dir(folder):
+    """Make a rename in ``folder`` durable (POSIX; a no-op where directories can't be opened)."""
+    if os.name != "posix":
+        return
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write(path, write):
+    """Write a file atomically: a temporary file in the same folder, fsync, ``os.replace``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Target file. Its folder must exist.
+    write : callable
+        ``write(f)`` writes the content to ``f``, a binary file object open for writing.
+
+    Returns
+    -------
+    pathlib.Path
+        The target.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written (the target is then left as it was).
+    Exception
+        Whatever ``write`` raises, after the temporary file was removed: the target is
+        left as it was (absent, or with its previous content).
+    """
+    path = Path(path)
+    folder = path.parent
+    fd, tmp = _open_temp(folder, path.name)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(folder)
+    return path
+
+
+def _sha256_bytes(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+def _sha256_file(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+# --------------------------------------------------------------------------------------
+# Metadata and column checks
+# --------------------------------------------------------------------------------------
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"{type(obj).__name__} is not JSON-serialisable")
+
+
+def _meta_json(log):
+    if not isinstance(log, FlightLog):
+        raise FlightLogError(f"expected a FlightLog, got {type(log).__name__}.")
+    if not isinstance(log.meta, dict):
+        raise FlightLogError(f"log {log.name!r}: meta must be a dict, got "
+                             f"{type(log.meta).__name__}.")
+    try:
+        return json.dumps(log.meta, default=_json_default)
+    except (TypeError, ValueError) as err:
+        raise FlightLogError(f"log {log.name!r}: meta is not JSON-serialisable ({err}).") \
+            from None
+
+
+def _parse_meta(text, source):
+    try:
+        meta = json.loads(text)
+    except (ValueError, UnicodeDecodeError) as err:
+        raise FlightLogError(f"{source}: the stored metadata is not valid JSON ({err}).") \
+            from None
+    if not isinstance(meta, dict):
+        raise FlightLogError(f"{source}: the stored metadata is not a JSON object.")
+    return meta
+
+
+def _check_columns(log):
+    cols = list(log.data.columns)
+    bad = [c for c in cols if not isinstance(c, str)]
+    if bad:
+        raise FlightLogError(f"log {log.name!r}: column names must be strings, got {bad!r}.")
+    if len(set(cols)) != len(cols):
+        dup = sorted({c for c in cols if cols.count(c) > 1})
+        raise FlightLogError(f"log {log.name!r}: duplicate column names {dup}.")
+    return cols
+
+
+# --------------------------------------------------------------------------------------
+# Parquet
+# --------------------------------------------------------------------------------------
+
+def _arrow_table(log):
+    _check_columns(log)
+    meta = _meta_json(log)
+    try:
+        table = pa.Table.from_pandas(log.data, preserve_index=False)
+    except (pa.ArrowException, TypeError, ValueError) as err:
+        raise FlightLogError(f"log {log.name!r} cannot be converted to Arrow: {err}") \
+            from None
+    return table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                          META_KEY: meta.encode()})
+
+
+def write_parquet(log, path):
+    """Write one log to a Parquet file, atomically.
+
+    Parameters
+    ----------
+    log : FlightLog
+    path : str or path-like
+        Target file (its folder must exist); replaced if it exists.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    FlightLogError
+        The log cannot be stored (non-string or duplicate column names, metadata not
+        JSON-serialisable, a column type Arrow does not know).
+    """
+    table = _arrow_table(log)
+    return atomic_write(path, lambda f: pq.write_table(table, f))
+
+
+def _read_parquet_source(source, label):
+    try:
+        table = pq.read_table(source)
+    except (OSError, pa.ArrowException, ValueError) as err:
+        raise FlightLogError(f"cannot read Parquet file {label}: {err}") from None
+    raw = (table.schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        raise FlightLogError(f"{label} is not a flight log: its Parquet schema has no "
+                             f"{META_KEY.decode()!r} metadata.")
+    meta = _parse_meta(raw, label)
+    try:
+        df = table.to_pandas()
+    except (pa.ArrowException, TypeError, ValueError) as err:
+        raise FlightLogError(f"cannot convert {label} to pandas: {err}") from None
+    df = df.reset_index(drop=True)
+    return FlightLog(df, meta)
+
+
+def read_parquet(path):
+    """Read a log written by :func:`write_parquet`.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    FlightLog
+        Equal (:meth:`FlightLog.equals`) to the log written.
+
+    Raises
+    ------
+    FlightLogError
+        The file is missing, unreadable, or not a flight log.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FlightLogError(f"no such Parquet file: {path}")
+    return _read_parquet_source(str(path), str(path))
+
+
+# --------------------------------------------------------------------------------------
+# MATLAB
+# --------------------------------------------------------------------------------------
+
+def check_mat_names(columns):
+    """Raise :class:`FlightLogError` unless every column name is a valid MATLAB variable.
+
+    A valid name starts with a letter, holds only letters, digits and underscores, is at
+    most 63 characters long (``namelengthmax``), is not a MATLAB keyword, and is not one
+    of :data:`MAT_RESERVED`.
+
+    Parameters
+    ----------
+    columns : iterable of str
+    """
+    problems = []
+    for c in columns:
+        if not isinstance(c, str) or not _MATLAB_NAME.match(c):
+            problems.append(f"{c!r} is not a MATLAB identifier (a letter, then letters, "
+                            "digits or underscores)")
+        elif len(c) > _MATLAB_NAMELENGTHMAX:
+            problems.append(f"{c!r} is longer than {_MATLAB_NAMELENGTHMAX} characters")
+        elif c in _MATLAB_KEYWORDS:
+            problems.append(f"{c!r} is a MATLAB keyword")
+        elif c in MAT_RESERVED:
+            problems.append(f"{c!r} is reserved for the file's own variables {MAT_RESERVED}")
+    if problems:
+        raise FlightLogError("cannot write a .mat file: " + "; ".join(problems)
+                             + ". Rename the column(s) first.")
+
+
+def _cell(strings):
+    arr = np.empty((len(strings), 1), dtype=object)
+    for i, s in enumerate(strings):
+        arr[i, 0] = s
+    return arr
+
+
+def write_mat(log, path):
+    """Write one log to a MATLAB ``.mat`` file (v5), atomically.
+
+    Layout: one column vector per log column, named after it; ``columns``, a cell array
+    of the column names in order; ``dtypes``, a cell array of their NumPy dtype names
+    (so that integer and boolean columns come back with their type); ``meta_json``, the
+    metadata as a JSON string.
+
+    Parameters
+    ----------
+    log : FlightLog
+    path : str or path-like
+        Target file (its folder must exist); replaced if it exists.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    FlightLogError
+        A column name is not a valid MATLAB variable name (see :func:`check_mat_names`),
+        a column is not numeric or boolean, or the metadata is not JSON-serialisable.
+    """
+    cols = _check_columns(log)
+    check_mat_names(cols)
+    meta = _meta_json(log)
+    mdict, dtypes = {}, []
+    for c in cols:
+        arr = log.data[c].to_numpy()
+        if arr.dtype.kind not in "biufc":
+            raise FlightLogError(f"log {log.name!r}: column {c!r} has dtype {arr.dtype}; a "
+                                 ".mat file holds numeric and boolean columns only.")
+        mdict[c] = np.ascontiguousarray(arr).reshape(-1, 1)
+        dtypes.append(arr.dtype.name)
+    mdict["columns"] = _cell(cols)
+    mdict["dtypes"] = _cell(dtypes)
+    mdict["meta_json"] = meta
+
+    def write(f):
+        sio.savemat(f, mdict, format="5", oned_as="column", do_compression=False)
+
+    return atomic_write(path, write)
+
+
+def _mat_strings(value, name, label):
+    try:
+        return [str(np.asarray(e).ravel()[0]) if np.size(e) else ""
+                for e in np.asarray(value, dtype=object).ravel()]
+    except (TypeError, ValueError, IndexError):
+        raise FlightLogError(f"{label}: variable {name!r} is not a cell array of strings.") \
+            from None
+
+
+def read_mat(path):
+    """Read a log written by :func:`write_mat`.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    FlightLog
+        Equal (:meth:`FlightLog.equals`) to the log written. Files written elsewhere
+        (MATLAB) need the ``columns`` and ``meta_json`` variables; without ``dtypes`` the
+        columns keep the type MATLAB stored.
+
+    Raises
+    ------
+    FlightLogError
+        The file is missing, unreadable, or lacks the layout of :func:`write_mat`.
+    """
+    path = Path(path)
+    label = str(path)
+    if not path.is_file():
+        raise FlightLogError(f"no such .mat file: {path}")
+    try:
+        d = sio.loadmat(str(path), squeeze_me=False, chars_as_strings=True)
+    except Exception as err:   # scipy's reader raises assorted errors on damaged files
+        raise FlightLogError(f"cannot read .mat file {label}: {type(err).__name__}: "
+                             f"{err}") from None
+    for key in ("columns", "meta_json"):
+        if key not in d:
+            raise FlightLogError(f"{label} is not a flight log written by write_mat: it "
+                                 f"lacks the variable {key!r}.")
+    cols = _mat_strings(d["columns"], "columns", label)
+    dtypes = _mat_strings(d["dtypes"], "dtypes", label) if "dtypes" in d else None
+    if dtypes is not None and len(dtypes) != len(cols):
+        raise FlightLogError(f"{label}: 'dtypes' lists {len(dtypes)} entries for "
+                             f"{len(cols)} columns.")
+    meta_raw = np.asarray(d["meta_json"]).ravel()
+    meta = _parse_meta(str(meta_raw[0]) if meta_raw.size else "", label)
+    missing = [c for c in cols if c not in d]
+    if missing:
+        raise FlightLogError(f"{label}: the column(s) {missing} listed in 'columns' are "
+                             "not in the file.")
+    data, n = {}, None
+    for i, c in enumerate(cols):
+        arr = np.asarray(d[c])
+        if arr.ndim > 2 or (arr.ndim == 2 and min(arr.shape) > 1):
+            raise FlightLogError(f"{label}: variable {c!r} has shape {arr.shape}; a column "
+                                 "vector was expected.")
+        arr = arr.reshape(-1)
+        arr = arr.astype(arr.dtype.newbyteorder("="), copy=False)
+        if dtypes is not None:
+            try:
+                arr = arr.astype(np.dtype(dtypes[i]), copy=False)
+            except TypeError:
+                raise FlightLogError(f"{label}: unknown dtype {dtypes[i]!r} for column "
+                                     f"{c!r}.") from None
+        if n is None:
+            n = arr.size
+        elif arr.size != n:
+            raise FlightLogError(f"{label}: column {c!r} has {arr.size} samples, the first "
+                                 f"column {n}.")
+        data[c] = arr
+    return FlightLog(pd.DataFrame(data, columns=cols), meta)
+
+
+# --------------------------------------------------------------------------------------
+# Campaign folders
+# --------------------------------------------------------------------------------------
+
+def _write_json(path, obj):
+    data = (json.dumps(obj, indent=1) + "\n").encode()
+    atomic_write(path, lambda f: f.write(data))
+
+
+def _file_names(names):
+    """Parquet file name per test point: the name itself when it is a safe file name,
+    else a sanitised name with a hash; names equal but for case get a hash too."""
+    stems = {}
+    for n in names:
+        s = n if _SAFE_FILE.match(n) else re.sub(r"[^A-Za-z0-9._-]", "_", n).lstrip(".")
+        if s != n or not s:
+            s = f"{s}_{hashlib.sha256(n.encode()).hexdigest()[:8]}"
+        stems[n] = s
+    lower = [s.lower() for s in stems.values()]
+    for n, s in stems.items():
+        if lower.count(s.lower()) > 1:
+            stems[n] = f"{s}_{hashlib.sha256(n.encode()).hexdigest()[:8]}"
+    return {n: s + ".parquet" for n, s in stems.items()}
+
+
+def _params_dict(params):
+    params = AircraftParams() if params is None else params
+    if not isinstance(params, AircraftParams):
+        raise FlightLogError(f"params must be AircraftParams, got {type(params).__name__}.")
+    if params.batched_fields:
+        raise FlightLogError(
+            f"a campaign folder needs scalar aircraft parameters (the fields "
+            f"{list(params.batched_fields)} hold per-row arrays, which would not follow the "
+            "test points of a resumed campaign); fly without a folder instead.")
+    return {f.name: float(getattr(params, f.name)) for f in fields(params)}
+
+
+def _run_settings(fidelity, sensors, seed, accel_pos_ft, params):
+    if fidelity not in _FIDELITIES:
+        raise FlightLogError(f"fidelity must be one of {_FIDELITIES}, got {fidelity!r}.")
+    preset = sensor_preset(sensors)
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise FlightLogError(f"seed must be an integer, got {seed!r}.")
+    try:
+        pos = [float(v) for v in accel_pos_ft]
+    except (TypeError, ValueError):
+        raise FlightLogError(f"accel_pos_ft must be three numbers, got {accel_pos_ft!r}.") \
+            from None
+    if len(pos) != 3 or not all(np.isfinite(pos)):
+        raise FlightLogError(f"accel_pos_ft must be three finite numbers, got {accel_pos_ft!r}.")
+    return {
+        "format_version": FORMAT_VERSION,
+        "fidelity": fidelity,
+        "sensors": preset.name,
+        "sensor_errors": {"noise": {k: float(v) for k, v in preset.noise.items()},
+                          "bias": {k: float(v) for k, v in preset.bias.items()},
+                          "delay_s": {k: float(v) for k, v in preset.delay_s.items()}},
+        "seed": int(seed),
+        "accel_pos_ft": pos,
+        "params": _params_dict(params),
+    }
+
+
+def _campaign_differences(old_toml, new_toml):
+    if old_toml == new_toml:
+        return []
+    try:
+        old, new = tomllib.loads(old_toml), tomllib.loads(new_toml)
+    except tomllib.TOMLDecodeError:
+        return ["campaign definition (the stored TOML cannot be parsed)"]
+    out = []
+    oc, nc = old.get("campaign", {}), new.get("campaign", {})
+    for k in sorted(set(oc) | set(nc)):
+        if oc.get(k) != nc.get(k):
+            out.append(f"campaign {k}: folder has {oc.get(k)!r}, requested {nc.get(k)!r}")
+    op = {p.get("name"): p for p in old.get("points", [])}
+    np_ = {p.get("name"): p for p in new.get("points", [])}
+    added = [n for n in np_ if n not in op]
+    removed = [n for n in op if n not in np_]
+    changed = [n for n in np_ if n in op and np_[n] != op[n]]
+    if added:
+        out.append(f"test points not in the folder's campaign: {added}")
+    if removed:
+        out.append(f"test points missing from the requested campaign: {removed}")
+    if changed:
+        out.append(f"test points defined differently: {changed}")
+    if not (added or removed or changed) and list(op) != list(np_):
+        out.append("test-point order")
+    if old.get("cases", {}) != new.get("cases", {}):
+        out.append("campaign cases")
+    return out or ["campaign definition (TOML text)"]
+
+
+def _settings_differences(old, new):
+    out = []
+    for k in sorted(set(old) | set(new)):
+        a, b = old.get(k), new.get(k)
+        if a == b:
+            continue
+        if k == "sensor_errors":
+            if old.get("sensors") == new.get("sensors"):
+                out.append(f"sensor preset {new.get('sensors')!r}: its noise, bias or delays "
+                           "differ from those the folder was flown with")
+        elif k == "params":
+            a, b = a or {}, b or {}
+            diff = [f"{f} {a.get(f)!r} -> {b.get(f)!r}" for f in sorted(set(a) | set(b))
+                    if a.get(f) != b.get(f)]
+            out.append("aircraft params: " + ", ".join(diff))
+        elif k == "sensors":
+            out.append(f"sensor preset: folder has {a!r}, requested {b!r}")
+        else:
+            out.append(f"{k}: folder has {a!r}, requested {b!r}")
+    return out
+
+
+class CampaignStore:
+    """A campaign folder: one Parquet file per test point and a ``manifest.json``.
+
+    ``CampaignStore(folder)`` opens an existing folder; :meth:`open` creates one, or
+    opens an existing one after checking that it holds the same campaign and settings.
+
+    The manifest holds ``format_version``, ``campaign_toml`` (:func:`campaign_to_toml`),
+    ``settings`` (fidelity, sensor preset name and its error levels, seed, accelerometer
+    position, aircraft parameters and the format version) and ``points``: per test point,
+    in campaign order, ``file``, ``status`` (``'pending'`` or ``'done'``), ``rows`` and
+    ``sha256`` (of the file). It is rewritten atomically after every saved log.
+
+    Parameters
+    ----------
+    folder : str or path-like
+        A folder holding a ``manifest.json``.
+
+    Raises
+    ------
+    FlightLogError
+        No manifest, or an unreadable one.
+    """
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        self._manifest = self._read_manifest()
+
+    # -- creation --------------------------------------------------------------------
+
+    @classmethod
+    def open(cls, folder, campaign, fidelity="hifi", sensors="ideal", seed=0,
+             accel_pos_ft=DEFAULT_ACCEL_POS_FT, params=None):
+        """Create a campaign folder, or open an existing one with the same settings.
+
+        Parameters
+        ----------
+        folder : str or path-like
+            Created (with its parents) when absent.
+        campaign : Campaign
+        fidelity : {'hifi', 'lofi'}
+        sensors : str or SensorPreset
+        seed : int
+        accel_pos_ft : (3,) sequence of float
+        params : AircraftParams, optional
+            Scalar fields only. ``None``: the reference aircraft.
+
+        Returns
+        -------
+        CampaignStore
+
+        Raises
+        ------
+        FlightLogError
+            The folder holds a manifest of another campaign or other settings (the
+            message lists the differences), an unreadable manifest, or an invalid setting.
+        """
+        folder = Path(folder)
+        settings = _run_settings(fidelity, sensors, seed, accel_pos_ft, params)
+        toml = campaign_to_toml(campaign)
+        manifest_path = folder / MANIFEST_NAME
+        if manifest_path.exists():
+            store = cls(folder)
+            diffs = _settings_differences(store.settings, settings)
+            diffs += _campaign_differences(store._manifest.get("campaign_toml", ""), toml)
+            if diffs:
+                raise FlightLogError(
+                    f"the campaign folder {folder} was made with other settings: "
+                    + "; ".join(diffs) + f". Use another folder, or delete {folder} to "
+                    "start over.")
+            return store
+        if folder.exists() and not folder.is_dir():
+            raise FlightLogError(f"{folder} exists and is not a folder.")
+        folder.mkdir(parents=True, exist_ok=True)
+        files = _file_names([p.name for p in campaign.points])
+        manifest = {
+            "format_version": FORMAT_VERSION,
+            "campaign_toml": toml,
+            "settings": settings,
+            "points": {p.name: {"file": files[p.name], "status": "pending", "rows": None,
+                                "sha256": None} for p in campaign.points},
+        }
+        _write_json(manifest_path, manifest)
+        return cls(folder)
+
+    def _read_manifest(self):
+        path = self.folder / MANIFEST_NAME
+        if not path.is_file():
+            raise FlightLogError(f"{self.folder} is not a campaign folder: it has no "
+                                 f"{MANIFEST_NAME}.")
+        try:
+            manifest = json.loads(path.read_text())
+        except (OSError, ValueError) as err:
+            raise FlightLogError(f"cannot read {path}: {err}. Delete {self.folder} to start "
+                                 "over.") from None
+        if (not isinstance(manifest, dict) or not isinstance(manifest.get("points"), dict)
+                or not isinstance(manifest.get("settings"), dict)):
+            raise FlightLogError(f"{path} is not a campaign manifest. Delete {self.folder} "
+                                 "to start over.")
+        version = manifest.get("format_version")
+        if version != FORMAT_VERSION:
+            raise FlightLogError(f"{path} has format_version {version!r}; this code reads "
+                                 f"version {FORMAT_VERSION}. Use another folder, or delete "
+                                 f"{self.folder} to start over.")
+        return manifest
+
+    # -- properties ------------------------------------------------------------------
+
+    @property
+    def manifest(self):
+        """A copy of the manifest (dict)."""
+        return json.loads(json.dumps(self._manifest))
+
+    @property
+    def settings(self):
+        """The run settings (dict): fidelity, sensors, seed, accel_pos_ft, params..."""
+        return json.loads(json.dumps(self._manifest["settings"]))
+
+    @property
+    def names(self):
+        """Test-point names, in campaign order."""
+        return list(self._manifest["points"])
+
+    @property
+    def campaign(self):
+        """The stored campaign (:class:`Campaign`), read back from its TOML."""
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "campaign.toml"
+            path.write_text(self._manifest["campaign_toml"])
+            return load_campaign(path)
+
+    def path(self, name):
+        """The Parquet file of test point ``name``."""
+        return self.folder / self._entry(name)["file"]
+
+    def _entry(self, name):
+        try:
+            return self._manifest["points"][name]
+        except KeyError:
+            raise FlightLogError(f"campaign folder {self.folder} has no test point "
+                                 f"{name!r}.") from None
+
+    # -- state -----------------------------------------------------------------------
+
+    def done(self):
+        """Names of the finished test points.
+
+        A test point is done when the manifest says so, its file exists and the file's
+        SHA-256 matches the manifest: a missing or corrupt file counts as not done.
+
+        Returns
+        -------
+        set of str
+        """
+        out = set()
+        for name, entry in self._manifest["points"].items():
+            if entry.get("status") != "done":
+                continue
+            path = self.folder / entry["file"]
+            try:
+                if _sha256_file(path) == entry.get("sha256"):
+                    out.add(name)
+            except OSError:
+                continue
+        return out
+
+    def pending(self):
+        """Names of the test points not done (see :meth:`done`), in campaign order."""
+        done = self.done()
+        return [n for n in self.names if n not in done]
+
+    # -- saving and loading ----------------------------------------------------------
+
+    def _check_log(self, log):
+        s, m = self._manifest["settings"], log.meta
+        checks = (("fidelity", "fidelity", s["fidelity"]),
+                  ("sensor_preset", "sensor preset", s["sensors"]),
+                  ("seed", "seed", s["seed"]),
+                  ("accel_pos_ft", "accel_pos_ft", s["accel_pos_ft"]))
+        for key, label, want in checks:
+            if key in m:
+                got = [float(v) for v in m[key]] if key == "accel_pos_ft" else m[key]
+                if got != want:
+                    raise FlightLogError(f"log {log.name!r} was flown with {label} {got!r}; "
+                                         f"the campaign folder {self.folder} holds {want!r}.")
+
+    def save(self, log):
+        """Store one log: its Parquet file atomically, then the manifest atomically.
+
+        Parameters
+        ----------
+        log : FlightLog
+            Its ``name`` (``meta['test_point']``) must be a test point of the campaign;
+            its fidelity, sensor preset, seed and accelerometer position (where its meta
+            has them) must match the folder's settings.
+
+        Returns
+        -------
+        pathlib.Path
+            The Parquet file.
+
+        Raises
+        ------
+        FlightLogError
+        """
+        if not isinstance(log, FlightLog):
+            raise FlightLogError(f"expected a FlightLog, got {type(log).__name__}.")
+        entry = self._entry(log.name)
+        self._check_log(log)
+        path = write_parquet(log, self.folder / entry["file"])
+        new = json.loads(json.dumps(self._manifest))
+        new["points"][log.name].update(status="done", rows=len(log.data),
+                                       sha256=_sha256_file(path))
+        _write_json(self.folder / MANIFEST_NAME, new)
+        self._manifest = new
+        return path
+
+    def load(self, name):
+        """The stored log of test point ``name``, after checking its SHA-256.
+
+        Raises
+        ------
+        FlightLogError
+            Not done yet, file missing, or checksum mismatch (a corrupt file:
+            :func:`fly_campaign` flies the point again).
+        """
+        entry = self._entry(name)
+        if entry.get("status") != "done":
+            raise FlightLogError(f"test point {name!r} of {self.folder} is not done yet.")
+        path = self.folder / entry["file"]
+        try:
+            data = path.read_bytes()
+        except OSError as err:
+            raise FlightLogError(f"test point {name!r}: cannot read {path} ({err}); "
+                                 "fly_campaign flies it again.") from None
+        if _sha256_bytes(data) != entry.get("sha256"):
+            raise FlightLogError(f"test point {name!r}: {path} does not match its checksum "
+                                 "in the manifest (a corrupt file); fly_campaign flies it "
+                                 "again.")
+        return _read_parquet_source(pa.BufferReader(data), str(path))
+
+    def load_all(self):
+        """Every log, in campaign order.
+
+        Raises
+        ------
+        FlightLogError
+            Some test points are not done (or their files are missing or corrupt).
+        """
+        pending = self.pending()
+        if pending:
+            raise FlightLogError(f"campaign folder {self.folder}: {len(pending)} test "
+                                 f"point(s) not done: {pending}. Run fly_campaign to fly "
+                                 "them.")
+        return [self.load(n) for n in self.names]
+
+    def __repr__(self):
+        return (f"CampaignStore({str(self.folder)!r}: {len(self.done())} of "
+                f"{len(self.names)} done)")
+
+
+def export_mat(folder_or_logs, out_folder):
+    """Write one ``.mat`` file per log (:func:`write_mat`) into ``out_folder``.
+
+    Parameters
+    ----------
+    folder_or_logs : str, path-like, CampaignStore or iterable of FlightLog
+        A campaign folder (every test point must be done) or logs.
+    out_folder : str or path-like
+        Created when absent. Files are named after the logs (``<name>.mat``, the name
+        made file-safe where needed).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of the logs.
+
+    Raises
+    ------
+    FlightLogError
+        Logs with the same name, invalid column names, or an incomplete campaign folder.
+    """
+    if isinstance(folder_or_logs, CampaignStore):
+        logs = folder_or_logs.load_all()
+    elif isinstance(folder_or_logs, (str, os.PathLike)):
+        logs = CampaignStore(folder_or_logs).load_all()
+    else:
+        logs = list(folder_or_logs)
+    bad = [type(x).__name__ for x in logs if not isinstance(x, FlightLog)]
+    if bad:
+        raise FlightLogError(f"export_mat expects FlightLogs, got {sorted(set(bad))}.")
+    names = [str(log.name) for log in logs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise FlightLogError(f"several logs share the name(s) {dup}; one .mat file each "
+                             "needs distinct names.")
+    out = Path(out_folder)
+    out.mkdir(parents=True, exist_ok=True)
+    files = _file_names(names)
+    return [write_mat(log, out / (files[n][:-len(".parquet")] + ".mat"))
+            for log, n in zip(logs, names)]

@@ -1,0 +1,466 @@
+"""Regressor (feature) sets for the aerodynamic models, built from modelling columns.
+
+A feature is a short arithmetic *expression* over columns of the modelling data set
+(:func:`sysid.coefficients.preprocess.preprocess_logs`), e.g. ``"alpha"``, ``"alpha**2"``,
+``"elevator*mach"`` or ``"elevator_deg*alpha_rad"``.  Each feature keeps the units of
+its expression: ``alpha`` is in rad, ``elevator`` in deg, so ``elevator*alpha`` is in
+deg*rad, ``alpha*mach`` in rad (Mach is dimensionless), ``q`` in rad/s, and so on.
+
+Expressions are parsed with :mod:`ast` and interpreted by this module -- nothing is
+passed to :func:`eval` or :func:`exec`.  Allowed are:
+
+* names: the aliases of :data:`ALIASES` and full column names;
+* numeric constants (int or float; evaluated in float64);
+* binary ``+ - * / **``, unary ``+ -`` and parentheses;
+* calls, with one positional argument, of the whitelisted NumPy functions of
+  :data:`FUNCTIONS`: ``abs, sqrt, sin, cos, tan, exp, log, sign`` (trigonometric
+  functions take rad, ``log`` is the natural logarithm).
+
+Anything else (attribute access, subscripts, comparisons, lambdas, keywords, other
+functions...) raises :class:`FeatureError` naming the offending construct.
+
+Short aliases (:data:`ALIASES`; an alias always wins over a column of the same name):
+
+============  ================  =====
+alias         column            unit
+============  ================  =====
+``alpha``     ``alpha_rad``     rad
+``beta``      ``beta_rad``      rad
+``elevator``  ``elevator_deg``  deg
+``aileron``   ``aileron_deg``   deg
+``rudder``    ``rudder_deg``    deg
+``lef``       ``lef_deg``       deg
+``p``         ``p_rps``         rad/s
+``q``         ``q_rps``         rad/s
+``r``         ``r_rps``         rad/s
+``vt``        ``vt_fps``        ft/s
+``qbar``      ``qbar_psf``      lbf/ft^2
+``alt``       ``alt_ft``        ft
+``phi``       ``phi_rad``       rad
+``theta``     ``theta_rad``     rad
+``psi``       ``psi_rad``       rad
+``thrust``    ``thrust_lbf``    lbf
+``mach``      ``mach``          --
+============  ================  =====
+
+The feature sets of the MSc thesis (Tables 5.1 and 5.2) are module constants and are
+registered in :data:`FEATURE_SETS`:
+
+* :data:`LONGITUDINAL_FS1` (``"long_fs1"``, 8 features) and :data:`LONGITUDINAL_FS2`
+  (``"long_fs2"``, 15 features) for ``CX, CZ, Cm``;
+* :data:`LATERAL_FS1` (``"lat_fs1"``, 5 features) and :data:`LATERAL_FS2`
+  (``"lat_fs2"``, 15 features) for ``CY, Cl, Cn``.
+
+No I/O; every error is a :class:`FeatureError` naming the problem.
+"""
+
+import ast
+import operator
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+import pandas as pd
+
+from ..errors import SysidError
+
+__all__ = [
+    "FeatureError", "FeatureSet", "ALIASES", "FUNCTIONS", "FEATURE_SETS",
+    "LONGITUDINAL_FS1", "LONGITUDINAL_FS2", "LATERAL_FS1", "LATERAL_FS2",
+    "feature_set", "custom", "resolve_name",
+]
+
+
+class FeatureError(SysidError, ValueError):
+    """A feature expression or feature set is invalid, or cannot be evaluated."""
+
+
+#: Short name -> column of the modelling data set (read-only mapping).
+ALIASES = MappingProxyType({
+    "alpha": "alpha_rad", "beta": "beta_rad",
+    "elevator": "elevator_deg", "aileron": "aileron_deg", "rudder": "rudder_deg",
+    "lef": "lef_deg",
+    "p": "p_rps", "q": "q_rps", "r": "r_rps",
+    "vt": "vt_fps", "qbar": "qbar_psf", "alt": "alt_ft",
+    "phi": "phi_rad", "theta": "theta_rad", "psi": "psi_rad",
+    "thrust": "thrust_lbf", "mach": "mach",
+})
+
+#: Whitelisted functions callable in an expression (NumPy ufuncs, one argument).
+FUNCTIONS = MappingProxyType({
+    "abs": np.abs, "sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "tan": np.tan,
+    "exp": np.exp, "log": np.log, "sign": np.sign,
+})
+
+_BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+_UNARYOPS = {ast.UAdd: operator.pos, ast.USub: operator.neg}
+_OP_SYMBOLS = {ast.FloorDiv: "//", ast.Mod: "%", ast.MatMult: "@", ast.LShift: "<<",
+               ast.RShift: ">>", ast.BitOr: "|", ast.BitXor: "^", ast.BitAnd: "&",
+               ast.Not: "not", ast.Invert: "~"}
+_CONSTRUCTS = {ast.Attribute: "attribute access", ast.Subscript: "subscript",
+               ast.Lambda: "lambda", ast.Compare: "comparison",
+               ast.BoolOp: "boolean operator", ast.IfExp: "conditional expression",
+               ast.Starred: "starred expression", ast.NamedExpr: "assignment expression",
+               ast.JoinedStr: "f-string", ast.Tuple: "tuple", ast.List: "list",
+               ast.Dict: "dict", ast.Set: "set", ast.ListComp: "comprehension",
+               ast.SetComp: "comprehension", ast.DictComp: "comprehension",
+               ast.GeneratorExp: "generator expression", ast.Await: "await",
+               ast.Yield: "yield", ast.YieldFrom: "yield", ast.Slice: "slice"}
+_MAX_LENGTH = 1000   # characters per expression
+_MAX_DEPTH = 64      # levels of the syntax tree
+
+
+def resolve_name(name):
+    """Column a name of an expression refers to.
+
+    Parameters
+    ----------
+    name : str
+        An alias of :data:`ALIASES` or a full column name.
+
+    Returns
+    -------
+    str
+        ``ALIASES[name]`` for an alias, else ``name`` itself.
+    """
+    return ALIASES.get(name, name)
+
+
+def _bad(expr, node, what):
+    seg = ast.get_source_segment(expr.strip(), node) if hasattr(node, "lineno") else None
+    where = f" ({seg!r})" if seg else ""
+    return FeatureError(f"Expression {expr!r}: {what}{where} is not allowed; allowed are "
+                        "names, numeric constants, + - * / **, unary + -, parentheses and "
+                        f"calls of {', '.join(FUNCTIONS)}.")
+
+
+def _check(expr, node, names, depth=0):
+    """Walk the tree, reject anything outside the grammar, collect the names used.
+
+    Returns a canonical text of the node with aliases resolved (for duplicates).
+    """
+    if depth > _MAX_DEPTH:
+        raise FeatureError(f"Expression {expr!r} is nested more than {_MAX_DEPTH} deep.")
+    sub = depth + 1
+    if isinstance(node, ast.Expression):
+        return _check(expr, node.body, names, sub)
+    if isinstance(node, ast.Name):
+        names.append(node.id)
+        return f"Name({resolve_name(node.id)!r})"
+    if isinstance(node, ast.Constant):
+        if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+            raise _bad(expr, node, f"constant {node.value!r} (only int and float)")
+        try:
+            value = float(node.value)
+        except OverflowError:
+            raise FeatureError(f"Expression {expr!r}: constant too large for "
+                               "float64.") from None
+        return f"Constant({value!r})"
+    if isinstance(node, ast.BinOp):
+        if type(node.op) not in _BINOPS:
+            raise _bad(expr, node, f"operator {_OP_SYMBOLS.get(type(node.op), '?')!r}")
+        left = _check(expr, node.left, names, sub)
+        right = _check(expr, node.right, names, sub)
+        return f"{type(node.op).__name__}({left}, {right})"
+    if isinstance(node, ast.UnaryOp):
+        if type(node.op) not in _UNARYOPS:
+            raise _bad(expr, node, f"operator {_OP_SYMBOLS.get(type(node.op), '?')!r}")
+        return f"{type(node.op).__name__}({_check(expr, node.operand, names, sub)})"
+    if isinstance(node, ast.Call):
+        if not isinstance(node.func, ast.Name):
+            raise _bad(expr, node, "call of something other than a plain function name")
+        if node.func.id not in FUNCTIONS:
+            raise _bad(expr, node, f"function {node.func.id!r}")
+        if node.keywords or len(node.args) != 1 or isinstance(node.args[0], ast.Starred):
+            raise _bad(expr, node, f"call of {node.func.id!r} with other than exactly "
+                       "one positional argument")
+        return f"{node.func.id}({_check(expr, node.args[0], names, sub)})"
+    what = _CONSTRUCTS.get(type(node), type(node).__name__)
+    raise _bad(expr, node, what)
+
+
+def _parse(expr):
+    """Parse and check one expression.
+
+    Returns ``(tree, names in order of first appearance, canonical text)``.
+    """
+    if not isinstance(expr, str):
+        raise FeatureError(f"Feature expressions must be strings, got {expr!r} "
+                           f"({type(expr).__name__}).")
+    if len(expr) > _MAX_LENGTH:
+        raise FeatureError(f"Expression {expr[:40]!r}... is longer than {_MAX_LENGTH} "
+                           "characters.")
+    try:
+        tree = ast.parse(expr.strip(), mode="eval")
+    except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
+        msg = getattr(exc, "msg", None) or str(exc) or type(exc).__name__
+        raise FeatureError(f"Expression {expr!r} is not valid syntax: {msg}.") from None
+    names = []
+    try:
+        canon = _check(expr, tree, names)
+    except RecursionError:  # pragma: no cover - _MAX_DEPTH comes first
+        raise FeatureError(f"Expression {expr!r} is nested too deeply.") from None
+    return tree, tuple(dict.fromkeys(names)), canon
+
+
+def _interpret(node, env):
+    """Vectorised value of a checked tree; ``env`` maps column names to float64 arrays."""
+    if isinstance(node, ast.Expression):
+        return _interpret(node.body, env)
+    if isinstance(node, ast.Name):
+        return env[resolve_name(node.id)]
+    if isinstance(node, ast.Constant):
+        return np.float64(node.value)   # float64, never Python ints (no 9**9**9 bignums)
+    if isinstance(node, ast.BinOp):
+        return _BINOPS[type(node.op)](_interpret(node.left, env),
+                                      _interpret(node.right, env))
+    if isinstance(node, ast.UnaryOp):
+        return _UNARYOPS[type(node.op)](_interpret(node.operand, env))
+    if isinstance(node, ast.Call):
+        return FUNCTIONS[node.func.id](_interpret(node.args[0], env))
+    raise FeatureError(f"Unexpected node {type(node).__name__}.")  # pragma: no cover
+
+
+@dataclass(frozen=True)
+class FeatureSet:
+    """A named, ordered set of feature expressions.
+
+    Parameters
+    ----------
+    name : str
+        Name of the set, e.g. ``"long_fs2"``.
+    expressions : tuple of str
+        Feature expressions (see the module docstring for the grammar); a list is
+        converted to a tuple.  Each is parsed once here.
+
+    Raises
+    ------
+    FeatureError
+        Empty name or set, an expression that is not valid syntax or uses a disallowed
+        construct, or duplicate expressions (also when they differ only in aliases or
+        spacing, e.g. ``"alpha*mach"`` and ``"alpha_rad * mach"``).
+    """
+
+    name: str
+    expressions: tuple[str, ...]
+    _parsed: tuple = field(init=False, repr=False, compare=False, hash=False)
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise FeatureError(f"A feature set needs a non-empty string name, got "
+                               f"{self.name!r}.")
+        exprs = self.expressions
+        if isinstance(exprs, str):
+            raise FeatureError(f"Feature set {self.name!r}: expressions must be a "
+                               f"sequence of strings, not the single string {exprs!r}.")
+        try:
+            exprs = tuple(exprs)
+        except TypeError:
+            raise FeatureError(f"Feature set {self.name!r}: expressions must be a "
+                               f"sequence of strings, got {exprs!r}.") from None
+        if not exprs:
+            raise FeatureError(f"Feature set {self.name!r} is empty.")
+        parsed, seen = [], {}
+        for expr in exprs:
+            tree, names, key = _parse(expr)
+            if key in seen:
+                same = "" if seen[key] == expr else f" (same as {seen[key]!r})"
+                raise FeatureError(f"Feature set {self.name!r}: duplicate expression "
+                                   f"{expr!r}{same}.")
+            seen[key] = expr
+            parsed.append((tree, names))
+        object.__setattr__(self, "expressions", exprs)
+        object.__setattr__(self, "_parsed", tuple(parsed))
+
+    def __len__(self):
+        return len(self.expressions)
+
+    @property
+    def names(self):
+        """tuple of str: the feature names (the expressions, in order)."""
+        return self.expressions
+
+    def required_columns(self):
+        """Columns the features read.
+
+        Returns
+        -------
+        set of str
+            Column names (aliases resolved), e.g. ``{"alpha_rad", "mach"}``.
+        """
+        return {resolve_name(n) for _, names in self._parsed for n in names}
+
+    def validate(self, columns):
+        """Check that every name used resolves to one of ``columns``.
+
+        Parameters
+        ----------
+        columns : iterable of str
+            Available column names (e.g. ``df.columns``).
+
+        Raises
+        ------
+        FeatureError
+            Naming each unknown name with the expression it occurs in, and listing the
+            valid names (aliases whose column is present, and ``columns``).
+        """
+        cols = [c for c in columns]
+        present = set(cols)
+        problems = []
+        for expr, (_, names) in zip(self.expressions, self._parsed):
+            for n in names:
+                col = resolve_name(n)
+                if col in present:
+                    continue
+                if n in ALIASES and col != n:
+                    problems.append(f"{n!r} (alias of column {col!r}, which is missing) "
+                                    f"in expression {expr!r}")
+                else:
+                    problems.append(f"unknown name {n!r} in expression {expr!r}")
+        if problems:
+            aliases = sorted(a for a, c in ALIASES.items() if c in present)
+            raise FeatureError(
+                f"Feature set {self.name!r}: " + "; ".join(problems) + ". Valid names: "
+                f"aliases [{', '.join(aliases)}] and columns "
+                f"[{', '.join(str(c) for c in cols)}].")
+
+    def evaluate(self, df):
+        """Feature matrix of a data set.
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            Modelling data set with (at least) :meth:`required_columns`, numeric.
+
+        Returns
+        -------
+        numpy.ndarray
+            float64, shape ``(len(df), len(self))``; column ``j`` is expression ``j`` in
+            the units of its expression (e.g. rad for ``alpha``, deg*rad for
+            ``elevator*alpha``).  Invalid arithmetic follows NumPy (``inf``/``nan``).
+
+        Raises
+        ------
+        FeatureError
+            ``df`` not a DataFrame, a missing name (see :meth:`validate`), or a column
+            that cannot be converted to float.
+        """
+        if not isinstance(df, pd.DataFrame):
+            raise FeatureError(f"evaluate() needs a pandas DataFrame, got "
+                               f"{type(df).__name__}.")
+        self.validate(df.columns)
+        env = {}
+        for col in self.required_columns():
+            try:
+                env[col] = df[col].to_numpy(dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise FeatureError(f"Column {col!r} is not numeric: {exc}") from None
+            if env[col].ndim != 1:
+                raise FeatureError(f"Column name {col!r} is not unique in the DataFrame.")
+        n = len(df)
+        out = np.empty((n, len(self.expressions)), dtype=np.float64)
+        for j, (tree, _) in enumerate(self._parsed):
+            out[:, j] = np.broadcast_to(np.asarray(_interpret(tree, env), np.float64), (n,))
+        return out
+
+    def to_dict(self):
+        """JSON-ready description.
+
+        Returns
+        -------
+        dict
+            ``{"name": str, "expressions": list of str}``.
+        """
+        return {"name": self.name, "expressions": list(self.expressions)}
+
+    @classmethod
+    def from_dict(cls, d):
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : dict
+            With keys ``"name"`` and ``"expressions"`` (no others).
+
+        Returns
+        -------
+        FeatureSet
+        """
+        if not isinstance(d, dict):
+            raise FeatureError(f"from_dict() needs a dict, got {type(d).__name__}.")
+        keys = set(d)
+        if keys != {"name", "expressions"}:
+            missing = sorted({"name", "expressions"} - keys)
+            extra = sorted(map(str, keys - {"name", "expressions"}))
+            raise FeatureError(f"Feature set dict: missing keys {missing}, unexpected "
+                               f"keys {extra}.")
+        return cls(d["name"], d["expressions"])
+
+
+_LONG_BASE = ("alpha", "beta", "elevator", "aileron", "rudder", "lef", "mach", "q")
+_LAT_BASE = ("beta", "aileron", "rudder", "p", "r")
+
+#: Thesis Table 5.1, longitudinal feature set 1 (8 features).
+LONGITUDINAL_FS1 = FeatureSet("long_fs1", _LONG_BASE)
+#: Thesis Table 5.1, longitudinal feature set 2 (15 features).
+LONGITUDINAL_FS2 = FeatureSet("long_fs2", _LONG_BASE + (
+    "alpha**2", "alpha**3", "elevator*alpha", "alpha*mach", "q*alpha", "elevator*mach",
+    "lef*mach"))
+#: Thesis Table 5.2, lateral-directional feature set 1 (5 features).
+LATERAL_FS1 = FeatureSet("lat_fs1", _LAT_BASE)
+#: Thesis Table 5.2, lateral-directional feature set 2 (15 features).
+LATERAL_FS2 = FeatureSet("lat_fs2", _LAT_BASE
+                         + tuple(f"{v}*alpha" for v in _LAT_BASE)
+                         + tuple(f"{v}*mach" for v in _LAT_BASE))
+
+#: Registered feature sets by name (read-only mapping).
+FEATURE_SETS = MappingProxyType({fs.name: fs for fs in
+                                 (LONGITUDINAL_FS1, LONGITUDINAL_FS2, LATERAL_FS1,
+                                  LATERAL_FS2)})
+
+
+def feature_set(name_or_obj):
+    """Look up a feature set.
+
+    Parameters
+    ----------
+    name_or_obj : str or FeatureSet
+        A name of :data:`FEATURE_SETS`, or a :class:`FeatureSet` (returned as is).
+
+    Returns
+    -------
+    FeatureSet
+
+    Raises
+    ------
+    FeatureError
+        Unknown name (the message lists the valid ones) or wrong type.
+    """
+    if isinstance(name_or_obj, FeatureSet):
+        return name_or_obj
+    if isinstance(name_or_obj, str):
+        try:
+            return FEATURE_SETS[name_or_obj]
+        except KeyError:
+            raise FeatureError(f"Unknown feature set {name_or_obj!r}; valid names: "
+                               f"{', '.join(FEATURE_SETS)}.") from None
+    raise FeatureError(f"Expected a feature set name or FeatureSet, got "
+                       f"{type(name_or_obj).__name__}.")
+
+
+def custom(name, expressions):
+    """Build a (non-registered) feature set.
+
+    Parameters
+    ----------
+    name : str
+        Name of the set.
+    expressions : iterable of str
+        Feature expressions.
+
+    Returns
+    -------
+    FeatureSet
+    """
+    return FeatureSet(name, expressions)

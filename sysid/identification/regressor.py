@@ -1,0 +1,284 @@
+"""Keras identification of one aerodynamic coefficient from a feature set.
+
+:class:`CoefficientRegressor` follows scikit-learn's rules: ``__init__`` only stores
+its arguments, :meth:`~CoefficientRegressor.fit` returns ``self``, learned state ends in
+``_``. Its default network is the thesis' (section 4.2): 10 hidden Dense layers of 128
+ReLU units, a linear output, Adam and the mean squared error. The model code uses only
+``keras`` (no ``tf.*``), so ``KERAS_BACKEND=jax`` works too.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..backend import load_keras
+from ..errors import SysidError
+from .features import FeatureSet, feature_set
+from .metrics import score as score_all
+
+__all__ = ["CoefficientRegressor", "Normaliser", "ModelError", "build_network"]
+
+
+class ModelError(SysidError, ValueError):
+    """A model cannot be fitted, used or loaded as asked."""
+
+
+class Normaliser:
+    """Standardisation ``(x - mean_) / scale_`` fitted on training data only."""
+
+    def fit(self, x):
+        x = np.asarray(x, float)
+        self.mean_ = x.mean(axis=0)
+        std = x.std(axis=0)
+        self.scale_ = np.where(std > 0, std, 1.0)     # a constant feature stays finite
+        return self
+
+    def transform(self, x):
+        return (np.asarray(x, float) - self.mean_) / self.scale_
+
+    def inverse_transform(self, z):
+        return np.asarray(z, float) * self.scale_ + self.mean_
+
+    def to_dict(self):
+        return {"mean": np.atleast_1d(self.mean_).tolist(),
+                "scale": np.atleast_1d(self.scale_).tolist()}
+
+    @classmethod
+    def from_dict(cls, d):
+        n = cls()
+        n.mean_ = np.asarray(d["mean"], float)
+        n.scale_ = np.asarray(d["scale"], float)
+        return n
+
+
+def build_network(n_inputs, hidden_layers=10, units=128, activation="relu",
+                  output_activation="linear"):
+    """The Sequential regressor: ``hidden_layers`` Dense layers, one linear output."""
+    keras = load_keras()
+
+    layers = [keras.Input(shape=(n_inputs,))]
+    layers += [keras.layers.Dense(units, activation=activation) for _ in range(hidden_layers)]
+    layers.append(keras.layers.Dense(1, activation=output_activation))
+    return keras.Sequential(layers)
+
+
+def _split_by_manoeuvre(groups, fraction, rng):
+    """Boolean mask of the samples held out for early stopping, whole manoeuvres only.
+
+    With a single training manoeuvre the last ``fraction`` of its record is held out
+    (a contiguous block, never interleaved samples).
+    """
+    names = np.unique(groups)
+    held = np.zeros(groups.shape[0], bool)
+    if fraction <= 0:
+        return held
+    if names.size >= 2:
+        k = max(1, int(round(fraction * names.size)))
+        k = min(k, names.size - 1)
+        chosen = rng.choice(names, size=k, replace=False)
+        return np.isin(groups, chosen)
+    n = groups.shape[0]
+    held[int(round((1 - fraction) * n)):] = True
+    return held
+
+
+def _epoch_callback(progress):
+    """A Keras callback advancing ``progress`` once per epoch (status: the losses)."""
+    keras = load_keras()
+
+    class _Epochs(keras.callbacks.Callback):
+        def on_epoch_end(self, epoch, logs=None):
+            logs = logs or {}
+            progress.set_postfix(", ".join(f"{k} {v:.3g}" for k, v in logs.items()
+                                           if k in ("loss", "val_loss")))
+            progress.update(1)
+
+    return _Epochs()
+
+
+class CoefficientRegressor:
+    """Feed-forward network mapping a feature set to one coefficient.
+
+    Parameters
+    ----------
+    features : FeatureSet or str
+        The inputs (a :class:`~sysid.identification.features.FeatureSet` or the name of one).
+    target : str
+        Column of the modelling data set to learn (e.g. ``'cm_ref'``).
+    hidden_layers, units : int
+        Network depth and width (thesis: 10 x 128).
+    activation : str
+        Hidden activation (thesis: ``'relu'``).
+    learning_rate : float
+        Adam step size.
+    batch_size : int
+    epochs : int
+        Upper limit; early stopping ends sooner.
+    patience : int
+        Epochs without improvement of the early-stopping loss before stopping (the best
+        weights are restored).
+    validation_fraction : float
+        Share of the training *manoeuvres* held out for early stopping.
+    seed : int
+        Seeds Keras, NumPy and the hold-out choice: the same seed gives the same model.
+    steps_per_execution : int
+        Keras' batching of training steps (speed only).
+    verbose : int
+    """
+
+    def __init__(self, features, target, hidden_layers=10, units=128, activation="relu",
+                 learning_rate=1e-3, batch_size=1024, epochs=200, patience=20,
+                 validation_fraction=0.2, seed=0, steps_per_execution=8, verbose=0):
+        self.features = features
+        self.target = target
+        self.hidden_layers = hidden_layers
+        self.units = units
+        self.activation = activation
+        self.learning_rate = learning_rate
+        self.batch_size = batch_size
+        self.epochs = epochs
+        self.patience = patience
+        self.validation_fraction = validation_fraction
+        self.seed = seed
+        self.steps_per_execution = steps_per_execution
+        self.verbose = verbose
+
+    _PARAMS = ("target", "hidden_layers", "units", "activation", "learning_rate",
+               "batch_size", "epochs", "patience", "validation_fraction", "seed",
+               "steps_per_execution", "verbose")
+
+    def get_params(self):
+        """Constructor arguments (the feature set as a dict), JSON-serialisable."""
+        p = {k: getattr(self, k) for k in self._PARAMS}
+        p["features"] = feature_set(self.features).to_dict()
+        return p
+
+    def _xy(self, data, need_y=True):
+        fs = feature_set(self.features)
+        x = fs.evaluate(data)
+        if not np.isfinite(x).all():
+            raise ModelError(f"feature set {fs.name!r} gives NaN/inf on this data.")
+        y = None
+        if need_y:
+            if self.target not in data.columns:
+                raise ModelError(f"target column {self.target!r} is not in the data.")
+            y = data[self.target].to_numpy(float)
+        return x, y
+
+    def fit(self, data, progress=None):
+        """Train on a modelling data set (rows of whole manoeuvres, ``test_point`` column).
+
+        Parameters
+        ----------
+        data : pandas.DataFrame
+            The feature-set inputs, the target and ``test_point``.
+        progress : sysid.progress.Progress, optional
+            Advanced by one per epoch, with the losses as its status.
+
+        Returns
+        -------
+        self
+        """
+        keras = load_keras()
+
+        if "test_point" not in data.columns:
+            raise ModelError("fit needs a 'test_point' column to hold out whole manoeuvres.")
+        x, y = self._xy(data)
+        if x.shape[0] < 2:
+            raise ModelError("fit needs at least two samples.")
+        rng = np.random.default_rng(self.seed)
+        held = _split_by_manoeuvre(data["test_point"].astype(str).to_numpy(),
+                                   self.validation_fraction, rng)
+        fit_rows = ~held
+        self.x_scaler_ = Normaliser().fit(x[fit_rows])
+        self.y_scaler_ = Normaliser().fit(y[fit_rows, None])
+        xs = self.x_scaler_.transform(x).astype("float32")
+        ys = self.y_scaler_.transform(y[:, None]).astype("float32")
+        keras.utils.set_random_seed(int(self.seed))
+        model = build_network(x.shape[1], self.hidden_layers, self.units, self.activation)
+        model.compile(optimizer=keras.optimizers.Adam(self.learning_rate), loss="mse",
+                      steps_per_execution=self.steps_per_execution)
+        callbacks = [] if progress is None else [_epoch_callback(progress)]
+        val = None
+        if held.any():
+            val = (xs[held], ys[held])
+            callbacks.append(keras.callbacks.EarlyStopping(
+                monitor="val_loss", patience=self.patience, restore_best_weights=True))
+        hist = model.fit(xs[fit_rows], ys[fit_rows], batch_size=self.batch_size,
+                         epochs=self.epochs, validation_data=val, shuffle=True,
+                         callbacks=callbacks, verbose=self.verbose)
+        self.model_ = model
+        self.history_ = {k: [float(v) for v in vals] for k, vals in hist.history.items()}
+        self.n_features_in_ = x.shape[1]
+        self.feature_names_in_ = tuple(feature_set(self.features).names)
+        self.held_out_points_ = sorted(set(data["test_point"].astype(str)[held]))
+        self.epochs_run_ = len(self.history_.get("loss", []))
+        return self
+
+    def _check_fitted(self):
+        if not hasattr(self, "model_"):
+            raise ModelError("this CoefficientRegressor is not fitted yet; call fit first.")
+
+    def predict(self, data):
+        """Predicted coefficient, shape (n_samples,)."""
+        self._check_fitted()
+        keras = load_keras()
+
+        x, _ = self._xy(data, need_y=False)
+        xs = self.x_scaler_.transform(x).astype("float32")
+        # A direct call per chunk: Model.predict retraces its graph for every new input
+        # length, which is slow and noisy for many short validation records.
+        z = np.concatenate([keras.ops.convert_to_numpy(self.model_(xs[i:i + 65536],
+                                                                   training=False))
+                            for i in range(0, max(len(xs), 1), 65536)], axis=0)
+        return self.y_scaler_.inverse_transform(np.asarray(z, float))[:, 0]
+
+    def evaluate(self, data):
+        """Every metric of :mod:`sysid.identification.metrics` on ``data`` (a dict of floats)."""
+        _, y = self._xy(data)
+        return score_all(y, self.predict(data))
+
+    def score(self, data):
+        """Coefficient of determination R^2 (scikit-learn's convention for regressors)."""
+        return self.evaluate(data)["r2"]
+
+    def save(self, folder):
+        """Save into ``folder``: ``model.keras`` (Keras native) and ``model.json``."""
+        self._check_fitted()
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        keras = load_keras()
+        self.model_.save(folder / "model.keras")
+        meta = {"params": self.get_params(), "x_scaler": self.x_scaler_.to_dict(),
+                "y_scaler": self.y_scaler_.to_dict(), "history": self.history_,
+                "held_out_points": self.held_out_points_, "keras_version": keras.__version__,
+                "backend": keras.backend.backend()}
+        tmp = folder / "model.json.tmp"
+        tmp.write_text(json.dumps(meta, indent=1))
+        tmp.replace(folder / "model.json")
+        return folder
+
+    @classmethod
+    def load(cls, folder):
+        """Load a model saved by :meth:`save`; it predicts identically."""
+        keras = load_keras()
+        folder = Path(folder)
+        try:
+            meta = json.loads((folder / "model.json").read_text())
+            model = keras.models.load_model(folder / "model.keras", compile=False)
+        except (OSError, ValueError, KeyError) as err:
+            raise ModelError(f"cannot load the model in {folder}: {err}. Delete the folder "
+                             "to retrain it.") from None
+        params = dict(meta["params"])
+        params["features"] = FeatureSet.from_dict(params["features"])
+        est = cls(**params)
+        est.model_ = model
+        est.x_scaler_ = Normaliser.from_dict(meta["x_scaler"])
+        est.y_scaler_ = Normaliser.from_dict(meta["y_scaler"])
+        est.history_ = meta["history"]
+        est.held_out_points_ = meta["held_out_points"]
+        est.n_features_in_ = int(model.inputs[0].shape[-1])
+        est.feature_names_in_ = tuple(params["features"].names)
+        est.epochs_run_ = len(est.history_.get("loss", []))
+        return est

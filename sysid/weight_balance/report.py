@@ -1,0 +1,406 @@
+"""Weight-and-balance identification end to end: data, training, evaluation, report.
+
+``python -m sysid.compare weight-balance --preset quick|paper`` runs it. The ``paper``
+preset follows the paper's protocol on this aircraft (:func:`sysid.weight_balance.data.training_spec`,
+:func:`sysid.weight_balance.data.evaluation_spec`); ``quick`` uses coarse grids. Both train the WNN
+then the XNN by Levenberg–Marquardt (to the noise floor) and by Adam, and score them on
+the noise-free evaluation trims.
+"""
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CompareError
+from ..report import Report, versions
+from .data import WBSpec, evaluation_spec, training_spec, wb_trims
+from .inflight import estimate_weight_balance, fly_wb_phases, wb_flight_logs
+from .models import fit_wb, fit_wxnn
+from .neutral_point import SMALL_STEP_DEG, neutral_points
+
+__all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
+
+#: The paper's results scaled to this aircraft (issue 5): 99th-percentile and maximum
+#: absolute errors, weight in lbf and c.g. in fractions of cbar.
+TARGETS = {"weight_p99_lbf": 180.0, "weight_max_lbf": 310.0, "xcg_p99": 0.010,
+           "xcg_max": 0.016}
+#: The paper's neutral-point result: within 5 % MAC for 99 % of the evaluation points.
+NP_TOLERANCE = 0.05
+#: Trained variants: (label, trainer, method, training set).
+VARIANTS = (("lm", fit_wb, "lm", "paper"), ("adam", fit_wb, "adam", "paper"),
+            ("wxnn_lm", fit_wxnn, "lm", "paper"), ("lm_climb", fit_wb, "lm", "climb"))
+LABELS = {"lm": "WNN+XNN, LM", "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM",
+          "lm_climb": "WNN+XNN, LM, + 10-deg climbs"}
+#: Extra training setting of the ``lm_climb`` variant, and the climb-evaluation settings.
+CLIMB_TRAIN_GAMMA_DEG = (10.0,)
+CLIMB_EVAL_SETTINGS = ("gamma:3", "gamma:6", "gamma:15")
+#: The hidden weight and c.g. of the simulated in-flight records.
+INFLIGHT_TRUTH = (25300.0, 0.31)
+
+
+def _quick_specs():
+    train = WBSpec(altitudes_ft=(0.0, 10000.0, 20000.0, 30000.0, 40000.0), mach_step=0.0,
+                   n_mach=6, weights_lbf=tuple(np.linspace(18000.0, 30000.0, 4)),
+                   xcgs=tuple(np.linspace(0.20, 0.40, 4)), noise_weight_lbf=200.0,
+                   noise_xcg=0.015)
+    ev = WBSpec(altitudes_ft=tuple(np.arange(0.0, 40001.0, 10000.0)), mach_step=0.05,
+                weights_lbf=tuple(np.linspace(18000.0, 30000.0, 5)),
+                xcgs=tuple(np.linspace(0.20, 0.40, 5)))
+    return train, ev
+
+
+def _climb_eval(ev, n=5):
+    """The evaluation grid at fixed climb angles (thrust free), n weights x n c.g."""
+    return dataclasses.replace(ev, weights_lbf=tuple(np.linspace(18000.0, 30000.0, n)),
+                               xcgs=tuple(np.linspace(0.20, 0.40, n)),
+                               thrusts=CLIMB_EVAL_SETTINGS)
+
+
+WB_PRESETS = {
+    "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150, "climb_n": 3},
+    "paper": {"specs": lambda: (training_spec(), evaluation_spec()), "adam_epochs": 3000,
+              "lm_iter": 300, "climb_n": 5},
+}
+
+
+def _errors(models, data):
+    w, x = models.predict(data)
+    return w - data["weight_lbf"].to_numpy(), x - data["xcg"].to_numpy()
+
+
+def _stats(ew, ex):
+    aw, ax = np.abs(ew), np.abs(ex)
+    return {"weight_p99_lbf": float(np.percentile(aw, 99)), "weight_max_lbf": float(aw.max()),
+            "weight_rmse_lbf": float(np.sqrt(np.mean(ew ** 2))),
+            "xcg_p99": float(np.percentile(ax, 99)), "xcg_max": float(ax.max()),
+            "xcg_rmse": float(np.sqrt(np.mean(ex ** 2)))}
+
+
+def _maps(data, ew, ex, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = data.assign(aw=np.abs(ew), ax=np.abs(ex) * 100)
+    d["mach_r"] = d["mach"].round(3)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    for ax, col, label in zip(axes, ("aw", "ax"), ("max |weight error| [lbf]",
+                                                  "max |c.g. error| [% cbar]")):
+        piv = d.pivot_table(index="alt_ft", columns="mach_r", values=col, aggfunc="max")
+        im = ax.pcolormesh(piv.columns, piv.index, piv.to_numpy(), shading="nearest")
+        fig.colorbar(im, ax=ax, label=label)
+        ax.set_xlabel("Mach")
+        ax.set_ylabel("altitude [ft]")
+        ax.set_title(label + " per Mach/altitude cell", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _inflight(models, seed, variants=("lm", "lm_climb"),
+              sensors=("flight_test_noise", "flight_test")):
+    """Estimator on simulated climb/cruise/descent logs at the hidden truth.
+
+    One simulation, logged through each sensor preset; with the first preset also the
+    paper's steady load factor (``cos(theta)``) beside the measured one.
+    """
+    w_true, x_true = INFLIGHT_TRUTH
+    out, plots = {}, []
+    sim, params = fly_wb_phases(w_true, x_true)
+    for sens in sensors:
+        logs = wb_flight_logs(sim, params, sensors=sens, seed=seed)
+        for v in variants:
+            for lf in ("measured", "steady") if sens == sensors[0] else ("measured",):
+                rows = []
+                for log in logs:
+                    est = estimate_weight_balance(log, models[v], load_factor=lf)
+                    if sens == sensors[0] and v == variants[-1] and lf == "measured":
+                        plots.append((log, est))
+                    for r in est.segments.itertuples(index=False):
+                        rows.append({
+                            "phase": log.name, "t_start_s": float(r.t_start_s),
+                            "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
+                            "weight_error_lbf": float(r.weight_lbf - w_true),
+                            "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
+                out[f"{sens}/{v}/{lf}"] = rows
+    return out, plots
+
+
+def _inflight_figure(plots, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w_true, x_true = INFLIGHT_TRUTH
+    fig, axes = plt.subplots(3, len(plots), figsize=(4.2 * len(plots), 7.5), sharex=True,
+                             squeeze=False)
+    for k, (log, est) in enumerate(plots):
+        ax = axes[:, k]
+        d = log.data
+        ax[0].plot(d["t_s"], np.degrees(d["alpha_rad"]), lw=0.6, color="C0")
+        ax[0].set_title(f"{log.name}: alpha [deg], steady segments shaded", fontsize=9)
+        s = est.samples
+        ax[1].plot(s["t_s"], s["weight_lbf"], ".", ms=0.8, color="C7")
+        ax[1].axhline(w_true, color="k", lw=0.8)
+        ax[1].set_title("weight [lbf]: samples, segment means, truth", fontsize=9)
+        ax[2].plot(s["t_s"], s["xcg"] * 100, ".", ms=0.8, color="C7")
+        ax[2].axhline(x_true * 100, color="k", lw=0.8)
+        ax[2].set_title("c.g. [% cbar]", fontsize=9)
+        for r in est.segments.itertuples(index=False):
+            ax[0].axvspan(r.t_start_s, r.t_end_s, color="C2", alpha=0.15)
+            ax[1].plot([r.t_start_s, r.t_end_s], [r.weight_lbf] * 2, color="C3", lw=2)
+            ax[2].plot([r.t_start_s, r.t_end_s], [r.xcg * 100] * 2, color="C3", lw=2)
+        ax[1].set_ylim(w_true - 1500, w_true + 1500)
+        ax[2].set_ylim(x_true * 100 - 6, x_true * 100 + 6)
+        ax[2].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def _np_stats(npd):
+    out = {}
+    for col in ("xn_ref_small", "xn_nn_fd_1deg", "xn_nn_autodiff"):
+        e = np.abs(npd[col] - npd["xn_ref_1deg"]).to_numpy()
+        out[col] = {"within_5pct_mac": float(np.mean(e < NP_TOLERANCE)),
+                    "p99": float(np.percentile(e, 99)), "max": float(e.max())}
+    g = np.abs(npd["gamma_term_per_rad"]).to_numpy()
+    out["gamma_term_per_rad"] = {"p50": float(np.median(g)), "p99": float(np.percentile(g, 99))}
+    return out
+
+
+def _np_figures(data, npd, map_path, hist_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    e = (npd["xn_nn_fd_1deg"] - npd["xn_ref_1deg"]).to_numpy() * 100
+    d = data.assign(ae=np.abs(e), mach_r=data["mach"].round(3))
+    piv = d.pivot_table(index="alt_ft", columns="mach_r", values="ae", aggfunc="max")
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    im = ax.pcolormesh(piv.columns, piv.index, piv.to_numpy(), shading="nearest")
+    fig.colorbar(im, ax=ax, label="max |x_n error| [% MAC]")
+    ax.set_xlabel("Mach")
+    ax.set_ylabel("altitude [ft]")
+    ax.set_title("neutral point (networks, 1-deg differences) vs plant reference", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(map_path, dpi=90)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    ax.hist(e, bins=100, color="C0", label="networks, 1-deg differences")
+    ax.hist((npd["xn_ref_small"] - npd["xn_ref_1deg"]).to_numpy() * 100, bins=100,
+            histtype="step", color="C3", label=f"plant, {SMALL_STEP_DEG}-deg step")
+    ax.axvline(-NP_TOLERANCE * 100, color="k", lw=0.8, ls="--")
+    ax.axvline(NP_TOLERANCE * 100, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("x_n - x_n(plant, 1-deg) [% MAC]")
+    ax.set_yscale("log")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(hist_path, dpi=90)
+    plt.close(fig)
+
+
+def _histograms(ev_errors, tr_errors, noise, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5))
+    (ew, ex), (tw, tx), (nw, nx) = ev_errors, tr_errors, noise
+    axes[0, 0].hist(ew, bins=80, color="C0")
+    axes[0, 0].set_title("evaluation: weight error [lbf]", fontsize=9)
+    axes[0, 1].hist(ex * 100, bins=80, color="C0")
+    axes[0, 1].set_title("evaluation: c.g. error [% cbar]", fontsize=9)
+    axes[1, 0].hist(nw, bins=60, alpha=0.5, label="injected label noise")
+    axes[1, 0].hist(tw, bins=60, alpha=0.7, label="network error vs truth")
+    axes[1, 0].set_title("training set: weight [lbf]", fontsize=9)
+    axes[1, 0].legend(fontsize=8)
+    axes[1, 1].hist(nx * 100, bins=60, alpha=0.5, label="injected label noise")
+    axes[1, 1].hist(tx * 100, bins=60, alpha=0.7, label="network error vs truth")
+    axes[1, 1].set_title("training set: c.g. [% cbar]", fontsize=9)
+    axes[1, 1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
+           command=None):
+    """Generate the data, train (LM and Adam), evaluate and write the report folder."""
+    if preset not in WB_PRESETS:
+        raise CompareError(f"unknown weight-balance preset {preset!r}; valid: "
+                           f"{sorted(WB_PRESETS)}.")
+    cfg = WB_PRESETS[preset]
+    out = Path(out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    say = (lambda m: None) if quiet else (lambda m: print(m, flush=True))
+    times = {}
+    t0 = time.perf_counter()
+    train_spec, eval_spec = cfg["specs"]()
+    train = wb_trims(train_spec, seed=seed)
+    times["training_data"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    evald = wb_trims(eval_spec, seed=seed)
+    times["evaluation_data"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    train_climb = wb_trims(train_spec.with_climbs(CLIMB_TRAIN_GAMMA_DEG), seed=seed)
+    climbd = wb_trims(_climb_eval(eval_spec, cfg["climb_n"]), seed=seed)
+    times["climb_data"] = time.perf_counter() - t0
+    say(f"data: {len(train)} training trims, {len(evald)} evaluation trims")
+    sets = {"paper": train, "climb": train_climb}
+    results, models, errors = {}, {}, {}
+    for method, trainer, how, which in VARIANTS:
+        t0 = time.perf_counter()
+        models[method] = trainer(sets[which], method=how, seed=seed, max_iter=cfg["lm_iter"],
+                                 epochs=cfg["adam_epochs"])
+        times[f"train_{method}"] = time.perf_counter() - t0
+        ew, ex = _errors(models[method], evald)
+        tw, tx = _errors(models[method], sets[which])
+        errors[method] = (ew, ex, tw, tx)
+        cw, cx = _errors(models[method], climbd)
+        results[method] = {"training": models[method].results,
+                           "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx),
+                           "climb_evaluation": _stats(cw, cx)}
+        say(f"{method}: {results[method]['evaluation']}")
+    t0 = time.perf_counter()
+    inflight, plots = _inflight(models, seed)
+    times["in_flight"] = time.perf_counter() - t0
+    _inflight_figure(plots, out / "figures" / "wb_in_flight.png")
+    ew, ex, tw, tx = errors["lm"]
+    noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
+        (train["xcg_label"] - train["xcg"]).to_numpy()
+    _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
+    _histograms((ew, ex), (tw, tx), noise, out / "figures" / "wb_error_histograms.png")
+    t0 = time.perf_counter()
+    npd = neutral_points(models["lm"], evald)
+    np_results = {"lm": _np_stats(npd),
+                  "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}
+    times["neutral_points"] = time.perf_counter() - t0
+    _np_figures(evald, npd, out / "figures" / "np_error_map.png",
+                out / "figures" / "np_error_histogram.png")
+
+    rep = Report(f"Weight and balance identification ({preset} preset)")
+    rep.p(f"Training set: {len(train)} trims ({train.attrs['conditions']} Mach/altitude "
+          f"conditions, {train.attrs['failed']} of {train.attrs['requested']} grid points "
+          "without a trim), label noise 200 lbf and 1.5 % cbar. Evaluation set: "
+          f"{len(evald)} noise-free trims ({evald.attrs['conditions']} conditions). "
+          "Networks: WNN and XNN, 7 tanh - 7 tanh - linear with fixed physics output "
+          "layers, trained in sequence. Regenerate with: "
+          + (command or f"python -m sysid.compare weight-balance --preset {preset} --out {out}"))
+    rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items()))
+    labels = LABELS
+    rows = []
+    for method, _, _, _ in VARIANTS:
+        e = results[method]["evaluation"]
+        rows.append([labels[method], e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
+                     e["xcg_max"] * 100])
+    rows.append(["target (paper, scaled)", TARGETS["weight_p99_lbf"], TARGETS["weight_max_lbf"],
+                 TARGETS["xcg_p99"] * 100, TARGETS["xcg_max"] * 100])
+    rep.h(1, "Errors on the evaluation set")
+    rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
+               "c.g. max [% cbar]"], rows)
+    rep.p("Climb evaluation set: the evaluation grid at fixed flight-path angles "
+          f"{', '.join(c[6:] for c in CLIMB_EVAL_SETTINGS)} deg (thrust free; "
+          f"{len(climbd)} trims), none of which is a training setting. The paper's "
+          "idle/maximum/level settings give this aircraft (thrust above its weight) no "
+          "trims between level flight and the near-30-deg maximum-thrust climbs; the "
+          f"'+ 10-deg climbs' variant adds a fixed {CLIMB_TRAIN_GAMMA_DEG[0]:g}-deg climb "
+          f"setting to the training set ({len(train_climb)} trims).")
+    rows = [[labels[m]] + [results[m]["climb_evaluation"][k] * (100 if "xcg" in k else 1)
+                           for k in ("weight_p99_lbf", "weight_max_lbf", "xcg_p99", "xcg_max")]
+            for m, _, _, _ in VARIANTS]
+    rep.table(["training (climb evaluation)", "weight p99 [lbf]", "weight max [lbf]",
+               "c.g. p99 [% cbar]", "c.g. max [% cbar]"], rows)
+    rep.h(1, "In flight: estimates from simulated flight logs")
+    rep.p(f"Climb (Mach 0.6, 10,000 ft, +5 deg), cruise (Mach 0.75, 25,000 ft) and descent "
+          f"(Mach 0.5, 15,000 ft, -3 deg), 90 s each, at {INFLIGHT_TRUTH[0]:.0f} lbf and c.g. "
+          f"{INFLIGHT_TRUTH[1]:.2f} cbar (not told to the estimator), thrust and elevator "
+          "held from trim, with a 1-deg elevator doublet at 25 s and a 2-deg aileron doublet "
+          "at 55 s. `sysid.weight_balance.inflight.estimate_weight_balance` finds the steady, wings-level "
+          "segments (default `SteadyDetector`) and averages the networks over each, with "
+          "the measured load factor n = -az/g or, as the paper's eq. (13), cos(theta). "
+          "Largest absolute segment errors:")
+    rows = []
+    for key, segs in inflight.items():
+        sens, v, lf = key.split("/")
+        rows.append([sens, labels[v], lf, len(segs),
+                     max(abs(r["weight_error_lbf"]) for r in segs),
+                     max(abs(r["xcg_error"]) for r in segs) * 100])
+    rep.table(["sensors", "networks", "load factor", "segments",
+               "max abs. weight error [lbf]", "max abs. c.g. error [% cbar]"], rows)
+    rep.p("`flight_test_noise` is the flight-test sensor noise without biases; "
+          "`flight_test` adds constant biases drawn per record (alpha and beta 0.05 deg "
+          "1-sigma), which enter the weight directly through Cz(alpha). Segments "
+          "(flight_test_noise, + 10-deg climbs):")
+    rep.table(["phase", "t start [s]", "t end [s]", "weight [lbf]", "error [lbf]",
+               "c.g. [cbar]", "error [% cbar]"],
+              [[r["phase"], r["t_start_s"], r["t_end_s"], r["weight_lbf"],
+                r["weight_error_lbf"], r["xcg"], r["xcg_error"] * 100]
+               for r in inflight["flight_test_noise/lm_climb/measured"]])
+    rep.img("figures/wb_in_flight.png", "In-flight estimates (flight_test_noise, + 10-deg "
+            "climbs): alpha with the detected steady segments, per-sample and segment-mean "
+            "weight and c.g. against the hidden truth")
+    rep.h(1, "Training")
+    rows = []
+    for method, _, _, _ in VARIANTS:
+        for net, tr in results[method]["training"].items():
+            rows.append([labels[method], net.upper(),
+                         str(tr.get("iterations", tr.get("epochs"))), tr.get("reason", "epochs"),
+                         tr["rmse_lbf"] if "rmse_lbf" in tr else "",
+                         tr["rmse_cbar"] * 100 if "rmse_cbar" in tr else "",
+                         times[f"train_{method}"]])
+    rep.table(["variant", "network", "iterations/epochs", "stop", "RMSE vs labels [lbf]",
+               "RMSE vs labels [% cbar]", "variant wall [s]"], rows)
+    for method, _, _, _ in VARIANTS:
+        tt = results[method]["training_vs_truth"]
+        rep.p(f"{labels[method]}: on the training set the RMSE against the truth is "
+              f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar "
+              "(injected label noise 200 lbf, 1.5 % cbar).")
+    rep.img("figures/wb_error_maps.png", "Maximum absolute errors per Mach/altitude cell "
+            "(Levenberg-Marquardt), the paper's Figs. 7 and 8")
+    rep.img("figures/wb_error_histograms.png", "Error distributions: evaluation set (top) and "
+            "training set against the injected noise (bottom), the paper's Figs. 5, 6 and 9")
+    rep.h(1, "Neutral point on the evaluation set")
+    rep.p("Reference: the plant's Cz and Cm_ref differentiated by central differences in "
+          "alpha at constant Mach, altitude and elevator, leading-edge flap on its static "
+          f"schedule, with a 1-deg step (as the paper) and a {SMALL_STEP_DEG}-deg step. "
+          "Networks: the implicit Cz and Cm_ref, differentiated at constant Mach, elevator "
+          "and gamma by 1-deg central differences and by automatic differentiation. Errors "
+          "are against the 1-deg plant reference; the paper reports 5 % MAC for 99 % of "
+          "its evaluation points.")
+    rows = []
+    names = {"xn_ref_small": f"plant, {SMALL_STEP_DEG}-deg step",
+             "xn_nn_fd_1deg": "networks, 1-deg differences",
+             "xn_nn_autodiff": "networks, autodiff"}
+    for variant, st in np_results.items():
+        for col, label in names.items():
+            if col == "xn_ref_small" and variant != "lm":
+                continue
+            rows.append([label if col == "xn_ref_small" else f"{labels[variant]}: {label}",
+                         st[col]["within_5pct_mac"] * 100, st[col]["p99"] * 100,
+                         st[col]["max"] * 100])
+    rep.table(["estimate", "within 5 % MAC [%]", "p99 abs. error [% MAC]",
+               "max abs. error [% MAC]"], rows)
+    g = np_results["lm"]["gamma_term_per_rad"]
+    rep.p("The paper's eq. (17) gamma term, (1/Cz) dCm/dgamma, is the distance of the "
+          "neutral point from the thrust axis (eq. A18): zero in this plant, whose thrust "
+          "acts along body x through the c.g. The trained WNN+XNN (LM) give "
+          f"|(1/Cz) dCm/dgamma| of {g['p50']:.2g} per rad at the median and {g['p99']:.2g} "
+          "at the 99th percentile, so the term is left out.")
+    rep.img("figures/np_error_map.png", "Maximum neutral-point error per Mach/altitude cell "
+            "(WNN+XNN, LM, 1-deg differences), the paper's Fig. 10")
+    rep.img("figures/np_error_histogram.png", "Distribution of the neutral-point error, "
+            "the paper's Fig. 11")
+    rep.write(out)
+    results["neutral_point"] = np_results
+    results["in_flight"] = inflight
+    summary = {"config": {"preset": preset, "seed": seed}, "versions": versions(),
+               "wall_times_s": times, "targets": TARGETS, "results": results,
+               "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=1, default=float))
+    tmp.replace(out / "summary.json")
+    return summary
