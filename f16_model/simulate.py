@@ -108,6 +108,7 @@ class _Progress:
             self.tty = self.enabled and self.call is None and sys.stderr.isatty()
         except (AttributeError, ValueError):
             self.tty = False
+        self.last = -1 if self.tty else 0          # plain lines start at 25 %
 
     def update(self, k):
         if self.call is not None:

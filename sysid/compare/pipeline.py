@@ -49,10 +49,12 @@ __all__ = ["PRESETS", "CompareError", "run", "main"]
 
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
 #: 10 x 128 ReLU). ``quick`` follows a reduced protocol (campaign ``reduced``: 8 training
-#: and 3 validation manoeuvres per type), so its report quotes no thesis figure.
+#: and 3 validation manoeuvres per type), so its report quotes no thesis figure; it trains
+#: on all 8 training manoeuvres for a fixed 30 epochs, because holding 2 of 8 out for
+#: early stopping removes a quarter of the envelope (docs/modelling.md gives the numbers).
 PRESETS = {
     "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 30, "patience": 8,
-              "batch_size": 1024},
+              "batch_size": 1024, "validation_fraction": 0.0},
     "thesis": {"campaign": "thesis", "protocol": "thesis", "epochs": 200, "patience": 15,
                "batch_size": 1024},
 }
@@ -222,6 +224,8 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     cfg_p = PRESETS[preset]
     train_cfg = {"epochs": int(epochs or cfg_p["epochs"]), "patience": cfg_p["patience"],
                  "batch_size": cfg_p["batch_size"], "seed": int(seed)}
+    if "validation_fraction" in cfg_p:
+        train_cfg["validation_fraction"] = cfg_p["validation_fraction"]
     campaign = campaign_preset(cfg_p["campaign"])
     comparisons = ("features", "envelope") if comparison == "all" else (comparison,)
     timings = {}

@@ -188,6 +188,15 @@ def conclusion_envelope(results):
     return out
 
 
+def _stopping(train):
+    if train.get("validation_fraction", 0.2) <= 0:
+        return (f"{train['epochs']} epochs on all training manoeuvres (no hold-out, no early "
+                "stopping)")
+    return (f"up to {train['epochs']} epochs (early stopping on "
+            f"{train.get('validation_fraction', 0.2):.0%} of the training manoeuvres, "
+            f"patience {train['patience']})")
+
+
 def _protocol_note(cfg):
     if cfg["protocol"] == "thesis":
         return ("Protocol: the thesis' (its campaign and its validation manoeuvres); the "
@@ -206,9 +215,8 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
     rep.p(_protocol_note(cfg))
     rep.p(f"Configuration: comparison {cfg['comparison']}, fidelity {cfg['fidelity']}, "
           f"sensors {cfg['sensors']}, seed {cfg['seed']}, differentiator "
-          f"{cfg['differentiator']}, network {net}, Adam, MSE, up to "
-          f"{cfg['training']['epochs']} epochs (early stopping, patience "
-          f"{cfg['training']['patience']}), batch {cfg['training']['batch_size']}. "
+          f"{cfg['differentiator']}, network {net}, Adam, MSE, {_stopping(cfg['training'])}, "
+          f"batch {cfg['training']['batch_size']}. "
           f"{len(specs)} models, {cached} from the cache. Regenerate with: {cfg['command']}")
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
     if results["features"]:
@@ -244,9 +252,8 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
         for coef, by_fs in results["features"].items():
             for fs_name, e in sorted(by_fs.items()):
                 for tp, m in e["per_manoeuvre"].items():
-                    rows.append([coef, fs_name, tp, m["mse"], m["mae"], m["r2"], m["nrmse"]])
-        rep.table(["coefficient", "feature set", "manoeuvre", "loss", "MAE", "R2", "NRMSE"],
-                  rows)
+                    rows.append([coef, fs_name, tp, m["mse"], m["mae"], m["nrmse"]])
+        rep.table(["coefficient", "feature set", "manoeuvre", "loss", "MAE", "NRMSE"], rows)
         rep.h(2, "Conclusion (computed from the numbers above)")
         for line in conclusion_features(results):
             rep.p(line)

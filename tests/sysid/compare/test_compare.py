@@ -28,14 +28,18 @@ def test_quick_run_writes_a_complete_report(quick_run):
     for by_fs in saved["results"]["features"].values():
         for entry in by_fs.values():
             assert set(entry["overall"]) == {"mse", "mae", "rmse", "r2", "theil_u", "nrmse"}
-    assert saved["models"]["total"] == 13
+    assert saved["models"]["total"] == 15          # 6 x 2 feature sets + 3 envelope cases
     assert {"campaign", "preprocessing", "training", "evaluation"} <= set(saved["wall_times_s"])
     assert "keras" in saved["versions"]
     md = (out / "report.md").read_text()
     # every number in the report comes from the summary of this run
     cd1 = saved["results"]["features"]["CD"]["long_fs1"]["overall"]["mse"]
     assert f"{cd1:.4e}" in md or f"{cd1:.5g}" in md
-    assert "1.7749e-06" in md                       # the thesis' figure beside it
+    # a reduced protocol: said so, and no thesis figure or column anywhere
+    assert saved["config"]["protocol"] == "reduced" and "thesis" not in saved
+    assert "Protocol: reduced" in md
+    assert "1.7749e-06" not in md and "| thesis" not in md
+    assert "squares: thesis" not in md
 
 
 def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
@@ -85,3 +89,11 @@ def test_parallel_jobs_give_the_same_models(quick_run, tmp_path):
     par = run("envelope", "quick", tmp_path / "par", seed=0, fidelity="hifi", epochs=2,
               jobs=2, quiet=True)
     assert par["results"]["envelope"] == summary["results"]["envelope"]
+
+
+def test_paper_preset_belongs_to_weight_balance(capsys):
+    assert main(["all", "--preset", "paper", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "weight-balance" in err and "paper" in err
+    assert main(["weight-balance", "--preset", "thesis", "--quiet"]) == 2
+    assert "weight-balance takes quick or paper" in capsys.readouterr().err

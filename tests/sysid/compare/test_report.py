@@ -1,0 +1,95 @@
+"""Tests of :mod:`sysid.compare.report`: what a report may conclude and quote.
+
+The report is written from hand-made results (no training), so each rule is checked on
+exactly the case it is about: one envelope case, a region without validation
+manoeuvres, the thesis protocol and the reduced one.
+"""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sysid.compare.report import (
+    conclusion_envelope,
+    plot_envelope,
+    thesis_inconsistencies,
+    write_report,
+)
+from sysid.compare.thesis_results import FEATURE_SET_RESULTS
+
+M = {"mse": 1e-5, "mae": 2e-3, "rmse": 3e-3, "r2": 0.9, "theil_u": 0.05, "nrmse": 0.1}
+
+
+def _entry(mse, regions=("linear",)):
+    return {"overall": dict(M, mse=mse), "per_region": {r: dict(M, mse=mse) for r in regions},
+            "per_manoeuvre": {"sp_a": dict(M, mse=mse)}, "n_train_samples": 100,
+            "n_validation_samples": 50, "epochs_run": 3, "model_key": f"k{mse}"}
+
+
+def _cfg(protocol):
+    return {"comparison": "all", "preset": "quick" if protocol == "reduced" else "thesis",
+            "protocol": protocol, "fidelity": "hifi", "sensors": "ideal", "seed": 0,
+            "differentiator": "filtered", "network": "10 x 128 ReLU",
+            "training": {"epochs": 3, "patience": 2, "batch_size": 1024},
+            "campaign": "reduced", "campaign_counts": "short period 8 training + 3 validation",
+            "envelope_feature_set": "long_fs2", "command": "python -m sysid.compare"}
+
+
+def _results(cases):
+    feats = {"CL": {"long_fs1": _entry(2e-5), "long_fs2": _entry(1e-5)}}
+    return {"features": feats, "envelope": {c: _entry(1e-5 * (i + 1))
+                                             for i, c in enumerate(cases)}}
+
+
+def _predictions(specs):
+    t = np.arange(10) * 0.01
+    frame = pd.DataFrame({"t_s": t, "cm_ref": np.sin(t), "prediction": np.sin(t) + 1e-3,
+                          "test_point": "sp_a", "region": "linear"})
+    return {s["key"]: frame for s in specs}
+
+
+def test_thesis_inconsistency_is_exactly_the_cl_fs2_mae():
+    bad = thesis_inconsistencies()
+    assert list(bad) == [("CL", 2)]
+    loss, mae, rmse = bad[("CL", 2)]
+    assert (loss, mae) == FEATURE_SET_RESULTS["CL"][2]
+    np.testing.assert_allclose(rmse, math.sqrt(5.9862e-07), rtol=1e-12)
+    assert mae > rmse
+
+
+def test_no_conclusion_from_a_single_case():
+    lines = conclusion_envelope(_results(["sp_train"]))
+    assert lines == ["Only 1 case was trained, so no case is ranked."]
+    assert not any("Lowest" in x for x in lines)
+    two = conclusion_envelope(_results(["linear", "full"]))
+    assert two[0] == "Lowest full-envelope loss: case linear."
+
+
+def test_envelope_figure_only_draws_regions_with_data(tmp_path):
+    specs = [{"kind": "envelope", "case": "sp_train", "key": "k1e-05"}]
+    figs = plot_envelope(specs, _results(["sp_train"]), _predictions(specs), tmp_path)
+    (name, path, caption), _ = figs
+    assert name == "bars" and path.is_file()
+    assert "squares: thesis" not in caption
+    assert "no validation manoeuvre in the nonlinear region" in caption
+
+
+@pytest.mark.parametrize("protocol", ["reduced", "thesis"])
+def test_thesis_figures_only_under_the_thesis_protocol(tmp_path, protocol):
+    cases = ["1_nonlinear_sparse", "2_nonlinear_dense"]
+    specs = [{"kind": "envelope", "case": c, "key": f"k{1e-5 * (i + 1)}"}
+             for i, c in enumerate(cases)]
+    results = _results(cases)
+    figs = {"envelope": plot_envelope(specs, results, _predictions(specs), tmp_path,
+                                      with_thesis=protocol == "thesis")}
+    md = write_report(tmp_path, _cfg(protocol), results, figs, {"training": 1.0}, specs,
+                      0).read_text()
+    quoted = "3.2122e-06" in md                       # thesis CL feature-set-1 loss
+    assert quoted == (protocol == "thesis")
+    assert ("| thesis" in md) == (protocol == "thesis")
+    assert ("squares: thesis" in md) == (protocol == "thesis")
+    assert ("(!) The thesis prints CL feature-set-2 MAE 0.005994" in md) == \
+        (protocol == "thesis")
+    assert ("Protocol: reduced" in md) == (protocol == "reduced")
