@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .backend import load_keras
 
-__all__ = ["Report", "fmt", "versions"]
+__all__ = ["Report", "fmt", "versions", "subplots"]
 
 
 def fmt(x):
@@ -50,6 +50,20 @@ def versions():
     except Exception:             # noqa: BLE001 - not installed as a distribution
         out["f16-sysid"] = "source"
     return out
+
+
+def subplots(nrows=1, ncols=1, figsize=None, **kwargs):
+    """A Matplotlib figure and its axes, without pyplot.
+
+    Report figures are made on :class:`matplotlib.figure.Figure` directly, so writing a
+    report neither changes the caller's backend (a notebook keeps its inline figures)
+    nor leaves figures open; save them with ``fig.savefig(path)``. Arguments as for
+    :meth:`matplotlib.figure.Figure.subplots`.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)
 
 
 class Report:

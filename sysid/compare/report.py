@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..identification.datasets import COEFFICIENTS
-from ..report import Report, fmt
+from ..report import Report, fmt, subplots
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["write_report", "plot_features", "plot_envelope", "conclusion_features",
@@ -20,13 +20,6 @@ __all__ = ["write_report", "plot_features", "plot_envelope", "conclusion_feature
 #: Validation regions of the envelope comparison, with their panel titles.
 REGIONS = (("linear", "linear region"), ("nonlinear", "nonlinear region"),
            (None, "full envelope"))
-
-
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def thesis_inconsistencies():
@@ -49,7 +42,6 @@ def thesis_inconsistencies():
 
 def plot_features(specs, predictions, figdir):
     """One figure per coefficient: reconstructed coefficient and each model's prediction."""
-    plt = _pyplot()
     paths = []
     for coef in COEFFICIENTS:
         sp = [s for s in specs if s["kind"] == "features" and s["coefficient"] == coef]
@@ -58,7 +50,7 @@ def plot_features(specs, predictions, figdir):
         target = COEFFICIENTS[coef][0]
         first = predictions[sp[0]["key"]]
         points = list(dict.fromkeys(first["test_point"].astype(str)))
-        fig, axes = plt.subplots(len(points), 1, figsize=(9, 2.4 * len(points)), squeeze=False)
+        fig, axes = subplots(len(points), 1, figsize=(9, 2.4 * len(points)), squeeze=False)
         for ax, tp in zip(axes[:, 0], points):
             ref = first[first["test_point"] == tp]
             ax.plot(ref["t_s"], ref[target], "k", lw=1.2, label="reconstructed (measured)")
@@ -74,7 +66,6 @@ def plot_features(specs, predictions, figdir):
         fig.tight_layout()
         path = figdir / f"features_{coef}.png"
         fig.savefig(path, dpi=90)
-        plt.close(fig)
         paths.append((coef, path))
     return paths
 
@@ -90,14 +81,13 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     list of (str, pathlib.Path, str)
         ``(name, path, caption)`` of each figure.
     """
-    plt = _pyplot()
     env = [s for s in specs if s["kind"] == "envelope"]
     if not env:
         return []
     cases = [s["case"] for s in env]
     regions = [(rg, title) for rg, title in REGIONS
                if rg is None or any(rg in results["envelope"][c]["per_region"] for c in cases)]
-    fig, axes = plt.subplots(1, len(regions), figsize=(4.4 * len(regions), 3.8),
+    fig, axes = subplots(1, len(regions), figsize=(4.4 * len(regions), 3.8),
                              squeeze=False)
     drew_thesis = False
     for ax, (region, title) in zip(axes[0], regions):
@@ -122,7 +112,6 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     fig.tight_layout()
     bars = figdir / "envelope_losses.png"
     fig.savefig(bars, dpi=90)
-    plt.close(fig)
     missing = [t for rg, t in REGIONS if (rg, t) not in regions]
     caption = ("Cm loss per case (bars: this run" + ("; squares: thesis" if drew_thesis else "")
                + ")" + (f"; no validation manoeuvre in the {', '.join(missing)}"
@@ -130,7 +119,7 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     out = [("bars", bars, caption)]
     first = predictions[env[0]["key"]]
     points = list(dict.fromkeys(first["test_point"].astype(str)))
-    fig, axes = plt.subplots(len(env), len(points), figsize=(3.2 * len(points), 2.2 * len(env)),
+    fig, axes = subplots(len(env), len(points), figsize=(3.2 * len(points), 2.2 * len(env)),
                              squeeze=False)
     for i, s in enumerate(env):
         pr = predictions[s["key"]]
@@ -146,7 +135,6 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     fig.tight_layout()
     hist = figdir / "envelope_time_histories.png"
     fig.savefig(hist, dpi=80)
-    plt.close(fig)
     out.append(("histories", hist, "Cm time histories of the validation flights (black: "
                 "reconstructed, orange: model), one row per case"))
     return out

@@ -15,7 +15,7 @@ of cbar)::
 
 Sideslip does not enter the z-force balance at rest (``w_dot = g cos(theta) cos(phi) +
 qbar S Cz / m``), so hi-fi trims with ``balance='sideslip'`` (wings exactly level)
-satisfy both identities to rounding; ``tests/sysid/test_weight_balance.py`` checks
+satisfy both identities to rounding; ``tests/sysid/weight_balance/test_physics.py`` checks
 them on trims at several weights, c.g. positions and thrust settings. These are the
 fixed, non-trainable output layers of the structured networks.
 """

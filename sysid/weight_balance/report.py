@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CompareError
-from ..report import Report, versions
+from ..progress import say
+from ..report import Report, subplots, versions
 from .data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .inflight import estimate_weight_balance, fly_wb_phases, wb_flight_logs
 from .models import fit_wb, fit_wxnn
@@ -80,13 +81,10 @@ def _stats(ew, ex):
 
 
 def _maps(data, ew, ex, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     d = data.assign(aw=np.abs(ew), ax=np.abs(ex) * 100)
     d["mach_r"] = d["mach"].round(3)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    fig, axes = subplots(1, 2, figsize=(12, 4.2))
     for ax, col, label in zip(axes, ("aw", "ax"), ("max |weight error| [lbf]",
                                                   "max |c.g. error| [% cbar]")):
         piv = d.pivot_table(index="alt_ft", columns="mach_r", values=col, aggfunc="max")
@@ -97,7 +95,6 @@ def _maps(data, ew, ex, path):
         ax.set_title(label + " per Mach/altitude cell", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def _inflight(models, seed, variants=("lm", "lm_climb"),
@@ -130,12 +127,9 @@ def _inflight(models, seed, variants=("lm", "lm_climb"),
 
 
 def _inflight_figure(plots, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     w_true, x_true = INFLIGHT_TRUTH
-    fig, axes = plt.subplots(3, len(plots), figsize=(4.2 * len(plots), 7.5), sharex=True,
+    fig, axes = subplots(3, len(plots), figsize=(4.2 * len(plots), 7.5), sharex=True,
                              squeeze=False)
     for k, (log, est) in enumerate(plots):
         ax = axes[:, k]
@@ -158,7 +152,6 @@ def _inflight_figure(plots, path):
         ax[2].set_xlabel("t [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=80)
-    plt.close(fig)
 
 
 def _np_stats(npd):
@@ -173,14 +166,11 @@ def _np_stats(npd):
 
 
 def _np_figures(data, npd, map_path, hist_path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     e = (npd["xn_nn_fd_1deg"] - npd["xn_ref_1deg"]).to_numpy() * 100
     d = data.assign(ae=np.abs(e), mach_r=data["mach"].round(3))
     piv = d.pivot_table(index="alt_ft", columns="mach_r", values="ae", aggfunc="max")
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    fig, ax = subplots(figsize=(6.5, 4.2))
     im = ax.pcolormesh(piv.columns, piv.index, piv.to_numpy(), shading="nearest")
     fig.colorbar(im, ax=ax, label="max |x_n error| [% MAC]")
     ax.set_xlabel("Mach")
@@ -188,8 +178,7 @@ def _np_figures(data, npd, map_path, hist_path):
     ax.set_title("neutral point (networks, 1-deg differences) vs plant reference", fontsize=9)
     fig.tight_layout()
     fig.savefig(map_path, dpi=90)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    fig, ax = subplots(figsize=(6.5, 3.8))
     ax.hist(e, bins=100, color="C0", label="networks, 1-deg differences")
     ax.hist((npd["xn_ref_small"] - npd["xn_ref_1deg"]).to_numpy() * 100, bins=100,
             histtype="step", color="C3", label=f"plant, {SMALL_STEP_DEG}-deg step")
@@ -200,15 +189,11 @@ def _np_figures(data, npd, map_path, hist_path):
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(hist_path, dpi=90)
-    plt.close(fig)
 
 
 def _histograms(ev_errors, tr_errors, noise, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5))
+    fig, axes = subplots(2, 2, figsize=(11, 6.5))
     (ew, ex), (tw, tx), (nw, nx) = ev_errors, tr_errors, noise
     axes[0, 0].hist(ew, bins=80, color="C0")
     axes[0, 0].set_title("evaluation: weight error [lbf]", fontsize=9)
@@ -224,7 +209,6 @@ def _histograms(ev_errors, tr_errors, noise, path):
     axes[1, 1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
@@ -236,24 +220,28 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     cfg = WB_PRESETS[preset]
     out = Path(out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    say = (lambda m: None) if quiet else (lambda m: print(m, flush=True))
+    show = not quiet
     times = {}
     t0 = time.perf_counter()
     train_spec, eval_spec = cfg["specs"]()
+    say("generating the training trims", show)
     train = wb_trims(train_spec, seed=seed)
     times["training_data"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    say("generating the evaluation trims", show)
     evald = wb_trims(eval_spec, seed=seed)
     times["evaluation_data"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    say("generating the climb trims", show)
     train_climb = wb_trims(train_spec.with_climbs(CLIMB_TRAIN_GAMMA_DEG), seed=seed)
     climbd = wb_trims(_climb_eval(eval_spec, cfg["climb_n"]), seed=seed)
     times["climb_data"] = time.perf_counter() - t0
-    say(f"data: {len(train)} training trims, {len(evald)} evaluation trims")
+    say(f"data: {len(train)} training trims, {len(evald)} evaluation trims", show)
     sets = {"paper": train, "climb": train_climb}
     results, models, errors = {}, {}, {}
     for method, trainer, how, which in VARIANTS:
         t0 = time.perf_counter()
+        say(f"training {LABELS[method]}", show)
         models[method] = trainer(sets[which], method=how, seed=seed, max_iter=cfg["lm_iter"],
                                  epochs=cfg["adam_epochs"])
         times[f"train_{method}"] = time.perf_counter() - t0
@@ -264,8 +252,11 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
         results[method] = {"training": models[method].results,
                            "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx),
                            "climb_evaluation": _stats(cw, cx)}
-        say(f"{method}: {results[method]['evaluation']}")
+        ev = results[method]["evaluation"]
+        say(f"  {method}: weight p99 {ev['weight_p99_lbf']:.0f} lbf, c.g. p99 "
+            f"{ev['xcg_p99'] * 100:.2f} % cbar ({times[f'train_{method}']:.1f} s)", show)
     t0 = time.perf_counter()
+    say("flying the in-flight records and estimating", show)
     inflight, plots = _inflight(models, seed)
     times["in_flight"] = time.perf_counter() - t0
     _inflight_figure(plots, out / "figures" / "wb_in_flight.png")
@@ -275,6 +266,7 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
     _histograms((ew, ex), (tw, tx), noise, out / "figures" / "wb_error_histograms.png")
     t0 = time.perf_counter()
+    say("neutral points", show)
     npd = neutral_points(models["lm"], evald)
     np_results = {"lm": _np_stats(npd),
                   "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}

@@ -93,3 +93,16 @@ def test_thesis_figures_only_under_the_thesis_protocol(tmp_path, protocol):
     assert ("(!) The thesis prints CL feature-set-2 MAE 0.005994" in md) == \
         (protocol == "thesis")
     assert ("Protocol: reduced" in md) == (protocol == "reduced")
+
+
+def test_figures_leave_the_callers_matplotlib_alone(tmp_path):
+    """A notebook keeps its backend and has no figure left open after a report."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    before = matplotlib.get_backend()
+    n_open = len(plt.get_fignums())
+    specs = [{"kind": "envelope", "case": "sp_train", "key": "k1e-05"}]
+    plot_envelope(specs, _results(["sp_train"]), _predictions(specs), tmp_path)
+    assert matplotlib.get_backend() == before
+    assert len(plt.get_fignums()) == n_open
