@@ -1,8 +1,10 @@
 """The sysid package's own exceptions."""
 
+import numpy as np
+
 from f16_model.errors import F16Error
 
-__all__ = ["SysidError", "PreprocessingError", "FlightLogError", "CampaignError",
+__all__ = ["plain", "SysidError", "PreprocessingError", "FlightLogError", "CampaignError",
            "CompareError"]
 
 
@@ -24,3 +26,17 @@ class CampaignError(SysidError, ValueError):
 
 class CompareError(SysidError, ValueError):
     """A comparison or report cannot run as configured (unknown preset, bad option)."""
+
+
+def plain(value):
+    """A value for an error message: numbers as plain numbers (``0.5``, not
+    ``np.float64(0.5)``), sequences element by element, anything else as ``repr``."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(plain(v) for v in value) + "]"
+    return repr(value)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from ..errors import PreprocessingError
+from ..errors import PreprocessingError, plain
 
 __all__ = [
     "Derivative", "METHODS", "DEFAULT_METHOD", "differentiate", "central_difference",
@@ -81,10 +81,10 @@ def _check_dt(dt_s):
         dt = float(dt_s)
     except (TypeError, ValueError):
         raise PreprocessingError(
-            f"dt_s must be a real sampling interval in s, got {dt_s!r}") from None
+            f"dt_s must be a real sampling interval in s, got {plain(dt_s)}") from None
     if not np.isfinite(dt) or dt <= 0.0:
         raise PreprocessingError(
-            f"dt_s must be a finite sampling interval > 0 s, got {dt_s!r}")
+            f"dt_s must be a finite sampling interval > 0 s, got {plain(dt_s)}")
     return dt
 
 
@@ -127,9 +127,9 @@ def _check_int(value, name, low):
         v = operator.index(value)
     except TypeError:
         raise PreprocessingError(
-            f"{name} must be an integer >= {low}, got {value!r}") from None
+            f"{name} must be an integer >= {low}, got {plain(value)}") from None
     if isinstance(value, bool) or v < low:
-        raise PreprocessingError(f"{name} must be an integer >= {low}, got {value!r}")
+        raise PreprocessingError(f"{name} must be an integer >= {low}, got {plain(value)}")
     return v
 
 
@@ -138,9 +138,9 @@ def _check_positive(value, name, unit):
         v = float(value)
     except (TypeError, ValueError):
         raise PreprocessingError(
-            f"{name} must be a real number > 0 {unit}, got {value!r}") from None
+            f"{name} must be a real number > 0 {unit}, got {plain(value)}") from None
     if not np.isfinite(v) or v <= 0.0:
-        raise PreprocessingError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
+        raise PreprocessingError(f"{name} must be a finite number > 0 {unit}, got {plain(value)}")
     return v
 
 
@@ -193,7 +193,7 @@ def _butter_sos(dt_s, cutoff_hz, order):
     if not (np.isfinite(fc) and 0.0 < fc < nyquist_hz):
         raise PreprocessingError(
             f"cutoff_hz must lie strictly between 0 and the Nyquist frequency "
-            f"{nyquist_hz:g} Hz (0.5/dt_s for dt_s={dt_s:g} s), got {cutoff_hz!r}")
+            f"{nyquist_hz:g} Hz (0.5/dt_s for dt_s={dt_s:g} s), got {plain(cutoff_hz)}")
     sos = signal.butter(order, fc, btype="low", output="sos", fs=1.0 / dt_s)
     # As in scipy.signal.sosfiltfilt: ntaps = 2*sections + 1, less one for a first-order
     # section (trailing zero coefficients).

@@ -50,10 +50,10 @@ __all__ = ["PRESETS", "CompareError", "run", "main"]
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
 #: 10 x 128 ReLU). ``quick`` follows a reduced protocol (campaign ``reduced``: 8 training
 #: and 3 validation manoeuvres per type), so its report quotes no thesis figure; it trains
-#: on all 8 training manoeuvres for a fixed 30 epochs, because holding 2 of 8 out for
+#: on all 8 training manoeuvres for a fixed 20 epochs, because holding 2 of 8 out for
 #: early stopping removes a quarter of the envelope (docs/modelling.md gives the numbers).
 PRESETS = {
-    "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 30, "patience": 8,
+    "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 20, "patience": 8,
               "batch_size": 1024, "validation_fraction": 0.0},
     "thesis": {"campaign": "thesis", "protocol": "thesis", "epochs": 200, "patience": 15,
                "batch_size": 1024},
@@ -81,10 +81,15 @@ def _model_specs(campaign, comparisons, data_key, train_cfg):
         if not campaign.cases:
             raise CompareError(f"campaign {campaign.name!r} defines no cases for the "
                                "envelope comparison; add [cases] to its definition.")
+        every = {p.name for p in campaign.points
+                 if p.role == "train" and p.manoeuvre in COEFFICIENTS["Cm"][1]}
         for case, members in campaign.cases.items():
+            # A case of every training manoeuvre is the feature-set model itself: the
+            # same key, so it is trained once.
             specs.append({"kind": "envelope", "coefficient": "Cm",
                           "feature_set": _ENVELOPE_FS.name, "case": case,
-                          "train_points": sorted(members)})
+                          "train_points": None if set(members) == every
+                          else sorted(members)})
     for s in specs:
         fs = FEATURE_SETS[s["feature_set"]]
         key_doc = {"data": data_key, "coefficient": s["coefficient"],
@@ -252,8 +257,15 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
 
     t0 = time.perf_counter()
     specs = _model_specs(campaign, comparisons, data_key, train_cfg)
-    say(f"training {len(specs)} models ({jobs} job(s)); cache {cache / 'models'}", show)
-    models, cached = _train_all(specs, data_path, cache / "models", train_cfg, jobs, show)
+    unique = []
+    for s in specs:                       # the first spec of each key, in order
+        if all(u["key"] != s["key"] for u in unique):
+            unique.append(s)
+    shared = len(specs) - len(unique)
+    say(f"training {len(unique)} models ({jobs} job(s))"
+        + (f", {shared} shared by two comparisons" if shared else "")
+        + f"; cache {cache / 'models'}", show)
+    models, cached = _train_all(unique, data_path, cache / "models", train_cfg, jobs, show)
     timings["training"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -276,9 +288,10 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
                "envelope": plot_envelope(specs, results, predictions, figdir,
                                          with_thesis=cfg["protocol"] == "thesis")}
     timings["evaluation"] = time.perf_counter() - t0
-    report_path = write_report(out, cfg, results, figures, timings, specs, cached)
+    report_path = write_report(out, cfg, results, figures, timings, unique, cached)
     summary = {"config": cfg, "versions": versions(), "wall_times_s": timings,
-               "models": {"total": len(specs), "from_cache": cached},
+               "models": {"total": len(unique), "from_cache": cached,
+                          "shared": shared},
                "results": results}
     if cfg["protocol"] == "thesis":
         summary["thesis"] = {"features": {k: {str(i): list(v) for i, v in d.items()}

@@ -31,7 +31,7 @@ from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 from .storage import CampaignStore
 
 __all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "SizingResult", "size_inputs",
-           "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S"]
+           "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S", "DEFAULT_BATCH_SIZE"]
 
 _CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
 _RESPONSE_INDEX = {"alpha": 7, "phi": 3, "beta": 8}
@@ -140,7 +140,7 @@ def size_inputs(points, tr, fidelity, params, iterations=6, dt_s=0.01):
 
 
 def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, params=None,
-               accel_pos_ft=DEFAULT_ACCEL_POS_FT, progress=False):
+               accel_pos_ft=DEFAULT_ACCEL_POS_FT, progress=False, prepared=None):
     """Trim, size and fly test points as one batch; return one :class:`FlightLog` each.
 
     Parameters
@@ -154,14 +154,38 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
         With the test-point name, fixes every random draw of a record.
     params : AircraftParams, optional
     accel_pos_ft : (3,) accelerometer position relative to the c.g. (ft, body axes)
-    progress : bool
-        Progress bar on the main simulation.
+    progress : bool or callable
+        Progress of the main simulation (as for :func:`f16_model.simulate.simulate`).
+    prepared : callable, optional
+        Returns the trims and sized inputs of exactly these points; :func:`fly_campaign`
+        uses it to trim and size every pending point in one batch and then fly them in
+        chunks. ``None``: trim and size here.
     """
     points = list(points)
     if not points:
         return []
-    preset = sensor_preset(sensors)
     params = AircraftParams() if params is None else params
+    prepared = _prepare(points, campaign, fidelity, params) if prepared is None \
+        else prepared()
+    return _fly_prepared(points, campaign, prepared, fidelity, sensors, seed, params,
+                         accel_pos_ft, progress)
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """Trims and sized amplitudes of a list of test points (row i: point i)."""
+
+    state: object
+    controls: object
+    amplitude_deg: np.ndarray
+
+    def rows(self, start, stop):
+        return _Prepared(self.state[start:stop], self.controls[start:stop],
+                         self.amplitude_deg[start:stop])
+
+
+def _prepare(points, campaign, fidelity, params):
+    """Trim every point and size its input, in one batch (every row independent)."""
     mach = np.array([p.mach for p in points])
     alt = np.array([p.alt_ft for p in points])
     try:
@@ -170,9 +194,16 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
         names = [points[i].name for i in err.failed]
         raise CampaignError(f"test point(s) {names} cannot be trimmed: {err}") from None
     sizing = size_inputs(points, tr, fidelity, params, dt_s=1.0 / campaign.log_rate_hz)
+    return _Prepared(tr.state, tr.controls, sizing.amplitude_deg)
+
+
+def _fly_prepared(points, campaign, tr, fidelity, sensors, seed, params, accel_pos_ft,
+                  progress):
+    """Fly prepared points (:func:`_prepare`) as one batch and log them."""
+    preset = sensor_preset(sensors)
     dt = 1.0 / campaign.log_rate_hz
     t = np.arange(int(round(campaign.record_s / dt)) + 1) * dt
-    sim = simulate(tr.state, _commands(points, tr, sizing.amplitude_deg, t, campaign.hold_s),
+    sim = simulate(tr.state, _commands(points, tr, tr.amplitude_deg, t, campaign.hold_s),
                    dt_s=dt, substeps=campaign.substeps, params=params, fidelity=fidelity,
                    out_of_range="clamp", progress=progress)
     peak = _peak_response_deg(points, sim, tr.state.to_array(), campaign.hold_s)
@@ -191,7 +222,7 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
             "campaign": campaign.name, "test_point": p.name, "manoeuvre": p.manoeuvre,
             "region": p.region, "role": p.role, "mach": p.mach, "alt_ft": p.alt_ft,
             "target_deg": p.target, "pulse_width_s": p.pulse_width_s,
-            "amplitude_deg": float(sizing.amplitude_deg[i]),
+            "amplitude_deg": float(tr.amplitude_deg[i]),
             "amplitude_sized": p.amplitude is None,
             "control": p.control, "peak_response_deg": float(peak[i]),
             "requirement_met": met, "requirement_desired": desired,
@@ -280,6 +311,17 @@ def _log(sim, i, preset, rng, accel_pos_ft, mass, meta):
     return FlightLog(pd.DataFrame(cols), meta)
 
 
+#: Manoeuvres :func:`fly_campaign` flies and saves at a time into a campaign folder by
+#: default (``batch_size=None``): an interruption loses at most this many. The measured
+#: choice of ``benchmarks/bench_fly_chunks.py`` (Notes of :func:`fly_campaign`): the
+#: ``thesis`` preset is saved in two chunks at 86 % of the single batch's speed.
+DEFAULT_BATCH_SIZE = 64
+
+
+def _plural(n, noun):
+    return f"{n} {noun}{'s' * (n != 1)}"
+
+
 def fly_campaign(campaign, folder=None, fidelity="hifi", sensors="ideal", seed=0,
                  params=None, accel_pos_ft=DEFAULT_ACCEL_POS_FT, progress=False,
                  batch_size=None):
@@ -289,22 +331,31 @@ def fly_campaign(campaign, folder=None, fidelity="hifi", sensors="ideal", seed=0
     ----------
     campaign : Campaign
     folder : str or path-like, optional
-        ``None``: fly every test point and return the logs. Otherwise a campaign folder
-        (:class:`~sysid.flighttest.storage.CampaignStore`): only the test points not done yet are flown, each saved
-        as it comes, and the logs are read back from the folder.
+        ``None``: fly every test point in one batch and return the logs. Otherwise a
+        campaign folder (:class:`~sysid.flighttest.storage.CampaignStore`): only the
+        test points not done yet are flown, in chunks of ``batch_size``, each chunk saved
+        as soon as it is flown, and the logs are read back from the folder.
     fidelity, sensors, seed, params, accel_pos_ft
         As for :func:`fly_points`. With a folder, they must match the
         folder's settings, and ``params`` must have scalar fields.
     progress : bool
-        Progress bar on the simulation and, with a folder, a one-line summary on stderr.
-    batch_size : int, optional
-        With a folder: fly the missing points in chunks of this many, saving after each
-        chunk, so that an interruption loses at most one chunk. ``None``: one batch.
+        False (default): silent. True: on stderr, a summary of what is done and left
+        (with a folder), then per chunk a stage line before it is trimmed and its inputs
+        sized, a bar (plain lines when stderr is not a terminal) while it is flown, and
+        a line when it is saved (:mod:`sysid.progress`).
+    batch_size : int, 'all' or None
+        With a folder: fly and save the missing points in chunks of this many, so that
+        an interruption loses at most one chunk. ``None`` (default):
+        :data:`DEFAULT_BATCH_SIZE` (128, so the ``quick`` and ``thesis`` presets fly in
+        one batch); ``'all'``: every missing point in one batch, however many. Without a
+        folder everything is one batch and ``batch_size`` is not used.
 
     Returns
     -------
     list of FlightLog
-        One per test point, in campaign order.
+        One per test point, in campaign order. The logs do not depend on the chunking
+        (every random draw depends on the seed and the test-point name only):
+        ``bench_fly_chunks.py`` checks them bit for bit.
 
     Raises
     ------
@@ -312,25 +363,101 @@ def fly_campaign(campaign, folder=None, fidelity="hifi", sensors="ideal", seed=0
         The folder holds another campaign or other settings, or a bad ``batch_size``.
     CampaignError
         A test point cannot be trimmed.
+
+    Notes
+    -----
+    All pending points are trimmed and their inputs sized in one batch first (about
+    12 s for the 128 ``thesis`` manoeuvres, 8 s for 32 of them: that phase costs nearly
+    the same whatever the batch), then flown and saved chunk by chunk; only the main
+    simulation's time loop is paid again per chunk. ``python
+    benchmarks/bench_fly_chunks.py`` flies the ``thesis`` preset (128 manoeuvres, hi-fi,
+    ``flight_test`` sensors, seed 0) into a fresh folder per chunk size (2-core machine;
+    the single batch flown again at the end drifted +10 % and +7 % in the two runs):
+
+    =========  ======  ================  ================
+    chunk      chunks  run 1: s (ratio)  run 2: s (ratio)
+    =========  ======  ================  ================
+    all (128)  1       20.1 (1.00)       20.9 (1.00)
+    64         2       23.3 (1.16)       24.3 (1.16)
+    32         4       31.1 (1.55)
+    16         8       45.1 (2.25)
+    =========  ======  ================  ================
+
+    That is about 3 s per extra chunk. The default, 64, keeps 86 % of the single batch's
+    speed and saves the ``thesis`` preset halfway; 32 would cost half as much again.
+    Before the trim and sizing were shared, every chunk paid 9 to 12 s (64: 1.38-1.51).
     """
+    import time
+
+    from ..progress import Progress, say
+
     kw = dict(fidelity=fidelity, sensors=sensors, seed=seed, params=params,
-              accel_pos_ft=accel_pos_ft, progress=progress)
+              accel_pos_ft=accel_pos_ft)
+
+    def fly_chunk(points, label, prepared=None):
+        """``fly_points`` on one chunk; with ``progress``, its bar."""
+        if not progress:
+            return fly_points(points, campaign, progress=False, prepared=prepared, **kw)
+        n = len(points)
+        bar = None
+
+        def step(k, total):          # simulate's callback: the trim and sizing are over
+            nonlocal bar
+            if bar is None:
+                bar = Progress(total, f"{label}flying {n} manoeuvre{'s' * (n != 1)}",
+                               unit="step", stream=sys.stderr, plain_every=0.5,
+                               leave=False)
+            bar.update(k - bar.n)
+
+        try:
+            return fly_points(points, campaign, progress=step, prepared=prepared, **kw)
+        finally:
+            if bar is not None:
+                bar.close()
+
     if folder is None:
-        return fly_points(campaign.points, campaign, **kw)
-    if batch_size is not None and (isinstance(batch_size, bool)
-                                   or not isinstance(batch_size, (int, np.integer))
-                                   or batch_size < 1):
-        raise FlightLogError(f"batch_size must be a positive integer or None, got "
-                             f"{batch_size!r}.")
+        say(f"trimming {_plural(len(campaign.points), 'test point')} and sizing their "
+            "inputs", progress, stream=sys.stderr)
+        return fly_chunk(list(campaign.points), "")
+    one_batch = isinstance(batch_size, str) and batch_size == "all"
+    if not (batch_size is None or one_batch or (
+            isinstance(batch_size, (int, np.integer)) and not isinstance(batch_size, bool)
+            and batch_size >= 1)):
+        shown = (f"{batch_size:g}" if isinstance(batch_size, (float, np.floating))
+                 else repr(batch_size))
+        raise FlightLogError(f"batch_size must be a positive integer, 'all' or None, got "
+                             f"{shown}.")
     store = CampaignStore.open(folder, campaign, fidelity=fidelity, sensors=sensors,
                                seed=seed, accel_pos_ft=accel_pos_ft, params=params)
     done = store.done()
     todo = [p for p in campaign.points if p.name not in done]
-    if progress:
-        print(f"{len(campaign.points) - len(todo)} of {len(campaign.points)} manoeuvres "
-              f"already done, flying {len(todo)}", file=sys.stderr)
-    size = len(todo) if batch_size is None else int(batch_size)
-    for start in range(0, len(todo), max(size, 1)):
-        for log in fly_points(todo[start:start + size], campaign, **kw):
+    total = len(campaign.points)
+    say(f"{total - len(todo)} of {total} manoeuvres already done, flying {len(todo)}",
+        progress, stream=sys.stderr)
+    size = (DEFAULT_BATCH_SIZE if batch_size is None
+            else max(len(todo), 1) if one_batch else int(batch_size))
+    starts = list(range(0, len(todo), size))
+    n_done, t0 = total - len(todo), time.perf_counter()
+    every = {}
+
+    def rows(start):
+        def get():
+            # Trim and size every pending point once: that phase costs nearly the same
+            # for 32 points as for 128, so it is never repeated per chunk.
+            if "all" not in every:
+                say(f"trimming {_plural(len(todo), 'test point')} and sizing their "
+                    "inputs", progress, stream=sys.stderr)
+                every["all"] = _prepare(todo, campaign, fidelity,
+                                        AircraftParams() if params is None else params)
+            return every["all"].rows(start, start + size)
+        return get
+
+    for k, start in enumerate(starts, 1):
+        chunk = todo[start:start + size]
+        label = f"chunk {k}/{len(starts)}: " if len(starts) > 1 else ""
+        for log in fly_chunk(chunk, label, rows(start)):
             store.save(log)
+        n_done += len(chunk)
+        say(f"{label}saved {len(chunk)} manoeuvre{'s' * (len(chunk) != 1)} ({n_done} of "
+            f"{total} done, {time.perf_counter() - t0:.1f} s)", progress, stream=sys.stderr)
     return store.load_all()

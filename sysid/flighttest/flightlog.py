@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..errors import FlightLogError
+from ..errors import FlightLogError, plain
 
 __all__ = [
     "MEASURED_COLUMNS", "MASS_COLUMNS", "TRUTH_PREFIX", "REQUIRED_META", "FlightLog",
@@ -168,7 +168,7 @@ def checked_columns(log, extra=(), min_samples=3, required=None, required_meta=R
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise FlightLogError(f"log {name!r}: column {c!r} has {int(bad.sum())} NaN/inf "
-                                 f"sample(s), the first at row {i} (t = {col['t_s'][i]!r} s). "
+                                 f"sample(s), the first at row {i} (t = {plain(col['t_s'][i])} s). "
                                  "Nothing was dropped: clean or cut the record first.")
     t = col["t_s"]
     dt = np.diff(t)

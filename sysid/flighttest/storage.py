@@ -48,7 +48,7 @@ import scipy.io as sio
 
 from f16_model import AircraftParams
 
-from ..errors import FlightLogError
+from ..errors import FlightLogError, plain
 from .campaign import campaign_to_toml, load_campaign
 from .flightlog import FlightLog
 from .sensors import DEFAULT_ACCEL_POS_FT, sensor_preset
@@ -453,6 +453,22 @@ def read_mat(path):
 # Campaign folders
 # --------------------------------------------------------------------------------------
 
+#: How many names an error message lists before it counts the rest.
+_SHOW_NAMES = 3
+
+
+def _some(items, show=_SHOW_NAMES):
+    """``'a, b, c, and 5 more'``: the first ``show`` items, then how many are left."""
+    items = [str(i) for i in items]
+    head = ", ".join(items[:show])
+    rest = len(items) - show
+    return head + (f", and {rest} more" if rest > 0 else "")
+
+
+def _counted(n, one, many):
+    return f"{n} {one if n == 1 else many}"
+
+
 def _write_json(path, obj):
     data = (json.dumps(obj, indent=1) + "\n").encode()
     atomic_write(path, lambda f: f.write(data))
@@ -491,14 +507,16 @@ def _run_settings(fidelity, sensors, seed, accel_pos_ft, params):
         raise FlightLogError(f"fidelity must be one of {_FIDELITIES}, got {fidelity!r}.")
     preset = sensor_preset(sensors)
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-        raise FlightLogError(f"seed must be an integer, got {seed!r}.")
+        raise FlightLogError(f"seed must be an integer, got {plain(seed)}.")
     try:
         pos = [float(v) for v in accel_pos_ft]
     except (TypeError, ValueError):
-        raise FlightLogError(f"accel_pos_ft must be three numbers, got {accel_pos_ft!r}.") \
+        raise FlightLogError(f"accel_pos_ft must be three numbers, got "
+                             f"{plain(accel_pos_ft)}.") \
             from None
     if len(pos) != 3 or not all(np.isfinite(pos)):
-        raise FlightLogError(f"accel_pos_ft must be three finite numbers, got {accel_pos_ft!r}.")
+        raise FlightLogError(f"accel_pos_ft must be three finite numbers, got "
+                             f"{plain(accel_pos_ft)}.")
     return {
         "format_version": FORMAT_VERSION,
         "fidelity": fidelity,
@@ -513,33 +531,39 @@ def _run_settings(fidelity, sensors, seed, accel_pos_ft, params):
 
 
 def _campaign_differences(old_toml, new_toml):
+    """How the requested campaign differs from the folder's: full phrases, each a count
+    and the first few names where many test points differ."""
     if old_toml == new_toml:
         return []
     try:
         old, new = tomllib.loads(old_toml), tomllib.loads(new_toml)
     except tomllib.TOMLDecodeError:
-        return ["campaign definition (the stored TOML cannot be parsed)"]
+        return ["the folder's stored campaign definition cannot be parsed"]
     out = []
     oc, nc = old.get("campaign", {}), new.get("campaign", {})
     for k in sorted(set(oc) | set(nc)):
         if oc.get(k) != nc.get(k):
-            out.append(f"campaign {k}: folder has {oc.get(k)!r}, requested {nc.get(k)!r}")
+            out.append(f"campaign {k}: folder has {plain(oc.get(k))}, requested "
+                       f"{plain(nc.get(k))}")
     op = {p.get("name"): p for p in old.get("points", [])}
     np_ = {p.get("name"): p for p in new.get("points", [])}
     added = [n for n in np_ if n not in op]
     removed = [n for n in op if n not in np_]
     changed = [n for n in np_ if n in op and np_[n] != op[n]]
     if added:
-        out.append(f"test points not in the folder's campaign: {added}")
+        out.append(f"{_counted(len(added), 'test point', 'test points')} not in the folder's "
+                   f"campaign ({_some(added)})")
     if removed:
-        out.append(f"test points missing from the requested campaign: {removed}")
+        out.append(f"{_counted(len(removed), 'test point', 'test points')} of the folder "
+                   f"missing from the requested campaign ({_some(removed)})")
     if changed:
-        out.append(f"test points defined differently: {changed}")
+        out.append(f"{_counted(len(changed), 'test point', 'test points')} defined "
+                   f"differently ({_some(changed)})")
     if not (added or removed or changed) and list(op) != list(np_):
-        out.append("test-point order")
+        out.append("the test points are in another order")
     if old.get("cases", {}) != new.get("cases", {}):
-        out.append("campaign cases")
-    return out or ["campaign definition (TOML text)"]
+        out.append("the cases differ")
+    return out or ["the campaign definitions differ (TOML text)"]
 
 
 def _settings_differences(old, new):
@@ -554,13 +578,15 @@ def _settings_differences(old, new):
                            "differ from those the folder was flown with")
         elif k == "params":
             a, b = a or {}, b or {}
-            diff = [f"{f} {a.get(f)!r} -> {b.get(f)!r}" for f in sorted(set(a) | set(b))
-                    if a.get(f) != b.get(f)]
-            out.append("aircraft params: " + ", ".join(diff))
+            diff = [f"{f} {plain(a.get(f))} -> {plain(b.get(f))}"
+                    for f in sorted(set(a) | set(b)) if a.get(f) != b.get(f)]
+            what = _counted(len(diff), "aircraft parameter differs",
+                            "aircraft parameters differ")
+            out.append(f"{what} ({_some(diff)})")
         elif k == "sensors":
-            out.append(f"sensor preset: folder has {a!r}, requested {b!r}")
+            out.append(f"sensor preset: folder has {plain(a)}, requested {plain(b)}")
         else:
-            out.append(f"{k}: folder has {a!r}, requested {b!r}")
+            out.append(f"{k}: folder has {plain(a)}, requested {plain(b)}")
     return out
 
 
@@ -630,7 +656,8 @@ class CampaignStore:
             diffs += _campaign_differences(store._manifest.get("campaign_toml", ""), toml)
             if diffs:
                 raise FlightLogError(
-                    f"the campaign folder {folder} was made with other settings: "
+                    f"the campaign folder {folder} holds another campaign or was flown "
+                    "with other settings: "
                     + "; ".join(diffs) + f". Use another folder, or delete {folder} to "
                     "start over.")
             return store
@@ -746,8 +773,9 @@ class CampaignStore:
             if key in m:
                 got = [float(v) for v in m[key]] if key == "accel_pos_ft" else m[key]
                 if got != want:
-                    raise FlightLogError(f"log {log.name!r} was flown with {label} {got!r}; "
-                                         f"the campaign folder {self.folder} holds {want!r}.")
+                    raise FlightLogError(f"log {log.name!r} was flown with {label} "
+                                         f"{plain(got)}; the campaign folder {self.folder} "
+                                         f"holds {plain(want)}.")
 
     def save(self, log):
         """Store one log: its Parquet file atomically, then the manifest atomically.

@@ -29,7 +29,7 @@ from f16_model.atmosphere import atmosphere, speed_of_sound_fps
 from f16_model.trim import trim
 from f16_model.units import RAD2DEG
 
-from ..errors import SysidError
+from ..errors import SysidError, plain
 
 __all__ = ["WBSpec", "WBEnvelope", "WBEnvelopeError", "QBAR_LIMIT_PSF", "ALPHA_MAX_DEG",
            "mach_range", "wb_trims", "training_spec", "evaluation_spec", "WBDataError",
@@ -132,12 +132,14 @@ class WBSpec:
             raise WBDataError("a WBSpec needs at least one altitude, weight and c.g.")
         bad = [h for h in self.altitudes_ft if not ALT_RANGE_FT[0] <= h <= ALT_RANGE_FT[1]]
         if bad:
-            raise WBDataError(f"altitude(s) {bad} ft outside the weight-and-balance envelope "
-                              f"{ALT_RANGE_FT[0]:.0f}-{ALT_RANGE_FT[1]:.0f} ft.")
+            raise WBDataError(f"altitude(s) {plain(bad)} ft outside the weight-and-balance "
+                              f"envelope {ALT_RANGE_FT[0]:.0f}-{ALT_RANGE_FT[1]:.0f} ft.")
         if min(self.weights_lbf) <= 0 or not all(np.isfinite(self.weights_lbf)):
-            raise WBDataError(f"weights must be positive and finite (lbf), got {self.weights_lbf}.")
+            raise WBDataError(f"weights must be positive and finite (lbf), got "
+                              f"{plain(self.weights_lbf)}.")
         if not all(0.0 <= x <= 1.0 for x in self.xcgs):
-            raise WBDataError(f"c.g. positions are fractions of cbar in [0, 1], got {self.xcgs}.")
+            raise WBDataError(f"c.g. positions are fractions of cbar in [0, 1], got "
+                              f"{plain(self.xcgs)}.")
         if self.n_mach <= 0 and not self.mach_step > 0:
             raise WBDataError("give a positive mach_step or n_mach.")
 

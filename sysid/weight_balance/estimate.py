@@ -2,28 +2,36 @@
 
 ``python -m sysid.wb_estimate --models DIR LOG [LOG ...] [--csv FILE]``
 
-``DIR`` holds networks saved by :func:`sysid.weight_balance.models.save_wb_models`; with ``--train``
-and no ``DIR`` yet, the networks are trained first (the paper-preset training set plus
-a 10-deg climb setting, Levenberg–Marquardt, about a minute) and saved there. Logs are
-the project's Parquet or ``.mat`` files, or CSV files with the columns of
-:data:`sysid.weight_balance.inflight.ESTIMATOR_COLUMNS` (units in the names, as the schema of
+``DIR`` holds networks saved by :func:`sysid.weight_balance.models.save_wb_models`; with
+``--train`` and no networks in ``DIR`` yet, the networks are trained first (the
+paper-preset training set plus a 10-deg climb setting, Levenberg–Marquardt, about 90 s)
+and saved there. Every log is read and checked first (the channels of
+:data:`sysid.weight_balance.inflight.ESTIMATOR_COLUMNS`, finite values, time base, at
+least one steady segment: :func:`~sysid.weight_balance.inflight.check_estimator_log`),
+so that a bad log stops the command before any training. Logs are the project's Parquet
+or ``.mat`` files, or CSV files with those columns (units in the names, as the schema of
 ``docs/flight-log.md``). One row per steady segment is printed, and written to ``FILE``
-(atomically) with ``--csv``.
+(atomically) with ``--csv``. Stage lines and progress go to stderr.
 """
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
 
 from f16_model.errors import F16Error
 
-from ..errors import FlightLogError
+from ..errors import FlightLogError, SysidError
 from ..flighttest.flightlog import FlightLog
 from ..flighttest.storage import atomic_write, read_mat, read_parquet
+from ..progress import Progress, say
 
 __all__ = ["main", "read_any_log"]
+
+#: The file :func:`~sysid.weight_balance.models.save_wb_models` writes last.
+_MODELS_FILE = "wb_models.json"
 
 
 def read_any_log(path):
@@ -41,39 +49,114 @@ def read_any_log(path):
     raise FlightLogError(f"{path}: unknown log format {suffix!r}; give .parquet, .mat or .csv.")
 
 
-def main(argv=None):
+def _parser():
     ap = argparse.ArgumentParser(
         prog="python -m sysid.wb_estimate",
         description="Estimate weight and c.g. from the steady, wings-level segments of "
-                    "flight logs with trained weight-and-balance networks.")
-    ap.add_argument("logs", nargs="+", metavar="LOG", help=".parquet, .mat or .csv log")
+                    "flight logs with trained weight-and-balance networks. Every log is "
+                    "checked before the networks are trained or loaded; stage lines go "
+                    "to stderr.")
+    ap.add_argument("logs", nargs="+", metavar="LOG",
+                    help=".parquet, .mat or .csv log with the estimator's channels")
     ap.add_argument("--models", required=True, metavar="DIR",
-                    help="folder of networks saved by sysid.weight_balance.models.save_wb_models")
+                    help="folder of networks saved by "
+                         "sysid.weight_balance.models.save_wb_models")
     ap.add_argument("--train", action="store_true",
-                    help="train the networks into DIR first if DIR holds none")
+                    help="if DIR holds no networks, train them into DIR first (about 90 s)")
     ap.add_argument("--csv", metavar="FILE", help="also write the segments to FILE")
     ap.add_argument("--outside", choices=("raise", "drop"), default="raise",
                     help="segments outside the training envelope: stop with an error "
                          "(default) or drop them")
-    ap.add_argument("--load-factor", choices=("measured", "steady"), default="measured")
-    ap.add_argument("--seed", type=int, default=0, help="training seed (with --train)")
-    args = ap.parse_args(argv)
+    ap.add_argument("--load-factor", choices=("measured", "steady"), default="measured",
+                    help="load factor n of the weight relation W = -qbar S Cz / n: "
+                         "'measured' (default), n = -az/g from the accelerometer, exact "
+                         "through slow normal accelerations (a climb at fixed thrust); "
+                         "'steady', n = cos(theta) as the paper's eq. (13), exact only in "
+                         "steady flight")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="training seed (with --train; default: 0)")
+    return ap
+
+
+def _checked_logs(paths):
+    """Read every log and check it for the estimator; raise naming the file."""
+    from .inflight import check_estimator_log
+
+    logs = []
+    for path in paths:
+        log = read_any_log(path)
+        try:
+            seg = check_estimator_log(log)
+        except F16Error as err:          # the same error, naming the file
+            try:
+                named = type(err)(f"{path}: {err}")
+            except TypeError:            # an error class with other arguments
+                named = SysidError(f"{path}: {err}")
+            raise named from None
+        say(f"{path}: {len(log.data)} samples, {len(seg)} steady segment(s)")
+        logs.append(log)
+    return logs
+
+
+def _train(folder, seed):
+    """Train the networks (training trims, then WNN and XNN by LM) and save them."""
+    from .data import training_spec, wb_trims
+    from .models import fit_wb, save_wb_models
+
+    t0 = time.perf_counter()
+    say(f"{folder} holds no networks: training them (paper training set plus a 10-deg "
+        "climb setting)")
+    bar = None
+
+    def trimmed(done, total):
+        nonlocal bar
+        if bar is None:
+            bar = Progress(total, "generating training trims", unit="trim")
+        bar.update(done - bar.n)
+
+    say("generating training trims: stall-limit search per altitude")
+    try:
+        train = wb_trims(training_spec(climb_gamma_deg=(10.0,)), seed=seed, chunk=2000,
+                         progress=trimmed)
+    finally:
+        if bar is not None:
+            bar.close()
+    say(f"training WNN (weight), then XNN (c.g.) with the WNN frozen: Levenberg–Marquardt "
+        f"on {len(train)} trims, up to 300 iterations each (about 90 s)")
+    models = fit_wb(train, method="lm", seed=seed)
+    w, x = models.results["wnn"], models.results["xnn"]
+    say(f"trained in {time.perf_counter() - t0:.0f} s: WNN {w['iterations']} iterations "
+        f"({w['reason']}), RMSE {w['rmse_lbf']:.0f} lbf; XNN {x['iterations']} iterations "
+        f"({x['reason']}), RMSE {x['rmse_cbar']:.4f} cbar")
+    save_wb_models(models, folder)
+    say(f"networks saved into {folder}")
+    return models
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
     from .inflight import estimate_weight_balance
-    from .models import load_wb_models
+    from .models import WBModelError, load_wb_models
 
     try:
         folder = Path(args.models)
-        if args.train and not (folder / "wb_models.json").is_file():
-            from .data import training_spec, wb_trims
-            from .models import fit_wb, save_wb_models
-
-            print(f"training the networks into {folder} ...", file=sys.stderr)
-            train = wb_trims(training_spec(climb_gamma_deg=(10.0,)), seed=args.seed)
-            save_wb_models(fit_wb(train, method="lm", seed=args.seed), folder)
-        models = load_wb_models(folder)
+        # Everything that can be checked without the networks, before any training.
+        logs = _checked_logs(args.logs)
+        if args.csv and not Path(args.csv).resolve().parent.is_dir():
+            raise SysidError(f"--csv {args.csv}: the folder {Path(args.csv).parent} does "
+                             "not exist.")
+        if not (folder / _MODELS_FILE).is_file():
+            if not args.train:
+                raise WBModelError(
+                    f"cannot load weight-and-balance networks from {folder}: it holds no "
+                    f"saved networks ({_MODELS_FILE}). Pass --train to train them into "
+                    f"{folder} first (about 90 s), or give --models the folder of saved "
+                    "networks.")
+            models = _train(folder, args.seed)
+        else:
+            models = load_wb_models(folder)
         frames = []
-        for path in args.logs:
-            log = read_any_log(path)
+        for path, log in zip(args.logs, logs):
             est = estimate_weight_balance(log, models, outside=args.outside,
                                           load_factor=args.load_factor)
             frames.append(est.segments.assign(log=str(path)))

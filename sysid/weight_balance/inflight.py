@@ -45,7 +45,7 @@ from .models import S_FT2, XCG_REF, WBModelError
 
 __all__ = ["SteadyDetector", "NoSteadySegmentError", "WBEstimate", "estimate_weight_balance",
            "WBFlightPhase", "DEFAULT_PHASES", "fly_wb_phases", "wb_flight_logs",
-           "simulate_wb_flights", "ESTIMATOR_COLUMNS"]
+           "simulate_wb_flights", "ESTIMATOR_COLUMNS", "check_estimator_log"]
 
 #: The log channels the estimator reads.
 ESTIMATOR_COLUMNS = ("t_s", "alpha_rad", "mach", "alt_ft", "qbar_psf", "phi_rad",
@@ -73,7 +73,8 @@ class SteadyDetector:
                      "max_alpha_std_deg", "max_elevator_std_deg", "max_nz_error"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
-                raise WBDataError(f"SteadyDetector.{name} must be a positive number, got {v!r}.")
+                raise WBDataError(f"SteadyDetector.{name} must be a positive number, got "
+                                  f"{float(v)}.")
 
     def criteria(self, col, dt_s):
         """Per-sample boolean mask of each criterion, from the log columns ``col``."""
@@ -149,6 +150,61 @@ class WBEstimate:
     dropped: pd.DataFrame
 
 
+def _steady_input(log, detector):
+    """The checked channels, the time base and the steady segments of a log (what the
+    estimator needs before the networks); raise naming what is wrong."""
+    col = checked_columns(log, required=ESTIMATOR_COLUMNS, required_meta=())
+    for key, mine in (("s_ft2", S_FT2), ("xcg_ref_cbar", XCG_REF)):
+        if key in log.meta and abs(float(log.meta[key]) - mine) > 1e-9:
+            raise WBModelError(f"log {log.name!r} has {key} = {float(log.meta[key])}, but "
+                               f"the networks' fixed layers use {float(mine)}.")
+    t = col["t_s"]
+    dt = float(t[1] - t[0])
+    seg, crit, (starts, stops) = detector.segments(col, dt)
+    if seg.empty:
+        longest = float((stops - starts).max() * dt) if starts.size else 0.0
+        fails = ", ".join(f"{name}: fails on {np.mean(~m) * 100:.0f} % of samples"
+                          for name, m in crit.items())
+        raise NoSteadySegmentError(
+            f"log {log.name!r} ({t[-1] - t[0]:.1f} s) has no steady, wings-level segment of "
+            f"at least {float(detector.min_duration_s)} s (longest run meeting every "
+            f"criterion: {longest:.1f} s, {float(detector.window_s)} s window). Criteria: "
+            f"{fails}. Loosen the SteadyDetector or give a log with steady flight.")
+    return col, t, seg
+
+
+def check_estimator_log(log, detector=None):
+    """Check a log for :func:`estimate_weight_balance` without the networks.
+
+    Everything the estimator checks before it evaluates the networks: the channels of
+    :data:`ESTIMATOR_COLUMNS` (present, finite, uniform time base, angles in radians:
+    :func:`~sysid.flighttest.flightlog.checked_columns`), the geometry metadata, and at
+    least one steady, wings-level segment. Cheap: run it on every log before training.
+
+    Parameters
+    ----------
+    log : FlightLog
+    detector : SteadyDetector, optional
+
+    Returns
+    -------
+    pandas.DataFrame
+        The steady segments (``i_start, i_stop, t_start_s, t_end_s``).
+
+    Raises
+    ------
+    FlightLogError
+        A needed channel is missing or holds NaN/inf, or the time base is bad.
+    WBModelError
+        The log's reference area or reference point differ from the networks' fixed
+        layers.
+    NoSteadySegmentError
+        No segment meets the detector.
+    """
+    detector = SteadyDetector() if detector is None else detector
+    return _steady_input(log, detector)[2]
+
+
 def estimate_weight_balance(log, models, detector=None, outside="raise",
                             load_factor="measured"):
     """Weight and c.g. estimates, with time stamps, from the steady segments of a log.
@@ -191,23 +247,7 @@ def estimate_weight_balance(log, models, detector=None, outside="raise",
     if load_factor not in ("measured", "steady"):
         raise WBModelError(f"load_factor must be 'measured' or 'steady', got {load_factor!r}.")
     detector = SteadyDetector() if detector is None else detector
-    col = checked_columns(log, required=ESTIMATOR_COLUMNS, required_meta=())
-    for key, mine in (("s_ft2", S_FT2), ("xcg_ref_cbar", XCG_REF)):
-        if key in log.meta and abs(float(log.meta[key]) - mine) > 1e-9:
-            raise WBModelError(f"log {log.name!r} has {key} = {log.meta[key]}, but the "
-                               f"networks' fixed layers use {mine}.")
-    t = col["t_s"]
-    dt = float(t[1] - t[0])
-    seg, crit, (starts, stops) = detector.segments(col, dt)
-    if seg.empty:
-        longest = float((stops - starts).max() * dt) if starts.size else 0.0
-        fails = ", ".join(f"{name}: fails on {np.mean(~m) * 100:.0f} % of samples"
-                          for name, m in crit.items())
-        raise NoSteadySegmentError(
-            f"log {log.name!r} ({t[-1] - t[0]:.1f} s) has no steady, wings-level segment of "
-            f"at least {detector.min_duration_s} s (longest run meeting every criterion: "
-            f"{longest:.1f} s, {detector.window_s} s window). Criteria: {fails}. "
-            "Loosen the SteadyDetector or give a log with steady flight.")
+    col, t, seg = _steady_input(log, detector)
     alpha_deg = col["alpha_rad"] * RAD2DEG
     gamma_deg = (col["theta_rad"] - col["alpha_rad"]) * RAD2DEG
     env = getattr(models, "envelope", None)

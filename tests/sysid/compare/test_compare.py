@@ -28,7 +28,10 @@ def test_quick_run_writes_a_complete_report(quick_run):
     for by_fs in saved["results"]["features"].values():
         for entry in by_fs.values():
             assert set(entry["overall"]) == {"mse", "mae", "rmse", "r2", "theil_u", "nrmse"}
-    assert saved["models"]["total"] == 15          # 6 x 2 feature sets + 3 envelope cases
+    # 6 x 2 feature sets + 3 envelope cases, of which 'full' is the long_fs2 Cm model
+    assert saved["models"]["total"] == 14 and saved["models"]["shared"] == 1
+    env_full = saved["results"]["envelope"]["full"]
+    assert env_full == saved["results"]["features"]["Cm"]["long_fs2"]
     assert {"campaign", "preprocessing", "training", "evaluation"} <= set(saved["wall_times_s"])
     assert "keras" in saved["versions"]
     md = (out / "report.md").read_text()

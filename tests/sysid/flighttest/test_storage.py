@@ -16,9 +16,10 @@ import pandas as pd
 import pytest
 import scipy.io as sio
 
+from f16_model import AircraftParams
 from sysid.errors import FlightLogError
 from sysid.flighttest import flight, storage
-from sysid.flighttest.campaign import campaign_to_toml, quick_campaign
+from sysid.flighttest.campaign import campaign_to_toml, preset, quick_campaign
 from sysid.flighttest.flight import fly_campaign
 from sysid.flighttest.flightlog import FlightLog
 from sysid.flighttest.storage import (
@@ -339,7 +340,12 @@ def test_resumed_campaign_equals_uninterrupted(flown, tmp_path, monkeypatch, cap
     calls = _spy(monkeypatch)                      # flies for real
     logs = fly_campaign(camp, folder, progress=True, **KW)
     assert calls == [names[2:]]                    # only the missing points, one batch
-    assert "2 of 6 manoeuvres already done, flying 4" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "2 of 6 manoeuvres already done, flying 4" in err
+    # the stage lines and the flight's progress: complete lines, no terminal here
+    assert "trimming 4 test points and sizing their inputs" in err
+    assert "flying 4 manoeuvres: done: 1500/1500 steps" in err
+    assert "saved 4 manoeuvres (6 of 6 done" in err and "\r" not in err
     assert [log.name for log in logs] == names
     for a, b in zip(flown.logs, logs):
         _bits_equal(a, b)
@@ -374,15 +380,51 @@ def test_corrupt_and_missing_files_are_reflown(flown, tmp_path, monkeypatch):
     assert CampaignStore(folder).done() == set(store.names)
 
 
+def test_chunks_share_one_trim_and_sizing(flown, tmp_path, monkeypatch):
+    """Chunked flying trims and sizes every pending point once, then flies chunk by
+    chunk; the logs are bit for bit those of one batch."""
+    prepared = []
+    real = flight._prepare
+
+    def counting(points, *args, **kwargs):
+        prepared.append([p.name for p in points])
+        return real(points, *args, **kwargs)
+
+    monkeypatch.setattr(flight, "_prepare", counting)
+    logs = fly_campaign(flown.campaign, tmp_path / "c", batch_size=4, **KW)
+    assert prepared == [[p.name for p in flown.campaign.points]]
+    for a, b in zip(flown.raw, logs):
+        _bits_equal(a, b)
+
+
 def test_batch_size_chunks(flown, tmp_path, monkeypatch):
     calls = _spy(monkeypatch, flown.raw)
     names = [p.name for p in flown.campaign.points]
     logs = fly_campaign(flown.campaign, tmp_path / "d", batch_size=4, **KW)
     assert calls == [names[:4], names[4:]]
     assert all(a.equals(b) for a, b in zip(flown.logs, logs))
-    for bad in (0, -1, 1.5, True):
-        with pytest.raises(FlightLogError, match="batch_size"):
+    for bad in (0, -1, 1.5, True, "some", np.float64(2.5)):
+        with pytest.raises(FlightLogError, match="batch_size") as info:
             fly_campaign(flown.campaign, tmp_path / "e", batch_size=bad, **KW)
+        assert "np." not in str(info.value)
+    assert "got 2.5." in str(info.value)               # a plain number
+
+
+def test_default_chunk_and_all(flown, tmp_path, monkeypatch):
+    """``batch_size=None`` flies chunks of ``DEFAULT_BATCH_SIZE``; ``'all'`` one batch."""
+    calls = _spy(monkeypatch, flown.raw)
+    names = [p.name for p in flown.campaign.points]
+    assert flight.DEFAULT_BATCH_SIZE >= len(names)     # the quick preset: one batch
+    fly_campaign(flown.campaign, tmp_path / "a", **KW)
+    assert calls == [names]
+    calls.clear()
+    monkeypatch.setattr(flight, "DEFAULT_BATCH_SIZE", 4)
+    logs = fly_campaign(flown.campaign, tmp_path / "b", **KW)
+    assert calls == [names[:4], names[4:]]
+    assert all(a.equals(b) for a, b in zip(flown.logs, logs))
+    calls.clear()
+    fly_campaign(flown.campaign, tmp_path / "c", batch_size="all", **KW)
+    assert calls == [names]
 
 
 def test_no_folder_flies_everything(flown, monkeypatch, capsys):
@@ -427,6 +469,42 @@ def test_mismatched_campaign_raises(flown):
     # Same campaign and settings: opens.
     assert CampaignStore.open(flown.folder, camp, **KW).done() == {p.name for p in
                                                                    camp.points}
+
+
+def test_very_different_campaign_is_summarised(flown):
+    """The thesis campaign against a quick folder: counts and a few names, full phrases."""
+    thesis = preset("thesis")
+    quick = {p.name for p in flown.campaign.points}
+    added = [p.name for p in thesis.points if p.name not in quick]
+    removed = sorted(quick - {p.name for p in thesis.points})
+    assert len(added) > 100 and len(removed) == 1
+    with pytest.raises(FlightLogError) as info:
+        CampaignStore.open(flown.folder, thesis, **KW)
+    msg = str(info.value)
+    assert (f"{len(added)} test points not in the folder's campaign ({', '.join(added[:3])}, "
+            f"and {len(added) - 3} more)") in msg
+    assert ("1 test point of the folder missing from the requested campaign "
+            f"({removed[0]})") in msg
+    assert "campaign name: folder has 'quick', requested 'thesis'" in msg
+    assert "campaign record_s: folder has 15.0, requested 20.0" in msg
+    assert "the cases differ" in msg and "campaign cases." not in msg
+    assert msg.endswith(f". Use another folder, or delete {flown.folder} to start over.")
+    assert sum(name in msg for name in added) == 3   # not every name on one line
+    assert len(msg) < 600 + 2 * len(str(flown.folder)), msg
+
+
+def test_setting_errors_read_as_plain_numbers(flown, tmp_path):
+    with pytest.raises(FlightLogError, match=r"seed must be an integer, got 1\.5\.$"):
+        CampaignStore.open(tmp_path / "s", flown.campaign, seed=np.float64(1.5))
+    with pytest.raises(FlightLogError, match=r"finite numbers, got \[4\.0, nan, 0\.0\]"):
+        CampaignStore.open(tmp_path / "s", flown.campaign,
+                           accel_pos_ft=np.array([4.0, np.nan, 0.0]))
+    params = AircraftParams(xcg=np.float64(0.25))
+    with pytest.raises(FlightLogError, match=r"1 aircraft parameter differs \(xcg 0\.3 -> "
+                                             r"0\.25\)") as info:
+        CampaignStore.open(flown.folder, flown.campaign, params=params, **KW)
+    assert "np." not in str(info.value)
+    assert not (tmp_path / "s").exists()
 
 
 def test_store_misuse(flown, tmp_path):

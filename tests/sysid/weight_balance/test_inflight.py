@@ -109,8 +109,11 @@ def test_nan_and_missing_channels_are_clear_errors(models, flights):
     log = flights[1]
     bad = log.data.copy()
     bad.loc[500, "alpha_rad"] = np.nan
-    with pytest.raises(FlightLogError, match=r"'alpha_rad' has 1 NaN/inf sample.*row 500"):
+    with pytest.raises(FlightLogError, match=r"'alpha_rad' has 1 NaN/inf sample.*row 500"
+                       ) as info:
         estimate_weight_balance(FlightLog(bad, log.meta), models)
+    t500 = float(log.data["t_s"].iloc[500])
+    assert f"(t = {t500!r} s)" in str(info.value) and "np." not in str(info.value)
     with pytest.raises(FlightLogError, match="az_fps2"):
         estimate_weight_balance(FlightLog(log.data.drop(columns="az_fps2"), log.meta), models)
     # no mass columns are needed: they are the unknowns
@@ -177,4 +180,42 @@ def test_command_line_estimates_from_files(models, flights, tmp_path, capsys):
     assert main([str(tmp_path / "missing.parquet"), "--models", str(tmp_path / "nets")]) == 2
     assert "no such Parquet file" in capsys.readouterr().err
     assert main([str(tmp_path / "cruise.csv"), "--models", str(tmp_path / "none")]) == 2
-    assert "cannot load" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "cannot load" in err and "--train" in err
+
+
+def test_command_line_train_announces_each_phase(models, flights, tmp_path, monkeypatch,
+                                                 capsys):
+    """``--train`` with the training itself replaced by the module's trained networks:
+    each phase writes its stage line (plain lines: stderr is not a terminal here), the
+    networks are saved, then used."""
+    from sysid.flighttest.storage import write_parquet
+    from sysid.weight_balance import data, estimate
+    from sysid.weight_balance import models as models_module
+
+    seen = {}
+
+    def fake_trims(spec, seed=0, chunk=20000, progress=None):
+        seen.update(seed=seed, chunk=chunk)
+        for done in (2000, 4000, 6000, 7488):
+            progress(done, 7488)
+        return wb_trims(WBSpec(altitudes_ft=(0.0,), mach_step=0.0, n_mach=2,
+                               weights_lbf=(20000.0,), xcgs=(0.3,)))
+
+    monkeypatch.setattr(data, "wb_trims", fake_trims)
+    monkeypatch.setattr(models_module, "fit_wb", lambda train, **kw: models)
+    write_parquet(flights[1], tmp_path / "cruise.parquet")
+    nets = tmp_path / "nets"
+    assert estimate.main([str(tmp_path / "cruise.parquet"), "--models", str(nets), "--train",
+                          "--seed", "4"]) == 0
+    err = capsys.readouterr().err
+    stages = [f"cruise.parquet: {len(flights[1].data)} samples",
+              "holds no networks: training them",
+              "generating training trims: done: 7488/7488 trims",
+              "training WNN (weight), then XNN (c.g.)",
+              f"WNN {models.results['wnn']['iterations']} iterations",
+              f"networks saved into {nets}"]
+    at = [err.find(s) for s in stages]
+    assert all(i >= 0 for i in at) and at == sorted(at), err
+    assert "\r" not in err and seen == {"seed": 4, "chunk": 2000}
+    assert (nets / "wb_models.json").is_file()
