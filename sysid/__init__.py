@@ -1,12 +1,15 @@
-"""System identification on top of :mod:`f16_model`.
+"""System identification on top of :mod:`f16_model`, one sub-package per pipeline stage.
 
-Modules: :mod:`~sysid.flighttest.campaign` (flight-test campaigns as data), :mod:`~sysid.flighttest.flight`
-(flying them), :mod:`~sysid.flighttest.sensors` and :mod:`~sysid.flighttest.flightlog` (what is recorded and
-its schema), :mod:`~sysid.flighttest.storage` (campaign folders, Parquet and .mat),
-:mod:`~sysid.coefficients.differentiate` and :mod:`~sysid.coefficients.preprocess` (total coefficients),
-:mod:`~sysid.identification.features`, :mod:`~sysid.identification.datasets`, :mod:`~sysid.identification.regressor` and
-:mod:`~sysid.identification.metrics` (identification), :mod:`~sysid.compare` (the thesis comparisons and
-their reports). Command lines: ``python -m sysid.fly`` and ``python -m sysid.compare``.
+* :mod:`sysid.flighttest`: campaigns as data, sensors, flying them, flight logs, storage;
+* :mod:`sysid.coefficients`: differentiation and preprocessing into total coefficients;
+* :mod:`sysid.identification`: feature sets, data sets, the Keras regressor, metrics;
+* :mod:`sysid.compare`: the thesis comparisons and their reports;
+* :mod:`sysid.weight_balance`: in-flight weight and balance with structured networks.
+
+Below them all: :mod:`~sysid.errors`, :mod:`~sysid.kinematics`, :mod:`~sysid.report`,
+:mod:`~sysid.progress` and :mod:`~sysid.backend`. ``docs/architecture.md`` shows the data
+flow. Command lines: ``python -m sysid.fly``, ``python -m sysid.compare`` and
+``python -m sysid.wb_estimate``.
 """
 
 __all__ = []

@@ -4,7 +4,7 @@ Every ``import`` and ``from ... import`` of every module under ``sysid/`` is rea
 :mod:`ast` (function-level imports included, since they run too), resolved to the module
 it loads and checked against the stage order of ``docs/architecture.md``::
 
-    base (errors, kinematics, report, progress)
+    base (errors, kinematics, report, progress, backend)
       -> flighttest -> coefficients -> identification -> compare
       -> flighttest -> weight_balance ------------------> compare
 """
