@@ -237,7 +237,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
 
     t0 = time.perf_counter()
     say(f"campaign {campaign.name}: {len(campaign.points)} manoeuvres ({fidelity}, "
-        f"{sensors}); trimming and sizing the inputs", show)
+        f"{sensors})", show)
     logs = fly_campaign(campaign, cache / f"campaign_{fidelity}_{sensors}_{seed}",
                         fidelity=fidelity, sensors=sensors, seed=seed, progress=show)
     timings["campaign"] = time.perf_counter() - t0
