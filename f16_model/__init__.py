@@ -1,5 +1,6 @@
 """A vectorised NumPy port of R. Russell's nonlinear F-16 model (hi-fi and lo-fi)."""
 
+from .aero_model import AeroContext, TableAeroModel, table_aero_model
 from .atmosphere import Atmosphere, atmosphere
 from .data import ENV_VAR, load_hifi_tables, load_lofi_tables, resolve_data_dir
 from .dynamics import (
@@ -14,6 +15,7 @@ from .dynamics import (
                      plant,
 )
 from .errors import (
+                     AeroModelError,
                      DataFolderError,
                      F16Error,
                      InputError,
@@ -28,5 +30,6 @@ __all__ = [
     "resolve_data_dir", "DataFolderError", "F16Error", "InputError", "OutOfTableRangeError",
     "SimulationError", "TrimError", "DEFAULT_PARAMS", "AircraftParams", "CONTROL_NAMES",
     "STATE_NAMES", "Coefficients", "Controls", "PlantOutput", "State", "aero_coefficients",
-    "nlplant", "plant",
+    "nlplant", "plant", "AeroContext", "AeroModelError", "TableAeroModel",
+    "table_aero_model",
 ]

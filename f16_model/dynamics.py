@@ -10,8 +10,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .aero import hifi_coefficients, lofi_coefficients
+from .aero_model import evaluate_aero_model
 from .atmosphere import _atmos
-from .errors import InputError, OutOfTableRangeError
+from .errors import AeroModelError, InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
 from .units import G_DYNAMICS_FPS2, G_LOAD_FACTOR_FPS2, RAD2DEG
 
@@ -197,11 +198,13 @@ def _coefficients_flat(alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
     return tuple(out)
 
 
-def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True):
+def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
+              aero_model=None):
     """The plant on flat arrays.
 
     x : 12 arrays (n,), u : 5 arrays (n,), hifi : bool or (n,) mask,
-    p : dict from :meth:`AircraftParams.broadcast_flat`.
+    p : dict from :meth:`AircraftParams.broadcast_flat`; aero_model : None (tables) or
+    a callable (see :mod:`f16_model.aero_model`).
     Returns a dict of flat arrays (derivatives as ``xdot``, shape (12, n)).
     """
     _, _, alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr = x
@@ -210,11 +213,15 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True):
     mach, qbar, ps, _, _ = _atmos(alt, vt)
 
     b_ft, cbar = p["b_ft"], p["cbar_ft"]
-    half_v = 0.5 / vt
-    cx, cy, cz, cl, cm_ref, cn_ref = _coefficients_flat(
-        alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, lef,
-        pr * (b_ft * half_v), qr * (cbar * half_v), rr * (b_ft * half_v),
-        hifi, out_of_range, data_dir)
+    if aero_model is None:
+        half_v = 0.5 / vt
+        cx, cy, cz, cl, cm_ref, cn_ref = _coefficients_flat(
+            alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, lef,
+            pr * (b_ft * half_v), qr * (cbar * half_v), rr * (b_ft * half_v),
+            hifi, out_of_range, data_dir)
+    else:
+        cx, cy, cz, cl, cm_ref, cn_ref = evaluate_aero_model(
+            aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar)
     dx = p["xcg_ref"] - p["xcg"]
     cm = cm_ref + cz * dx
     cn = cn_ref - cy * dx * (cbar / b_ft)
@@ -300,14 +307,14 @@ def _flatten(state, controls, params, fidelity):
 
 def _reraise(err, shape):
     """Map a flat batch index in an error back to the caller's batch shape."""
-    if isinstance(err, OutOfTableRangeError) and err.index and shape:
+    if isinstance(err, (OutOfTableRangeError, AeroModelError)) and err.index and shape:
         idx = np.unravel_index(err.index[0], shape)
         return err.with_context(err.context, idx)
     return err
 
 
 def plant(state, controls, params=None, fidelity="hifi", out_of_range="raise",
-          data_dir=None):
+          data_dir=None, aero_model=None):
     """Evaluate the nonlinear F-16: derivatives, load factors, air data, coefficients.
 
     Parameters
@@ -324,6 +331,11 @@ def plant(state, controls, params=None, fidelity="hifi", out_of_range="raise",
         ``'clamp'`` is given.
     data_dir : path, optional
         Aerodynamic data folder (see :mod:`f16_model.data`).
+    aero_model : callable, optional
+        ``aero_model(state, controls, ctx) -> (n, 6)`` body-axis coefficients
+        ``(cx, cy, cz, cl, cm_ref, cn_ref)`` about ``xcg_ref``, used instead of the
+        tables (see :mod:`f16_model.aero_model` and ``docs/aero-model.md``). None: the
+        tables. A bad output raises :class:`~f16_model.errors.AeroModelError`.
 
     Returns
     -------
@@ -331,8 +343,8 @@ def plant(state, controls, params=None, fidelity="hifi", out_of_range="raise",
     """
     shape, x, u, hifi, p = _flatten(state, controls, params, fidelity)
     try:
-        o = _evaluate(x, u, hifi, p, out_of_range, data_dir)
-    except OutOfTableRangeError as err:
+        o = _evaluate(x, u, hifi, p, out_of_range, data_dir, aero_model=aero_model)
+    except (OutOfTableRangeError, AeroModelError) as err:
         raise _reraise(err, shape) from None
     rs = lambda a: np.reshape(a, shape)  # noqa: E731
     return PlantOutput(
@@ -345,16 +357,17 @@ def plant(state, controls, params=None, fidelity="hifi", out_of_range="raise",
 
 
 def aero_coefficients(state, controls, params=None, fidelity="hifi", out_of_range="raise",
-                      data_dir=None):
+                      data_dir=None, aero_model=None):
     """The total coefficients (Cx, Cy, Cz, Cl, Cm, Cn) the plant uses, as truth for scoring.
 
     Same arguments as :func:`plant`; returns :class:`Coefficients` of the batch shape.
     Moments ``cm``, ``cn`` are about the c.g. ``params.xcg``.
     """
-    return plant(state, controls, params, fidelity, out_of_range, data_dir).coefficients
+    return plant(state, controls, params, fidelity, out_of_range, data_dir,
+                 aero_model).coefficients
 
 
-def nlplant(xu, params=None, out_of_range="raise", data_dir=None):
+def nlplant(xu, params=None, out_of_range="raise", data_dir=None, aero_model=None):
     """Reference-compatible kernel: ``(..., 18)`` inputs to ``(..., 18)`` outputs.
 
     Parameters
@@ -363,6 +376,9 @@ def nlplant(xu, params=None, out_of_range="raise", data_dir=None):
         12 states (npos, epos, alt ft; phi, theta, psi rad; V ft/s; alpha, beta rad;
         p, q, r rad/s), then thrust (lbf), elevator, aileron, rudder, lef (deg) and
         fi_flag (1 hi-fi, 0 lo-fi; truncated to an integer; mixed values allowed).
+    aero_model : callable, optional
+        Used instead of the tables, as in :func:`plant` (it sees the fi_flag as
+        ``ctx.hifi``).
 
     Returns
     -------
@@ -386,8 +402,9 @@ def nlplant(xu, params=None, out_of_range="raise", data_dir=None):
         hifi = fidelity_mask(flags, flags.shape)
     p = (DEFAULT_PARAMS if params is None else params).broadcast_flat(shape)
     try:
-        o = _evaluate(tuple(cols[:12]), tuple(cols[12:17]), hifi, p, out_of_range, data_dir)
-    except OutOfTableRangeError as err:
+        o = _evaluate(tuple(cols[:12]), tuple(cols[12:17]), hifi, p, out_of_range, data_dir,
+                      aero_model=aero_model)
+    except (OutOfTableRangeError, AeroModelError) as err:
         raise _reraise(err, shape) from None
     res = np.empty((18, cols.shape[1]))
     res[:12] = o["xdot"]

@@ -5,7 +5,7 @@ Every error names the problem and, where there is one, the valid range.
 
 __all__ = [
     "F16Error", "DataFolderError", "OutOfTableRangeError", "InputError", "TrimError",
-    "SimulationError",
+    "SimulationError", "AeroModelError",
 ]
 
 
@@ -84,3 +84,35 @@ class TrimError(F16Error, ValueError):
 
 class SimulationError(F16Error, RuntimeError):
     """A simulation could not continue (e.g. a flight left the tables)."""
+
+
+class AeroModelError(InputError):
+    """A plugged aerodynamic model returned something the plant cannot use.
+
+    Attributes
+    ----------
+    problem : str
+        What was wrong (wrong shape, NaN, inf, not numeric).
+    index : tuple of int
+        Batch index of the first bad row (in the caller's batch shape where known;
+        ``(flight,)`` in :func:`~f16_model.simulate.simulate`); empty for shape errors.
+    channel : str or None
+        Name of the first bad output column (see :data:`AERO_OUTPUT_NAMES`).
+    context : str
+        Extra context, e.g. the flight and time of a simulation.
+    """
+
+    def __init__(self, problem, index=(), channel=None, context=""):
+        self.problem = problem
+        self.index = tuple(int(i) for i in index)
+        self.channel = channel
+        self.context = context
+        where = f" at batch index {self.index}" if self.index else ""
+        chan = f" in column {channel!r}" if channel else ""
+        ctx = f" ({context})" if context else ""
+        super().__init__(f"aero_model {problem}{chan}{where}{ctx}.")
+
+    def with_context(self, context, index=None):
+        """Return a copy of this error with more context (e.g. flight and time)."""
+        return AeroModelError(self.problem, self.index if index is None else index,
+                              self.channel, context)

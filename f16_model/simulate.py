@@ -19,7 +19,7 @@ from .dynamics import (
     _evaluate,
     fidelity_mask,
 )
-from .errors import InputError, OutOfTableRangeError
+from .errors import AeroModelError, InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
 from .units import RAD2DEG
 
@@ -132,7 +132,7 @@ class _Progress:
 
 def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
              actuators=DEFAULT_ACTUATORS, lef="dynamic", lef_spec=DEFAULT_LEF,
-             out_of_range="raise", progress=False):
+             out_of_range="raise", progress=False, aero_model=None):
     """Fly a batch of flights with fixed-step RK4.
 
     Parameters
@@ -162,6 +162,11 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     progress : bool or callable
         True: progress on stderr (a bar on a terminal, a line every 25 % otherwise). A
         callable is called as ``progress(k, total)`` after each of the ``total`` log steps.
+    aero_model : callable, optional
+        Aerodynamic model used instead of the tables, as in
+        :func:`~f16_model.dynamics.plant` (it sees flat arrays of the ``B`` flights, or of
+        ``B*T`` flight-major samples in the final logging pass). A NaN or inf output
+        raises :class:`~f16_model.errors.AeroModelError` naming the flight and time.
 
     Returns
     -------
@@ -226,7 +231,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
             dy[15:17] = 0.0
             flap = static_lef(y[2], y[6], y[7], lef_mask) if lef == "static" else y[15]
         out = _evaluate(tuple(y[:12]), (c[0], surf[0], surf[1], surf[2], flap), hifi, p,
-                        out_of_range, None, full=False)
+                        out_of_range, None, full=False, aero_model=aero_model)
         dy[:12] = out["xdot"]
         return dy
 
@@ -249,6 +254,11 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         flight = err.index[0] if err.index else -1
         raise err.with_context(f"flight {flight} left the tables between t = {k * dt_s:.3f} "
                                f"and {(k + 1) * dt_s:.3f} s", (flight,)) from None
+    except AeroModelError as err:
+        when = f"between t = {k * dt_s:.3f} and {(k + 1) * dt_s:.3f} s"
+        if err.index:
+            raise err.with_context(f"flight {err.index[0]} {when}", err.index[:1]) from None
+        raise err.with_context(when) from None
 
     # Outputs of every logged sample in one vectorised evaluation.
     hist = np.moveaxis(hist, 0, -1)                       # (17, B, T)
@@ -269,8 +279,15 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         flap_cmd = flap
     hifi_flat = hifi if isinstance(hifi, bool) else np.repeat(hifi, nt)
     p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()}
-    out = _evaluate(tuple(flat[:12]), (c_flat[0], surf[0], surf[1], surf[2], flap),
-                    hifi_flat, p_flat, "clamp", None, full=True)
+    try:
+        out = _evaluate(tuple(flat[:12]), (c_flat[0], surf[0], surf[1], surf[2], flap),
+                        hifi_flat, p_flat, "clamp", None, full=True, aero_model=aero_model)
+    except AeroModelError as err:
+        if not err.index:
+            raise
+        flight, sample = divmod(err.index[0], nt)
+        raise err.with_context(f"flight {flight} at t = {sample * dt_s:.3f} s, logging pass",
+                               (flight,)) from None
     shape = (nb, nt)
     u = np.stack([c_flat[0], surf[0], surf[1], surf[2], flap], axis=-1).reshape(shape + (5,))
     u_cmd = np.stack([c_flat[0], c_flat[1], c_flat[2], c_flat[3], flap_cmd],
