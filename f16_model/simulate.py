@@ -132,17 +132,18 @@ class _Progress:
 
 def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
              actuators=DEFAULT_ACTUATORS, lef="dynamic", lef_spec=DEFAULT_LEF,
-             out_of_range="raise", progress=False, aero_model=None):
+             out_of_range="raise", progress=False, aero_model=None, hold="zero"):
     """Fly a batch of flights with fixed-step RK4.
 
     Parameters
     ----------
     x0 : State or array_like, shape (B, 12)
         Initial states (e.g. ``trim_result.state``).
-    commands : array_like, shape (B, T, 4) or (T, 4)
+    commands : array_like, shape (B, T, 4) or (T, 4); (B, T, 5) or (T, 5) with ``lef='commanded'``
         Commanded thrust (lbf), elevator, aileron, rudder (deg) at the log times
-        ``t = k*dt_s``, held constant over each log interval. The first sample sets
-        the initial actuator positions (a trimmed start).
+        ``t = k*dt_s`` (and the flap deflection, deg, as a fifth column with
+        ``lef='commanded'``), held or interpolated over each log interval as ``hold``
+        says. The first sample sets the initial actuator positions (a trimmed start).
     dt_s : float
         Log interval (s); default 0.01 (100 Hz).
     substeps : int
@@ -153,9 +154,11 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     actuators : ActuatorSet or None
         First-order lags with position and rate limits; ``None`` feeds the commands
         straight to the plant.
-    lef : {'dynamic', 'static'} or float
+    lef : {'dynamic', 'static', 'commanded'} or float
         Hi-fi flap: the dynamic law (lead-lag, lag, rate limit), the static schedule
-        evaluated on the current state, or a fixed deflection (deg). Lo-fi ignores it.
+        evaluated on the current state, the fifth column of ``commands`` (deg, fed
+        straight to the plant: e.g. a recorded flap), or a fixed deflection (deg).
+        Lo-fi ignores it.
     out_of_range : {'raise', 'clamp'}
         A flight leaving the hi-fi tables raises :class:`OutOfTableRangeError` naming
         the flight and time, unless ``'clamp'``.
@@ -167,6 +170,11 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         :func:`~f16_model.dynamics.plant` (it sees flat arrays of the ``B`` flights, or of
         ``B*T`` flight-major samples in the final logging pass). A NaN or inf output
         raises :class:`~f16_model.errors.AeroModelError` naming the flight and time.
+    hold : {'zero', 'linear'}
+        How the commands act between log samples: ``'zero'`` (default) holds sample k
+        over ``[t_k, t_k+1)``; ``'linear'`` interpolates linearly between samples k and
+        k+1 at each RK4 stage time (first-order hold: for re-flying *recorded* surface
+        positions with ``actuators=None``, which are continuous, not stepped).
 
     Returns
     -------
@@ -180,8 +188,14 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     cmd = np.asarray(commands, float)
     if cmd.ndim == 2:
         cmd = np.broadcast_to(cmd, (nb,) + cmd.shape)
-    if cmd.ndim != 3 or cmd.shape[0] != nb or cmd.shape[2] != 4:
-        raise InputError(f"commands must have shape (B, T, 4) with B = {nb}, got {cmd.shape}.")
+    commanded_lef = isinstance(lef, str) and lef == "commanded"
+    ncol = 5 if commanded_lef else 4
+    if cmd.ndim != 3 or cmd.shape[0] != nb or cmd.shape[2] != ncol:
+        what = " (lef='commanded': thrust, three surfaces, flap)" if commanded_lef else ""
+        raise InputError(f"commands must have shape (B, T, {ncol}) with B = {nb}{what}, "
+                         f"got {cmd.shape}.")
+    if hold not in ("zero", "linear"):
+        raise InputError(f"hold must be 'zero' or 'linear', got {hold!r}.")
     if not np.isfinite(cmd).all() or not np.isfinite(x0).all():
         raise InputError("x0 and commands must be finite (no NaN or inf).")
     if dt_s <= 0 or int(substeps) != substeps or substeps < 1:
@@ -192,13 +206,14 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     hifi = fidelity_mask(fidelity, (nb,))
     hifi_rows = np.broadcast_to(np.asarray(hifi), (nb,))
     h = dt_s / substeps
-    cmd_t = np.ascontiguousarray(np.moveaxis(cmd, 2, 0))        # (4, B, T)
+    cmd_t = np.ascontiguousarray(np.moveaxis(cmd, 2, 0))        # (4 or 5, B, T)
 
     if actuators is not None:
         gain, plim, rlim = (a[:, None] for a in actuators.as_arrays())
     dynamic_lef = isinstance(lef, str) and lef == "dynamic"
-    if isinstance(lef, str) and lef not in ("dynamic", "static"):
-        raise InputError(f"lef must be 'dynamic', 'static' or a number, got {lef!r}.")
+    if isinstance(lef, str) and lef not in ("dynamic", "static", "commanded"):
+        raise InputError(f"lef must be 'dynamic', 'static', 'commanded' or a number, got "
+                         f"{lef!r}.")
     lef_mask = hifi_rows.astype(float)
 
     def static_lef(alt, vt, alpha, mask):
@@ -208,18 +223,23 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     # Augmented state rows: 0-11 plant, 12-14 surfaces, 15 flap, 16 lead-lag state.
     y = np.zeros((17, nb))
     y[:12] = x0.T
-    y[12:15] = np.clip(cmd_t[1:, :, 0], -plim, plim) if actuators is not None else cmd_t[1:, :, 0]
-    y[15] = static_lef(y[2], y[6], y[7], lef_mask) if isinstance(lef, str) \
-        else float(lef) * lef_mask
+    y[12:15] = np.clip(cmd_t[1:4, :, 0], -plim, plim) if actuators is not None \
+        else cmd_t[1:4, :, 0]
+    if commanded_lef:
+        y[15] = cmd_t[4, :, 0] * lef_mask
+    elif isinstance(lef, str):
+        y[15] = static_lef(y[2], y[6], y[7], lef_mask)
+    else:
+        y[15] = float(lef) * lef_mask
     y[16] = y[7] * RAD2DEG
 
     def rhs(y, c):
         dy = np.empty_like(y)
         if actuators is not None:
             surf = y[12:15]
-            dy[12:15] = np.clip(gain * (np.clip(c[1:], -plim, plim) - surf), -rlim, rlim)
+            dy[12:15] = np.clip(gain * (np.clip(c[1:4], -plim, plim) - surf), -rlim, rlim)
         else:
-            surf = c[1:]
+            surf = c[1:4]
             dy[12:15] = 0.0
         if dynamic_lef:
             _, qbar, ps, _, _ = _atmos(y[2], np.maximum(y[6], 0.01))
@@ -229,12 +249,18 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
             flap = y[15]
         else:
             dy[15:17] = 0.0
-            flap = static_lef(y[2], y[6], y[7], lef_mask) if lef == "static" else y[15]
+            if commanded_lef:
+                flap = c[4] * lef_mask
+            elif lef == "static":
+                flap = static_lef(y[2], y[6], y[7], lef_mask)
+            else:
+                flap = y[15]
         out = _evaluate(tuple(y[:12]), (c[0], surf[0], surf[1], surf[2], flap), hifi, p,
                         out_of_range, None, full=False, aero_model=aero_model)
         dy[:12] = out["xdot"]
         return dy
 
+    linear = hold == "linear"
     hist = np.empty((nt, 17, nb))
     hist[0] = y
     bar = _Progress(progress, nt - 1)
@@ -242,11 +268,18 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     try:
         for k in range(nt - 1):
             c = cmd_t[:, :, k]
-            for _ in range(substeps):
-                k1 = rhs(y, c)
-                k2 = rhs(y + (0.5 * h) * k1, c)
-                k3 = rhs(y + (0.5 * h) * k2, c)
-                k4 = rhs(y + h * k3, c)
+            if linear:
+                slope = cmd_t[:, :, k + 1] - c          # per log interval
+            for j in range(substeps):
+                if linear:
+                    c0, c_mid, c1 = (c + (f / substeps) * slope
+                                     for f in (j, j + 0.5, j + 1.0))
+                else:
+                    c0 = c_mid = c1 = c
+                k1 = rhs(y, c0)
+                k2 = rhs(y + (0.5 * h) * k1, c_mid)
+                k3 = rhs(y + (0.5 * h) * k2, c_mid)
+                k4 = rhs(y + h * k3, c1)
                 y = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
             hist[k + 1] = y
             bar.update(k + 1)
@@ -263,13 +296,18 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     # Outputs of every logged sample in one vectorised evaluation.
     hist = np.moveaxis(hist, 0, -1)                       # (17, B, T)
     flat = hist.reshape(17, -1)
-    c_flat = cmd_t.reshape(4, -1)
+    c_flat = cmd_t.reshape(ncol, -1)
     if actuators is not None:
         surf = flat[12:15]
     else:
-        surf = c_flat[1:]
+        surf = c_flat[1:4]
     mask_flat = np.repeat(lef_mask, nt)
-    flap = static_lef(flat[2], flat[6], flat[7], mask_flat) if lef == "static" else flat[15]
+    if commanded_lef:
+        flap = c_flat[4] * mask_flat
+    elif lef == "static":
+        flap = static_lef(flat[2], flat[6], flat[7], mask_flat)
+    else:
+        flap = flat[15]
     # Flap command of the dynamic law, logged as the commanded flap.
     if dynamic_lef:
         _, qbar, ps, _, _ = _atmos(flat[2], np.maximum(flat[6], 0.01))

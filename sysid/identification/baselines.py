@@ -11,9 +11,10 @@ every metric of :func:`sysid.identification.metrics.score`, ``score(data)`` R^2)
 * :class:`StepwiseRegressor` -- stepwise regression in the SIDPAC style (Klein & Morelli
   2006, ch. 5): terms enter and leave by partial F or by the predicted squared error;
 * :class:`MOFRegressor` -- multivariate orthogonal-function modelling (Morelli 1998):
-  candidate polynomial terms in the feature-set variables are orthogonalised in their
-  order of entry, selected by the predicted squared error, and the result is expanded
-  back into an ordinary polynomial.
+  candidate polynomial terms in the feature-set variables, optionally with spline terms
+  in one variable (alpha in Morelli's F-16 models), are orthogonalised in their order of
+  entry, selected by the predicted squared error, and the result is expanded back into
+  an ordinary polynomial (plus splines).
 
 Predicted squared error (Morelli 1998; Klein & Morelli 2006, section 5.4)::
 
@@ -369,14 +370,46 @@ class StepwiseRegressor(_LinearBaseline):
         return self
 
 
+def _base(name):
+    """A variable's name as a factor of a term: parenthesised unless an identifier."""
+    return name if name.isidentifier() else f"({name})"
+
+
 def _term_name(variables, powers):
     parts = []
     for v, k in zip(variables, powers):
         if k == 0:
             continue
-        base = v if v.isidentifier() else f"({v})"
+        base = _base(v)
         parts.append(base if k == 1 else f"{base}^{int(k)}")
     return "*".join(parts)
+
+
+def _spline_name(variable, knot, power, multiplier):
+    """Name of a spline term, e.g. ``"(alpha-0.2618)+^1*elevator"``.
+
+    The knot is written with :func:`repr` of the float, the shortest text that reads
+    back as the same float, so ``float`` of the text between the sign and ``")+"``
+    recovers the knot exactly; a negative knot is written as ``"(alpha+0.1)+^1"``.
+    """
+    sign, mag = ("+", -knot) if knot < 0 else ("-", knot)
+    name = f"({_base(variable)}{sign}{mag!r})+^{power}"
+    return name if multiplier is None else f"{name}*{_base(multiplier)}"
+
+
+def _spline_candidates(v, variables, spline_variable, spline_terms):
+    """Spline columns ``max(v_s - k, 0)**s [* v_m]``, (n, len(spline_terms)).
+
+    ``v`` (n, len(variables)) holds the variables; ``v_s`` is ``spline_variable``'s
+    column, ``v_m`` the multiplier's.
+    """
+    out = np.empty((v.shape[0], len(spline_terms)))
+    vs = v[:, variables.index(spline_variable)]
+    for t, (knot, power, mult) in enumerate(spline_terms):
+        out[:, t] = np.maximum(vs - knot, 0.0) ** power
+        if mult is not None:
+            out[:, t] *= v[:, variables.index(mult)]
+    return out
 
 
 class MOFRegressor(_LinearBaseline):
@@ -384,19 +417,25 @@ class MOFRegressor(_LinearBaseline):
 
     Candidates are all the products of powers of the ``variables`` with total degree 1
     to ``max_degree`` (scikit-learn's ``PolynomialFeatures``), e.g. ``x, z, x^2, x*z,
-    z^2`` for two variables and degree 2. Forward selection, starting from the constant
-    function: at each step every remaining candidate is orthogonalised (modified
-    Gram-Schmidt) against the orthogonal functions already chosen, and the one whose
-    orthogonal part reduces the squared fit error most, ``(p_j^T z)^2 / (p_j^T p_j)``,
-    enters. Because the functions are mutually orthogonal, each one's parameter and its
-    error reduction are independent of the others. The path runs to ``max_terms``; the
-    model kept is the prefix with the smallest PSE (:func:`predicted_squared_error`).
+    z^2`` for two variables and degree 2, and, with ``spline_variable``, Morelli's
+    spline terms: for each knot ``k`` the truncated power function ``(v - k)+^s =
+    max(v - k, 0)**s`` of that variable and its products with each other variable to
+    the first power (``(alpha-k)+^1``, ``(alpha-k)+^1*elevator``, ...). They let the
+    model bend at the knots (a change of slope for ``s = 1``) without a high-degree
+    polynomial. Polynomial and spline candidates compete in the same forward selection,
+    starting from the constant function: at each step every remaining candidate is
+    orthogonalised (modified Gram-Schmidt) against the orthogonal functions already
+    chosen, and the one whose orthogonal part reduces the squared fit error most,
+    ``(p_j^T z)^2 / (p_j^T p_j)``, enters. Because the functions are mutually
+    orthogonal, each one's parameter and its error reduction are independent of the
+    others. The path runs to ``max_terms``; the model kept is the prefix with the
+    smallest PSE (:func:`predicted_squared_error`).
 
     The kept orthogonal functions ``P`` relate to the ordinary candidate terms ``X``
     (the constant first, in order of entry) by ``X = P R`` with ``R`` upper triangular,
     so the model ``P a`` is the polynomial ``X theta`` with ``theta = R^-1 a``: ``coef_``
     gives one ordinary coefficient per candidate term of ``terms_`` (zero for terms not
-    selected).
+    selected), spline terms included.
 
     Parameters
     ----------
@@ -412,14 +451,36 @@ class MOFRegressor(_LinearBaseline):
         ``N - 2``).
     tol : float
         A candidate whose orthogonal part has a norm below ``tol`` times its own norm is
-        dependent on the chosen ones and is dropped.
+        dependent on the chosen ones and is dropped. This also drops the spline terms of
+        a knot outside the training range of ``spline_variable``: above it they are
+        zero, below it (with ``spline_degree <= max_degree``) they duplicate polynomial
+        terms -- the first of such a pair to enter keeps the coefficient.
+    spline_variable : str, optional
+        The variable (one of ``variables``, e.g. ``"alpha"``) the splines are in; None
+        (default) for polynomial candidates only.
+    spline_knots : sequence of float
+        Knots ``k`` in the units of ``spline_variable`` (rad for alpha), finite and
+        strictly increasing; required with ``spline_variable``, empty without it.
+    spline_degree : int
+        The power ``s >= 1`` of the truncated power functions.
 
     Attributes (after :meth:`fit`)
     -------------------------------
     terms_ : tuple of str
-        Candidate polynomial terms, e.g. ``"alpha^2*elevator"``; the order of ``coef_``.
-    powers_ : ndarray, shape (len(terms_), len(variables_))
-        The exponent of each variable in each term.
+        Candidate terms, the order of ``coef_``: the polynomial terms (e.g.
+        ``"alpha^2*elevator"``), then the spline terms (e.g. ``"(alpha-0.2618)+^1"``,
+        ``"(alpha-0.2618)+^1*elevator"``; the knot as :func:`repr` of the float, which
+        reads back exactly, ``"(alpha+0.1)+^1"`` for ``k = -0.1``).
+    powers_ : ndarray, shape (len(terms_) - len(spline_terms_), len(variables_))
+        The exponent of each variable in each polynomial term (the first entries of
+        ``terms_``).
+    spline_terms_ : tuple of (float, int, str or None)
+        ``(knot, power, multiplier)`` of each spline term (the last entries of ``terms_``):
+        the term is ``max(v - knot, 0)**power``, times the variable ``multiplier`` unless
+        it is None; knots in the order given, the pure term first, then the other
+        variables in the order of ``variables_``. Empty without ``spline_variable``.
+    spline_variable_ : str or None
+        The variable of the splines.
     variables_ : tuple of str
     selected_ : tuple of str
         Terms kept, in order of entry.
@@ -430,21 +491,26 @@ class MOFRegressor(_LinearBaseline):
     coef_, intercept_, n_params_, fit_time_s_
     """
 
-    _PARAMS = ("target", "max_degree", "variables", "max_terms", "tol")
+    _PARAMS = ("target", "max_degree", "variables", "max_terms", "tol", "spline_variable",
+               "spline_knots", "spline_degree")
 
     def __init__(self, features, target, max_degree=3, variables=None, max_terms=None,
-                 tol=1e-8):
+                 tol=1e-8, spline_variable=None, spline_knots=(), spline_degree=1):
         self.features = features
         self.target = target
         self.max_degree = max_degree
         self.variables = variables
         self.max_terms = max_terms
         self.tol = tol
+        self.spline_variable = spline_variable
+        self.spline_knots = spline_knots
+        self.spline_degree = spline_degree
 
     def get_params(self):
         p = super().get_params()
         if p["variables"] is not None:
             p["variables"] = list(p["variables"])
+        p["spline_knots"] = np.asarray(p["spline_knots"]).tolist()   # plain floats, JSON
         return p
 
     def _variable_index(self):
@@ -464,12 +530,46 @@ class MOFRegressor(_LinearBaseline):
                              f"{list(self.variables)}.")
         return tuple(self.variables), [names.index(v) for v in self.variables]
 
+    def _spline_spec(self, variables):
+        """Checked ``(spline_variable, knots (K,), degree)``, or None without splines."""
+        s = self.spline_degree
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 1:
+            raise ModelError(f"spline_degree must be a positive integer, got {s!r}.")
+        try:
+            knots = np.asarray(self.spline_knots, dtype=float)
+        except (TypeError, ValueError):
+            knots = None
+        if knots is None or knots.ndim != 1:
+            raise ModelError(f"spline_knots must be a sequence of numbers, got "
+                             f"{self.spline_knots!r}.")
+        if not np.all(np.isfinite(knots)):
+            raise ModelError(f"spline_knots must be finite, got {knots.tolist()}.")
+        if np.any(np.diff(knots) <= 0):
+            raise ModelError(f"spline_knots must be strictly increasing, got "
+                             f"{knots.tolist()}.")
+        if self.spline_variable is None:
+            if knots.size:
+                raise ModelError(f"spline_knots {knots.tolist()} given without "
+                                 "spline_variable.")
+            return None
+        sv = self.spline_variable
+        if not isinstance(sv, str) or sv not in variables:
+            raise ModelError(f"spline_variable {sv!r} is not one of the variables "
+                             f"{list(variables)}.")
+        if not knots.size:
+            raise ModelError(f"spline_variable {sv!r} needs at least one knot in "
+                             "spline_knots.")
+        return sv, knots + 0.0, int(s)                     # + 0.0: -0.0 -> 0.0 in names
+
     def _candidates(self, v):
-        """(n, len(powers_)) candidate terms of the variable matrix ``v`` (n, n_vars)."""
+        """(n, len(terms_)) candidate terms of the variable matrix ``v`` (n, n_vars)."""
         out = np.ones((v.shape[0], self.powers_.shape[0]))
         for t, pw in enumerate(self.powers_):            # loop over terms, not samples
             for i in np.flatnonzero(pw):
                 out[:, t] *= v[:, i] ** pw[i]
+        if self.spline_terms_:
+            out = np.column_stack([out, _spline_candidates(
+                v, self.variables_, self.spline_variable_, self.spline_terms_)])
         return out
 
     def design_matrix(self, data):
@@ -485,8 +585,11 @@ class MOFRegressor(_LinearBaseline):
         Raises
         ------
         ModelError
-            Bad ``max_degree`` or ``variables``, NaN/inf in the data, a missing target
-            column or fewer than three samples.
+            Bad ``max_degree`` or ``variables``; a ``spline_variable`` not among the
+            variables, ``spline_knots`` not finite or not strictly increasing (or given
+            without ``spline_variable``, or empty with it), ``spline_degree`` not a
+            positive integer; NaN/inf in the data, a missing target column or fewer
+            than three samples.
         """
         from sklearn.preprocessing import PolynomialFeatures
 
@@ -495,6 +598,7 @@ class MOFRegressor(_LinearBaseline):
             raise ModelError(f"max_degree must be an integer >= 1, got "
                              f"{self.max_degree!r}.")
         variables, cols = self._variable_index()
+        spline = self._spline_spec(variables)
         x, z = self._xy(data)
         n = x.shape[0]
         if n < 3:
@@ -502,6 +606,11 @@ class MOFRegressor(_LinearBaseline):
         v = x[:, cols]
         poly = PolynomialFeatures(self.max_degree, include_bias=False).fit(v[:1])
         self.powers_ = np.asarray(poly.powers_, int)
+        self.variables_ = variables
+        self.spline_variable_ = None if spline is None else spline[0]
+        self.spline_terms_ = () if spline is None else tuple(
+            (float(k), spline[2], mult) for k in spline[1]
+            for mult in (None, *(u for u in variables if u != spline[0])))
         cand = self._candidates(v)                            # (n, m)
         m = cand.shape[1]
         max_terms = min(m, n - 2) if self.max_terms is None else min(self.max_terms, m,
@@ -548,8 +657,9 @@ class MOFRegressor(_LinearBaseline):
         theta = solve_triangular(np.triu(r), a) / scale[sel]
         coef = np.zeros(m)
         coef[np.asarray(sel[1:], int) - 1] = theta[1:]
-        self.variables_ = variables
-        self.terms_ = tuple(_term_name(variables, pw) for pw in self.powers_)
+        self.terms_ = (tuple(_term_name(variables, pw) for pw in self.powers_)
+                       + tuple(_spline_name(self.spline_variable_, *st)
+                               for st in self.spline_terms_))
         self.selected_ = tuple(self.terms_[j - 1] for j in sel[1:])
         self.history_ = [{"step": i + 1, "term": self.terms_[j],
                           "action": "entered" if i < keep else "rejected", "pse": pse_i,

@@ -56,6 +56,7 @@ No I/O; every error is a :class:`FeatureError` naming the problem.
 
 import ast
 import operator
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
@@ -330,8 +331,10 @@ class FeatureSet:
 
         Parameters
         ----------
-        df : pandas.DataFrame
-            Modelling data set with (at least) :meth:`required_columns`, numeric.
+        df : pandas.DataFrame or mapping of str -> array_like (n,)
+            Modelling data set with (at least) :meth:`required_columns`, numeric. A
+            mapping of 1-D arrays of one length (e.g. built from a simulator's state
+            inside an integration loop) skips the DataFrame's overhead.
 
         Returns
         -------
@@ -343,22 +346,33 @@ class FeatureSet:
         Raises
         ------
         FeatureError
-            ``df`` not a DataFrame, a missing name (see :meth:`validate`), or a column
-            that cannot be converted to float.
+            ``df`` neither a DataFrame nor a mapping, a missing name (see
+            :meth:`validate`), a column that cannot be converted to float, or mapping
+            arrays that are not 1-D of one length.
         """
-        if not isinstance(df, pd.DataFrame):
-            raise FeatureError(f"evaluate() needs a pandas DataFrame, got "
-                               f"{type(df).__name__}.")
-        self.validate(df.columns)
+        is_frame = isinstance(df, pd.DataFrame)
+        if not is_frame and not isinstance(df, Mapping):
+            raise FeatureError(f"evaluate() needs a pandas DataFrame or a mapping of "
+                               f"column arrays, got {type(df).__name__}.")
+        self.validate(df.columns if is_frame else df.keys())
         env = {}
         for col in self.required_columns():
             try:
-                env[col] = df[col].to_numpy(dtype=np.float64)
+                env[col] = (df[col].to_numpy(dtype=np.float64) if is_frame
+                            else np.asarray(df[col], dtype=np.float64))
             except (TypeError, ValueError) as exc:
                 raise FeatureError(f"Column {col!r} is not numeric: {exc}") from None
             if env[col].ndim != 1:
-                raise FeatureError(f"Column name {col!r} is not unique in the DataFrame.")
-        n = len(df)
+                raise FeatureError(f"Column name {col!r} is not unique in the DataFrame."
+                                   if is_frame else f"Column {col!r} is not a 1-D array.")
+        if is_frame:
+            n = len(df)
+        else:
+            lengths = {a.shape[0] for a in env.values()}
+            if len(lengths) > 1:
+                raise FeatureError(f"Columns of the mapping differ in length: "
+                                   f"{sorted(lengths)}.")
+            n = lengths.pop() if lengths else 0
         out = np.empty((n, len(self.expressions)), dtype=np.float64)
         for j, (tree, _) in enumerate(self._parsed):
             out[:, j] = np.broadcast_to(np.asarray(_interpret(tree, env), np.float64), (n,))

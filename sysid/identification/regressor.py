@@ -17,7 +17,7 @@ from ..errors import SysidError
 from .features import FeatureSet, feature_set
 from .metrics import score as score_all
 
-__all__ = ["CoefficientRegressor", "Normaliser", "ModelError", "build_network"]
+__all__ = ["CoefficientRegressor", "Normaliser", "ModelError", "build_network", "NumpyNetwork"]
 
 
 class ModelError(SysidError, ValueError):
@@ -95,6 +95,63 @@ def _epoch_callback(progress):
             progress.update(1)
 
     return _Epochs()
+
+
+#: Hidden activations :class:`NumpyNetwork` evaluates (Keras names).
+_NUMPY_ACTIVATIONS = {
+    "relu": lambda z: np.maximum(z, 0.0),
+    "tanh": np.tanh,
+    "sigmoid": lambda z: 0.5 * (1.0 + np.tanh(0.5 * z)),
+    "linear": lambda z: z,
+    "elu": lambda z: np.where(z > 0, z, np.expm1(np.minimum(z, 0.0))),
+}
+
+
+class NumpyNetwork:
+    """A fitted :class:`CoefficientRegressor` as plain NumPy arrays (float64).
+
+    For inference inside an integration loop (e.g. an aerodynamic model flown by
+    :func:`f16_model.simulate.simulate`), where a Keras call per RK4 stage costs
+    milliseconds. Built by :meth:`CoefficientRegressor.to_numpy`; predicts what the
+    Keras network predicts up to float32 rounding (the network computes in float32).
+
+    Attributes
+    ----------
+    features : FeatureSet
+    weights, biases : list of ndarray
+        Layer ``k`` maps ``z -> act(z @ weights[k] + biases[k])``; the last layer is linear.
+    activation : str
+    x_scaler, y_scaler : Normaliser
+    """
+
+    def __init__(self, features, weights, biases, activation, x_scaler, y_scaler):
+        if activation not in _NUMPY_ACTIVATIONS:
+            raise ModelError(f"NumpyNetwork cannot evaluate the activation {activation!r}; "
+                             f"valid: {', '.join(_NUMPY_ACTIVATIONS)}.")
+        self.features = feature_set(features)
+        self.weights = [np.asarray(w, float) for w in weights]
+        self.biases = [np.asarray(b, float) for b in biases]
+        self.activation = activation
+        self.x_scaler = x_scaler
+        self.y_scaler = y_scaler
+
+    @property
+    def n_params(self):
+        """Number of weights and biases."""
+        return int(sum(w.size + b.size for w, b in zip(self.weights, self.biases)))
+
+    def predict_matrix(self, x):
+        """Prediction from a feature matrix ``(n, n_features)``; returns ``(n,)``."""
+        z = self.x_scaler.transform(x)
+        act = _NUMPY_ACTIVATIONS[self.activation]
+        for w, b in zip(self.weights[:-1], self.biases[:-1]):
+            z = act(z @ w + b)
+        z = z @ self.weights[-1] + self.biases[-1]
+        return self.y_scaler.inverse_transform(z)[:, 0]
+
+    def predict(self, data):
+        """Predicted coefficient, shape (n,), from a DataFrame or a mapping of columns."""
+        return self.predict_matrix(self.features.evaluate(data))
 
 
 class CoefficientRegressor:
@@ -233,6 +290,26 @@ class CoefficientRegressor:
                                                                    training=False))
                             for i in range(0, max(len(xs), 1), 65536)], axis=0)
         return self.y_scaler_.inverse_transform(np.asarray(z, float))[:, 0]
+
+    def to_numpy(self):
+        """The fitted network as a :class:`NumpyNetwork` (float64 NumPy inference)."""
+        self._check_fitted()
+        weights, biases = [], []
+        for layer in self.model_.layers:
+            w = layer.get_weights()
+            if len(w) != 2:
+                raise ModelError(f"to_numpy handles Dense layers only; layer "
+                                 f"{layer.name!r} has {len(w)} weight arrays.")
+            weights.append(w[0])
+            biases.append(w[1])
+        return NumpyNetwork(self.features, weights, biases, self.activation,
+                            self.x_scaler_, self.y_scaler_)
+
+    @property
+    def n_params_(self):
+        """Number of trainable weights and biases of the network."""
+        self._check_fitted()
+        return int(sum(int(np.prod(w.shape)) for w in self.model_.trainable_weights))
 
     def evaluate(self, data):
         """Every metric of :mod:`sysid.identification.metrics` on ``data`` (a dict of floats)."""

@@ -112,3 +112,45 @@ def test_flap_modes_and_mixed_fidelity():
     assert np.abs(dyn.u[0, :, 4] - dyn.u_cmd[0, :, 4]).max() > 0.01
     # lo-fi rows do not depend on the flap mode
     assert_allclose(dyn.x[1], fixed.x[1], rtol=0, atol=0)
+
+
+def test_linear_hold_of_constant_commands_is_zero_hold():
+    """A constant command interpolates to itself: bit-identical to the zero-order hold."""
+    r, cmd = _trim_and_hold(np.array([500.0]), np.array([10000.0]), n=101)
+    a = simulate(r.state, cmd)
+    b = simulate(r.state, cmd, hold="linear")
+    assert np.array_equal(a.x, b.x)
+
+
+def test_reflying_recorded_surfaces_reproduces_the_flight():
+    """Recorded surfaces and flap, fed straight (first-order hold, no actuators), give
+    back the actuated flight over 6 s: alpha within 3e-5 rad, q within 1e-4 rad/s,
+    p within 1e-3 rad/s (measured 1.2e-5, 4.9e-5, 2.7e-4: the hold's interpolation
+    error between 100 Hz samples; the zero-order hold is 30x worse)."""
+    r = trim(np.array([500.0, 700.0]), np.array([10000.0, 20000.0]))
+    t = np.arange(601) * 0.01
+    cmd = np.repeat(r.controls.to_array()[:, None, :4], t.size, axis=1)
+    cmd[:, :, 1] += three_two_one_one(t, 1.0, 0.3, start_s=0.5)
+    cmd[:, :, 2] += doublet(t, 2.0, 0.5, start_s=1.0)
+    flown = simulate(r.state, cmd)
+    recorded = flown.u                               # thrust, surfaces, flap as flown
+    again = simulate(r.state, recorded, actuators=None, lef="commanded", hold="linear")
+    assert_allclose(again.x[..., 7], flown.x[..., 7], rtol=0, atol=3e-5)
+    assert_allclose(again.x[..., 10], flown.x[..., 10], rtol=0, atol=1e-4)
+    assert_allclose(again.x[..., 9], flown.x[..., 9], rtol=0, atol=1e-3)
+    assert_allclose(again.u, recorded, rtol=0, atol=1e-12)
+    zoh = simulate(r.state, recorded, actuators=None, lef="commanded")
+    assert np.abs(zoh.x[..., 7] - flown.x[..., 7]).max() > \
+        5 * np.abs(again.x[..., 7] - flown.x[..., 7]).max()
+
+
+def test_commanded_flap_and_hold_errors():
+    r, cmd = _trim_and_hold(np.array([500.0]), np.array([10000.0]), n=51)
+    fixed = simulate(r.state, cmd, lef=5.0)
+    five = np.concatenate([cmd, np.full(cmd.shape[:-1] + (1,), 5.0)], axis=-1)
+    fed = simulate(r.state, five, lef="commanded")
+    assert_allclose(fed.x, fixed.x, rtol=0, atol=1e-12)
+    with pytest.raises(InputError, match="shape \\(B, T, 5\\)"):
+        simulate(r.state, cmd, lef="commanded")
+    with pytest.raises(InputError, match="hold must be"):
+        simulate(r.state, cmd, hold="cubic")

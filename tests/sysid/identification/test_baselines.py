@@ -209,3 +209,140 @@ def test_feature_set_by_name():
     m = OLSRegressor("long_fs1", "cm").fit(df)
     assert_allclose(m.coef_[[0, 2]], [-0.5, -0.02], atol=1e-10)
     assert m.get_params()["features"]["name"] == "long_fs1"
+
+
+# --- MOF spline candidates (Morelli 1998) ---------------------------------------------
+
+KNOT = 0.2618                                   # rad, 15 deg
+AEQ = custom("aeq", ("alpha", "elevator", "q"))
+
+
+def _kinked_value(df):
+    """Cm-like target: piecewise linear in alpha (rad) with a kink at KNOT, whose slope
+    change also depends on the elevator (deg), plus linear elevator and q terms."""
+    a, e, q = (df[c].to_numpy() for c in ("alpha_rad", "elevator_deg", "q_rps"))
+    h = np.maximum(a - KNOT, 0.0)
+    return -0.02 - 0.6 * a + 0.01 * e + 0.3 * q + 1.4 * h - 0.05 * h * e
+
+
+def _kinked(n=600, seed=8):
+    """Noise-free samples of :func:`_kinked_value`, alpha over -0.1..0.6 rad."""
+    rng = np.random.default_rng(seed)
+    df = pd.DataFrame({"alpha_rad": rng.uniform(-0.1, 0.6, n),
+                       "elevator_deg": rng.uniform(-10, 10, n),
+                       "q_rps": rng.normal(scale=0.5, size=n)})
+    return df.assign(cm=_kinked_value(df))
+
+
+_KINK_TRUTH = {"alpha": -0.6, "elevator": 0.01, "q": 0.3, "(alpha-0.2618)+^1": 1.4,
+               "(alpha-0.2618)+^1*elevator": -0.05}
+
+
+@pytest.mark.parametrize("max_degree", [1, 2])
+def test_mof_splines_reproduce_a_kinked_model(max_degree):
+    df = _kinked()
+    m = MOFRegressor(AEQ, "cm", max_degree=max_degree, spline_variable="alpha",
+                     spline_knots=(0.0873, KNOT, 0.4363)).fit(df)
+    n_poly = len(m.powers_)
+    assert m.spline_variable_ == "alpha"
+    assert m.spline_terms_[:3] == ((0.0873, 1, None), (0.0873, 1, "elevator"),
+                                   (0.0873, 1, "q"))
+    assert len(m.spline_terms_) == 9 and len(m.terms_) == n_poly + 9
+    assert m.terms_[n_poly:n_poly + 3] == (
+        "(alpha-0.0873)+^1", "(alpha-0.0873)+^1*elevator", "(alpha-0.0873)+^1*q")
+    assert set(_KINK_TRUTH) <= set(m.selected_)
+    truth = dict.fromkeys(m.terms_, 0.0) | _KINK_TRUTH
+    assert_allclose(m.intercept_, -0.02, atol=1e-10)
+    assert_allclose(m.coef_, [truth[t] for t in m.terms_], atol=1e-10)
+    assert_allclose(m.predict(df), df["cm"], rtol=0, atol=1e-9)
+    assert_allclose(m.predict(df), m.intercept_ + m.design_matrix(df) @ m.coef_,
+                    rtol=0, atol=1e-15)
+    # new data, past the range of the fit: the spline columns follow the definition
+    new = _kinked(n=50, seed=9)
+    new["alpha_rad"] += 0.2
+    h = np.maximum(new["alpha_rad"].to_numpy() - KNOT, 0.0)
+    x = m.design_matrix(new)
+    assert_allclose(x[:, m.terms_.index("(alpha-0.2618)+^1*q")], h * new["q_rps"],
+                    rtol=1e-15, atol=0)
+    assert_allclose(m.predict(new), _kinked_value(new), rtol=0, atol=1e-9)
+    assert m.get_params()["spline_knots"] == [0.0873, KNOT, 0.4363]
+
+
+def test_mof_spline_degree_and_names_round_trip():
+    df = _kinked()
+    a = df["alpha_rad"].to_numpy()
+    df["cm"] = 0.1 - 0.5 * a + 3.0 * np.maximum(a - 0.1, 0.0) ** 2
+    knots = (-0.05, 0.1, 1 / 3)
+    m = MOFRegressor(AEQ, "cm", max_degree=1, variables=["alpha", "q"],
+                     spline_variable="alpha", spline_knots=knots, spline_degree=2).fit(df)
+    assert m.terms_[2:4] == ("(alpha+0.05)+^2", "(alpha+0.05)+^2*q")
+    for name, (knot, power, mult) in zip(m.terms_[2:], m.spline_terms_):
+        sign, rest = name[6], name[7:name.index(")+^")]     # "(alpha" is six characters
+        assert float(rest) * (-1 if sign == "+" else 1) == knot and power == 2
+        assert name.endswith("" if mult is None else f"*{mult}")
+    assert set(m.selected_) == {"alpha", "(alpha-0.1)+^2", "(alpha-0.3333333333333333)+^2"}
+    truth = dict.fromkeys(m.terms_, 0.0) | {"alpha": -0.5, "(alpha-0.1)+^2": 3.0}
+    assert_allclose(m.intercept_, 0.1, atol=1e-10)
+    assert_allclose(m.coef_, [truth[t] for t in m.terms_], atol=1e-9)
+    assert_allclose(m.predict(df), df["cm"], rtol=0, atol=1e-9)
+
+
+def test_mof_knots_outside_the_data_are_dropped_not_fatal():
+    """Above the range the spline terms are zero; below it (alpha + 0.3)+ = alpha + 0.3
+    duplicates alpha and (alpha + 0.3)+ * q duplicates alpha*q + 0.3 q."""
+    df = _kinked()
+    m = MOFRegressor(AEQ, "cm", max_degree=2, spline_variable="alpha",
+                     spline_knots=(-0.3, KNOT, 0.9)).fit(df)
+    dead = [t for t in m.terms_ if t.startswith("(alpha-0.9)")]
+    assert len(dead) == 3
+    assert not set(dead) & {h["term"] for h in m.history_}
+    assert_allclose(m.coef_[[m.terms_.index(t) for t in dead]], 0.0, atol=0)
+    # of each duplicate pair at most one enters (whichever the rounding favours)
+    for pair in [("alpha", "(alpha+0.3)+^1"), ("alpha*q", "(alpha+0.3)+^1*q")]:
+        assert len(set(pair) & {h["term"] for h in m.history_}) <= 1
+    assert_allclose(m.predict(df), df["cm"], rtol=0, atol=1e-9)
+    ref = MOFRegressor(AEQ, "cm", max_degree=2, spline_variable="alpha",
+                       spline_knots=(KNOT,)).fit(df)
+    assert_allclose(m.predict(df), ref.predict(df), rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("max_degree", [1, 3])
+def test_mof_without_splines_is_bit_identical(max_degree):
+    df = _kinked(seed=10)
+    df["cm"] += 0.3 * np.sin(4 * df["alpha_rad"]) + 0.01 * np.random.default_rng(1).normal(
+        size=len(df))
+    old = MOFRegressor(AEQ, "cm", max_degree=max_degree).fit(df)
+    new = MOFRegressor(AEQ, "cm", max_degree=max_degree, spline_variable=None,
+                       spline_knots=(), spline_degree=1).fit(df)
+    assert new.terms_ == old.terms_ and new.selected_ == old.selected_
+    assert new.history_ == old.history_ and new.spline_terms_ == ()
+    assert new.intercept_ == old.intercept_
+    for attr in ("coef_", "powers_"):
+        assert getattr(new, attr).tobytes() == getattr(old, attr).tobytes()
+    assert new.predict(df).tobytes() == old.predict(df).tobytes()
+    assert new.design_matrix(df).shape == (len(df), len(old.terms_))
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"spline_variable": "beta", "spline_knots": (0.1,)},
+     r"spline_variable 'beta' is not one of the variables \['alpha', 'elevator', 'q'\]"),
+    ({"spline_variable": "q", "variables": ["alpha", "elevator"], "spline_knots": (0.1,)},
+     r"spline_variable 'q' is not one of the variables \['alpha', 'elevator'\]"),
+    ({"spline_variable": "alpha", "spline_knots": (0.1, np.nan)}, "must be finite"),
+    ({"spline_variable": "alpha", "spline_knots": (0.1, np.inf)}, "must be finite"),
+    ({"spline_variable": "alpha", "spline_knots": (0.2, 0.1)}, "strictly increasing"),
+    ({"spline_variable": "alpha", "spline_knots": (0.1, 0.1)}, "strictly increasing"),
+    ({"spline_variable": "alpha", "spline_knots": ("a",)}, "sequence of numbers"),
+    ({"spline_variable": "alpha", "spline_knots": 0.1}, "sequence of numbers"),
+    ({"spline_variable": "alpha", "spline_knots": ()}, "at least one knot"),
+    ({"spline_knots": (0.1,)}, "without spline_variable"),
+    ({"spline_variable": "alpha", "spline_knots": (0.1,), "spline_degree": 0},
+     "spline_degree must be a positive integer"),
+    ({"spline_variable": "alpha", "spline_knots": (0.1,), "spline_degree": 1.5},
+     "spline_degree must be a positive integer"),
+    ({"spline_variable": "alpha", "spline_knots": (0.1,), "spline_degree": True},
+     "spline_degree must be a positive integer"),
+])
+def test_mof_bad_spline_options_raise(kw, match):
+    with pytest.raises(ModelError, match=match):
+        MOFRegressor(AEQ, "cm", max_degree=1, **kw).fit(_kinked(n=30))

@@ -173,7 +173,10 @@ def test_non_numeric_column_and_non_frame(frame):
     with pytest.raises(FeatureError, match="region"):
         custom("c", ["region"]).evaluate(frame)
     with pytest.raises(FeatureError, match="DataFrame"):
-        LATERAL_FS1.evaluate(frame.to_dict("list"))
+        LATERAL_FS1.evaluate(frame.to_numpy())
+    # a mapping of column lists is accepted (see test_evaluate_accepts_a_mapping_of_arrays)
+    assert np.array_equal(LATERAL_FS1.evaluate(frame.to_dict("list")),
+                          LATERAL_FS1.evaluate(frame))
 
 
 @pytest.mark.parametrize("expr,what", [
@@ -271,3 +274,23 @@ def test_pickle_round_trip(frame):
     back = pickle.loads(pickle.dumps(LONGITUDINAL_FS2))
     assert back == LONGITUDINAL_FS2
     assert_allclose(back.evaluate(frame), LONGITUDINAL_FS2.evaluate(frame), rtol=0, atol=0)
+
+
+def test_evaluate_accepts_a_mapping_of_arrays():
+    """A dict of 1-D column arrays gives the same matrix as a DataFrame; ragged or
+    non-1-D arrays and other types are errors."""
+    import pandas as pd
+
+    from sysid.identification.features import LONGITUDINAL_FS2
+
+    rng = np.random.default_rng(0)
+    cols = {c: rng.normal(size=7) for c in LONGITUDINAL_FS2.required_columns()}
+    assert np.array_equal(LONGITUDINAL_FS2.evaluate(cols),
+                          LONGITUDINAL_FS2.evaluate(pd.DataFrame(cols)))
+    bad = dict(cols, alpha_rad=np.zeros(3))
+    with pytest.raises(FeatureError, match="differ in length"):
+        LONGITUDINAL_FS2.evaluate(bad)
+    with pytest.raises(FeatureError, match="not a 1-D array"):
+        LONGITUDINAL_FS2.evaluate(dict(cols, mach=np.zeros((7, 1))))
+    with pytest.raises(FeatureError, match="DataFrame or a mapping"):
+        LONGITUDINAL_FS2.evaluate([1, 2, 3])

@@ -96,3 +96,20 @@ def test_errors(tmp_path):
     (tmp_path / "bad" / "model.json").write_text("{not json")
     with pytest.raises(ModelError, match="Delete the folder"):
         CoefficientRegressor.load(tmp_path / "bad")
+
+
+def test_numpy_export_predicts_as_keras():
+    """The NumPy network equals Keras up to float32 rounding (1e-5 of the target's
+    spread), from a DataFrame and from a mapping of column arrays alike."""
+    data = _synthetic(4, 300)
+    est = CoefficientRegressor(FS, "y", hidden_layers=3, units=32, epochs=5,
+                               batch_size=128, seed=2).fit(data)
+    net = est.to_numpy()
+    keras_pred = est.predict(data)
+    spread = data["y"].std()
+    assert_allclose(net.predict(data), keras_pred, rtol=0, atol=1e-5 * spread)
+    cols = {c: data[c].to_numpy() for c in ("alpha_rad", "elevator_deg", "mach")}
+    assert np.array_equal(net.predict(cols), net.predict(data))
+    assert net.n_params == est.n_params_ == 3 * 32 + 32 + 2 * (32 * 32 + 32) + 33
+    with pytest.raises(ModelError, match="activation"):
+        type(net)(FS, net.weights, net.biases, "swish_v9", net.x_scaler, net.y_scaler)

@@ -1,0 +1,354 @@
+"""Proof of match: fly identified aerodynamic models again and compare with the logs.
+
+An identified model is accepted when, flown from the logged flight's initial state with
+the logged surfaces and thrust, it reproduces the logged response. This module
+
+* turns six coefficient models (networks, regression models: anything with
+  ``predict(columns) -> (n,)``) into an aerodynamic model of :mod:`f16_model`
+  (:class:`IdentifiedAeroModel`, the pluggable ``aero_model=`` of
+  :func:`f16_model.simulate.simulate`);
+* flies logs again (:func:`fly_logs`): one vectorised batch per record length, from the
+  mean of the logged channels over the record's first ``init_window_s`` (the trimmed
+  hold that starts every flight-test record), with the logged thrust, elevator, aileron,
+  rudder and flap fed straight to the plant (no actuator model) and interpolated
+  linearly between samples (``hold='linear'``);
+* scores each flown channel against the logged one: Theil's U and the RMSE
+  (:mod:`sysid.identification.metrics`), and against the simulator's truth where the
+  log carries it.
+
+A flight that diverges (non-finite state, alpha or beta outside the hi-fi tables'
+range, airspeed below half its initial value: :class:`DivergenceLimits`) is a result:
+its :class:`FlownRecord` says when and why, and its metrics are ``None``.
+
+No I/O. Shapes: samples first; batches as leading axes.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from f16_model import AircraftParams
+from f16_model.aero import HIFI_RANGE_DEG
+from f16_model.errors import F16Error
+from f16_model.simulate import simulate
+from f16_model.units import RAD2DEG
+
+from ..errors import SysidError
+from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
+from .metrics import rmse, theil_u
+
+__all__ = ["SimulationError", "CHANNELS", "GOAL_CHANNELS", "DivergenceLimits",
+           "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
+
+#: Channels compared, as log columns, in the order of the report's tables.
+CHANNELS = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "theta_rad",
+            "vt_fps")
+#: The channels a manoeuvre excites, on which a match is judged (Theil U of a channel
+#: that stays near zero, e.g. beta in a short period, is about 1 whatever the model).
+GOAL_CHANNELS = {"short_period": ("alpha_rad", "q_rps"),
+                 "bank_to_bank": ("beta_rad", "p_rps", "r_rps"),
+                 "dutch_roll": ("beta_rad", "p_rps", "r_rps")}
+#: State vector index of each compared channel (f16_model.dynamics.STATE_NAMES).
+_STATE_INDEX = {"alt_ft": 2, "phi_rad": 3, "theta_rad": 4, "psi_rad": 5, "vt_fps": 6,
+                "alpha_rad": 7, "beta_rad": 8, "p_rps": 9, "q_rps": 10, "r_rps": 11}
+_INPUTS = ("thrust_lbf", "elevator_deg", "aileron_deg", "rudder_deg", "lef_deg")
+_MASS = (("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"),
+         ("iyy_slugft2", "jy_slugft2"), ("izz_slugft2", "jz_slugft2"),
+         ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))
+#: Coefficient models an IdentifiedAeroModel needs, with the target each predicts.
+_MODEL_TARGETS = {"CD": "cd", "CL": "clift", "Cm": "cm_ref", "CY": "cy", "Cl": "cl_ref",
+                  "Cn": "cn_ref"}
+
+
+class SimulationError(SysidError, ValueError):
+    """Logs or models cannot be flown as asked (missing model, bad option...)."""
+
+
+@dataclass(frozen=True)
+class DivergenceLimits:
+    """When a re-flown record counts as diverged.
+
+    Attributes
+    ----------
+    alpha_deg : (float, float)
+        Angle-of-attack range (deg); default the hi-fi tables' (-20, 45).
+    beta_abs_deg : float
+        Largest |sideslip| (deg); default the tables' 30.
+    min_vt_fraction : float
+        Smallest airspeed as a fraction of the initial one.
+    """
+
+    alpha_deg: tuple = HIFI_RANGE_DEG["alpha_deg"]
+    beta_abs_deg: float = HIFI_RANGE_DEG["beta_deg"][1]
+    min_vt_fraction: float = 0.5
+
+    def first_violation(self, x, vt0):
+        """Index of the first sample outside the limits and the reason, per flight.
+
+        Parameters
+        ----------
+        x : ndarray, shape (B, T, 12)
+            Flown states.
+        vt0 : ndarray, shape (B,)
+            Initial airspeeds (ft/s).
+
+        Returns
+        -------
+        list of (int or None, str or None)
+        """
+        alpha = x[..., 7] * RAD2DEG
+        beta = x[..., 8] * RAD2DEG
+        tests = (
+            (~np.isfinite(x).all(axis=-1), "the state became non-finite"),
+            (alpha < self.alpha_deg[0], f"alpha fell below {self.alpha_deg[0]:g} deg"),
+            (alpha > self.alpha_deg[1], f"alpha exceeded {self.alpha_deg[1]:g} deg"),
+            (np.abs(beta) > self.beta_abs_deg, f"|beta| exceeded {self.beta_abs_deg:g} deg"),
+            (x[..., 6] < self.min_vt_fraction * vt0[:, None],
+             f"the airspeed fell below {self.min_vt_fraction:g} of its initial value"),
+        )
+        out = []
+        for i in range(x.shape[0]):
+            hits = [(int(np.argmax(bad[i])), why) for bad, why in tests if bad[i].any()]
+            out.append(min(hits) if hits else (None, None))
+        return out
+
+
+class IdentifiedAeroModel:
+    """Six coefficient models as a pluggable aerodynamic model of :mod:`f16_model`.
+
+    Parameters
+    ----------
+    models : dict
+        ``'CD', 'CL', 'Cm', 'CY', 'Cl', 'Cn'`` -> a fitted model whose
+        ``predict(columns)`` takes a mapping of modelling-data-set columns (1-D arrays:
+        ``alpha_rad``, ``q_rps``, ``elevator_deg``, ``mach``...) and returns the
+        coefficient, shape ``(n,)``: drag and lift in stability axes (``cd``,
+        ``clift``), ``cy``, and the moments about the reference point in body axes
+        (``cl_ref``, ``cm_ref``, ``cn_ref``), as the modelling data set defines them.
+        A :class:`~sysid.identification.regressor.NumpyNetwork` or any baseline of
+        :mod:`sysid.identification.baselines` qualifies.
+
+    Notes
+    -----
+    Drag and lift turn into body axes by ``CX = -CD cos(alpha) + CL sin(alpha)``,
+    ``CZ = -CD sin(alpha) - CL cos(alpha)`` (``docs/aero-model.md``). Rows whose state
+    is non-finite (a flight that has already diverged) get zero coefficients, so one
+    diverging flight does not stop the batch; :func:`fly_logs` reports it.
+    """
+
+    def __init__(self, models):
+        self.models = models
+
+    def _checked(self):
+        missing = [c for c in _MODEL_TARGETS if c not in self.models]
+        if missing:
+            raise SimulationError(f"IdentifiedAeroModel needs a model for each of "
+                                  f"{', '.join(_MODEL_TARGETS)}; missing {missing}.")
+        return self.models
+
+    def columns(self, state, controls, ctx):
+        """The modelling-data-set columns of flat plant arrays (a dict of (n,) arrays)."""
+        cols = {"alpha_rad": state.alpha_rad, "beta_rad": state.beta_rad,
+                "vt_fps": state.vt_fps, "alt_ft": state.alt_ft, "phi_rad": state.phi_rad,
+                "theta_rad": state.theta_rad, "psi_rad": state.psi_rad,
+                "p_rps": state.p_rps, "q_rps": state.q_rps, "r_rps": state.r_rps,
+                "mach": ctx.mach, "qbar_psf": ctx.qbar_psf}
+        cols.update({k: getattr(controls, k) for k in _INPUTS})
+        return cols
+
+    def __call__(self, state, controls, ctx):
+        models = self._checked()
+        cols = self.columns(state, controls, ctx)
+        n = np.asarray(state.alpha_rad).shape[0]
+        ok = np.ones(n, bool)
+        for v in cols.values():
+            ok &= np.isfinite(np.broadcast_to(v, (n,)))
+        if not ok.all():
+            cols = {k: np.where(ok, v, 0.0) for k, v in cols.items()}
+        pred = {c: np.asarray(m.predict(cols), float) for c, m in models.items()
+                if c in _MODEL_TARGETS}
+        alpha = np.asarray(cols["alpha_rad"], float)
+        ca, sa = np.cos(alpha), np.sin(alpha)
+        cx = -pred["CD"] * ca + pred["CL"] * sa
+        cz = -pred["CD"] * sa - pred["CL"] * ca
+        out = np.stack([cx, pred["CY"], cz, pred["Cl"], pred["Cm"], pred["Cn"]], axis=-1)
+        out[~ok] = 0.0
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class FlownRecord:
+    """One log flown again with an aerodynamic model.
+
+    Attributes
+    ----------
+    name : str
+        The log's test point (or its index).
+    manoeuvre : str or None
+    t_s : ndarray (T,)
+    flown, logged : pandas.DataFrame
+        The :data:`CHANNELS` flown and as logged, shape (T, channels).
+    metrics : dict or None
+        Channel -> ``{'theil_u', 'rmse'}`` against the logged channel (rmse in the
+        channel's unit), plus ``'theil_u_vs_truth'`` and ``'rmse_vs_truth'`` against the
+        simulator's truth when the log has it; ``None`` when the flight diverged.
+    diverged : bool
+    diverged_at_s : float or None
+    reason : str or None
+        Why it counts as diverged.
+    goal_channels : tuple of str
+        The channels the manoeuvre excites (:data:`GOAL_CHANNELS`; all channels for an
+        unknown manoeuvre type).
+    """
+
+    name: str
+    manoeuvre: object
+    t_s: np.ndarray
+    flown: pd.DataFrame
+    logged: pd.DataFrame
+    metrics: object
+    diverged: bool = False
+    diverged_at_s: object = None
+    reason: object = None
+    goal_channels: tuple = field(default=CHANNELS)
+
+    def to_dict(self):
+        """JSON-ready summary (no time histories)."""
+        return {"manoeuvre": self.manoeuvre, "diverged": self.diverged,
+                "diverged_at_s": self.diverged_at_s, "reason": self.reason,
+                "goal_channels": list(self.goal_channels), "channels": self.metrics}
+
+
+def _params_of(logs, cols):
+    """AircraftParams of a batch of logs (mass block of the first sample, meta geometry)."""
+    geometry = {"s_ft2": "s_ft2", "b_ft": "b_ft", "cbar_ft": "cbar_ft",
+                "xcg_ref": "xcg_ref_cbar"}
+    kw = {}
+    for col, name in _MASS:
+        kw[name] = np.array([float(c[col][0]) for c in cols])
+    for name, key in geometry.items():
+        kw[name] = np.array([float(log.meta[key]) for log in logs])
+    kw["heng_slugft2ps"] = np.array([float(log.meta.get("heng_slugft2ps", 0.0))
+                                     for log in logs])
+    return AircraftParams(**kw)
+
+
+def _initial_state(cols, init_window_s):
+    """Mean of the logged channels over the first ``init_window_s`` (at least 1 sample)."""
+    t = cols["t_s"]
+    k = max(1, int(np.count_nonzero(t - t[0] < init_window_s - 1e-12)))
+    x0 = np.zeros(12)
+    for col, i in _STATE_INDEX.items():
+        x0[i] = float(np.mean(cols[col][:k]))
+    return x0
+
+
+def _metrics(flown, logged, truth):
+    out = {}
+    for ch in CHANNELS:
+        entry = {"theil_u": theil_u(logged[ch], flown[ch]), "rmse": rmse(logged[ch], flown[ch])}
+        if truth is not None:
+            entry["theil_u_vs_truth"] = theil_u(truth[ch], flown[ch])
+            entry["rmse_vs_truth"] = rmse(truth[ch], flown[ch])
+        out[ch] = {k: (None if not np.isfinite(v) else float(v)) for k, v in entry.items()}
+    return out
+
+
+def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None,
+             limits=DivergenceLimits(), out_of_range="clamp"):
+    """Fly logged records again with an aerodynamic model and score the match.
+
+    Parameters
+    ----------
+    logs : sequence of FlightLog
+        Records following ``docs/flight-log.md`` (uniform sample rate; any rate). Each
+        must start in steady flight over ``init_window_s`` (the trimmed hold of a
+        flight-test record).
+    aero_model : callable, optional
+        An :mod:`f16_model` aerodynamic model (e.g. :class:`IdentifiedAeroModel`);
+        ``None`` flies the tables (the simulator's own aerodynamics).
+    init_window_s : float
+        The initial state is the mean of the logged channels over the record's first
+        ``init_window_s`` seconds (0: the first sample).
+    substeps : int
+        RK4 steps per log interval.
+    fidelity : {'hifi', 'lofi'}, optional
+        The plant's fidelity (flap on or off, and the tables when ``aero_model`` is
+        None); default each log's ``meta['fidelity']``, else ``'hifi'``.
+    limits : DivergenceLimits
+    out_of_range : {'clamp', 'raise'}
+        For the tables (``aero_model=None``) only.
+
+    Returns
+    -------
+    list of FlownRecord
+        In the order of ``logs``.
+    """
+    logs = list(logs)
+    if not logs:
+        raise SimulationError("fly_logs needs at least one log.")
+    if isinstance(aero_model, IdentifiedAeroModel):
+        aero_model._checked()
+    if not np.isfinite(init_window_s) or init_window_s < 0:
+        raise SimulationError(f"init_window_s must be >= 0 s, got {init_window_s!r}.")
+    # The schema's checks (missing column, NaN, units) before anything is flown.
+    cols = [checked_columns(log) for log in logs]
+    groups = {}
+    for i, (log, c) in enumerate(zip(logs, cols)):
+        fid = fidelity or log.meta.get("fidelity", "hifi")
+        dt = float(c["t_s"][1] - c["t_s"][0])
+        groups.setdefault((c["t_s"].size, round(dt, 12), fid), []).append(i)
+    out = [None] * len(logs)
+    for (_, dt, fid), idx in groups.items():
+        x0 = np.stack([_initial_state(cols[i], init_window_s) for i in idx])
+        cmd = np.stack([np.stack([cols[i][c] for c in _INPUTS], -1) for i in idx])
+        params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
+        kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
+                  lef="commanded", hold="linear", out_of_range=out_of_range,
+                  aero_model=aero_model)
+        try:
+            with np.errstate(all="ignore"):
+                sims = [(simulate(x0, cmd, params=params, **kw), None)]
+            rows = [(0, j) for j in range(len(idx))]
+        except F16Error:
+            # One flight stopped the batch (e.g. a model that returns NaN): fly each
+            # alone, so that only that flight is reported as diverged.
+            sims, rows = [], []
+            for j in range(len(idx)):
+                try:
+                    with np.errstate(all="ignore"):
+                        sims.append((simulate(x0[j:j + 1], cmd[j:j + 1],
+                                              params=_params_of([logs[idx[j]]],
+                                                                [cols[idx[j]]]), **kw),
+                                     None))
+                except F16Error as err:
+                    sims.append((None, str(err)))
+                rows.append((j, 0))
+        for j, i in enumerate(idx):
+            sim, err = sims[rows[j][0]]
+            out[i] = _record(logs[i], cols[i], i, sim, rows[j][1], err, x0[j], limits)
+    return out
+
+
+def _record(log, cols, i, sim, row, err, x0, limits):
+    t = cols["t_s"]
+    logged = pd.DataFrame({ch: cols[ch] for ch in CHANNELS})
+    truth = None
+    if all(TRUTH_PREFIX + ch in log.data.columns for ch in CHANNELS):
+        truth = pd.DataFrame({ch: log.data[TRUTH_PREFIX + ch].to_numpy(float)
+                              for ch in CHANNELS})
+    manoeuvre = log.meta.get("manoeuvre")
+    goal = GOAL_CHANNELS.get(manoeuvre, CHANNELS)
+    name = str(log.meta.get("test_point", i))
+    if sim is None:
+        flown = pd.DataFrame({ch: np.full(t.size, np.nan) for ch in CHANNELS})
+        return FlownRecord(name, manoeuvre, t, flown, logged, None, True, None,
+                           f"the model failed: {err}", goal)
+    flown = pd.DataFrame({ch: sim.x[row, :, _STATE_INDEX[ch]] for ch in CHANNELS})
+    at, why = limits.first_violation(sim.x[row:row + 1], x0[None, 6])[0]
+    if at is not None:
+        return FlownRecord(name, manoeuvre, t, flown, logged, None, True,
+                           float(t[at] - t[0]), why, goal)
+    return FlownRecord(name, manoeuvre, t, flown, logged, _metrics(flown, logged, truth),
+                       goal_channels=goal)

@@ -1,0 +1,137 @@
+"""Proof of match: flying logs again with the tables and with identified models."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from f16_model import Controls, State, aero_coefficients
+from sysid.errors import FlightLogError
+from sysid.flighttest.flightlog import FlightLog
+from sysid.identification.simulation import (
+    CHANNELS,
+    DivergenceLimits,
+    IdentifiedAeroModel,
+    SimulationError,
+    fly_logs,
+)
+
+
+class _TableCoefficient:
+    """An 'identified' model that is the truth: the tables' coefficient of one target,
+    from the modelling columns (default geometry, as the quick campaign flies)."""
+
+    _memo = {}      # the six models see one columns dict per call: one table pass
+
+    def __init__(self, target, nan_above_mach=None):
+        self.target = target
+        self.nan_above_mach = nan_above_mach
+
+    def predict(self, cols):
+        key, value = self._memo.get("last", (None, None))
+        if key is not cols:
+            value = self._coefficients(cols)
+            self._memo["last"] = (cols, value)
+        out = np.asarray(value[self.target], float)
+        if self.nan_above_mach is not None:
+            out = np.where(np.asarray(cols["mach"]) > self.nan_above_mach, np.nan, out)
+        return out
+
+    @staticmethod
+    def _coefficients(cols):
+        n = np.asarray(cols["alpha_rad"]).shape[0]
+        z = np.zeros(n)
+        state = State(z, z, cols["alt_ft"], cols["phi_rad"], cols["theta_rad"],
+                      cols["psi_rad"], cols["vt_fps"], cols["alpha_rad"], cols["beta_rad"],
+                      cols["p_rps"], cols["q_rps"], cols["r_rps"])
+        controls = Controls(cols["thrust_lbf"], cols["elevator_deg"], cols["aileron_deg"],
+                            cols["rudder_deg"], cols["lef_deg"])
+        c = aero_coefficients(state, controls, out_of_range="clamp")
+        a = np.asarray(cols["alpha_rad"])
+        return {"cd": -c.cx * np.cos(a) - c.cz * np.sin(a),
+                "clift": c.cx * np.sin(a) - c.cz * np.cos(a),
+                "cy": c.cy, "cl_ref": c.cl, "cm_ref": c.cm_ref, "cn_ref": c.cn_ref}
+
+
+_TARGETS = {"CD": "cd", "CL": "clift", "Cm": "cm_ref", "CY": "cy", "Cl": "cl_ref",
+            "Cn": "cn_ref"}
+
+
+def _truth_models(**kw):
+    return {c: _TableCoefficient(t, **kw) for c, t in _TARGETS.items()}
+
+
+def test_flying_the_tables_reproduces_ideal_logs(ideal_logs):
+    """From the logged trimmed hold, with the logged surfaces, thrust and flap, the tables
+    give the logged flight back to integration accuracy: Theil U <= 1e-3 on every
+    channel (measured 2.4e-5 to 1.8e-4), alpha within 2e-5 rad (measured 4.6e-6)."""
+    recs = fly_logs(ideal_logs)
+    assert [r.name for r in recs] == [log.meta["test_point"] for log in ideal_logs]
+    for r in recs:
+        assert not r.diverged and r.metrics is not None
+        for ch in CHANNELS:
+            assert r.metrics[ch]["theil_u"] <= 1e-3, (r.name, ch, r.metrics[ch])
+            # ideal sensors: the logged channel is the truth
+            assert r.metrics[ch]["rmse_vs_truth"] == pytest.approx(r.metrics[ch]["rmse"],
+                                                                   rel=1e-9, abs=1e-15)
+        assert r.metrics["alpha_rad"]["rmse"] <= 2e-5
+    short = [r for r in recs if r.manoeuvre == "short_period"]
+    assert short and all(r.goal_channels == ("alpha_rad", "q_rps") for r in short)
+
+
+def test_identified_model_of_the_truth_flies_as_the_tables(ideal_logs):
+    """Six coefficient models that return the tables' CD, CL, CY, Cl, Cm_ref, Cn_ref fly
+    the same flight as the tables: the stability-to-body conversion is exact (1e-9 rad)."""
+    logs = ideal_logs[:3]
+    tables = fly_logs(logs)
+    ident = fly_logs(logs, IdentifiedAeroModel(_truth_models()))
+    for a, b in zip(tables, ident):
+        assert_allclose(b.flown.to_numpy(), a.flown.to_numpy(), rtol=0, atol=1e-9)
+
+
+def test_a_failing_or_diverging_model_is_a_result(ideal_logs):
+    """A model that returns NaN above Mach 0.6 marks those flights diverged; the others
+    are flown as with the truth. A destabilising Cm diverges and says when and why."""
+    logs = ideal_logs[:2]          # short periods at Mach 0.5 and 0.65
+    recs = fly_logs(logs, IdentifiedAeroModel(_truth_models(nan_above_mach=0.6)))
+    fast = [log.meta["mach"] > 0.6 for log in logs]
+    assert any(fast) and not all(fast)
+    for r, f in zip(recs, fast):
+        assert r.diverged is f
+        if f:
+            assert r.metrics is None and "the model failed" in r.reason
+            assert "returned NaN" in r.reason
+        else:
+            assert r.metrics["alpha_rad"]["theil_u"] <= 1e-3
+
+    models = _truth_models()
+
+    class _Unstable(_TableCoefficient):
+        def predict(self, cols):
+            return super().predict(cols) + 2.0 * (np.asarray(cols["alpha_rad"]) - 0.05)
+
+    models["Cm"] = _Unstable("cm_ref")
+    recs = fly_logs(logs[:1], IdentifiedAeroModel(models))
+    r = recs[0]
+    assert r.diverged and r.metrics is None and 0 < r.diverged_at_s < 15
+    assert "alpha" in r.reason
+    assert r.to_dict()["diverged_at_s"] == r.diverged_at_s
+    # the limits are data: a tighter alpha range flags the tables' own flight
+    tight = DivergenceLimits(alpha_deg=(-20.0, np.degrees(logs[0].data["alpha_rad"].iloc[0])))
+    r = fly_logs(logs[:1], limits=tight)[0]
+    assert r.diverged and "exceeded" in r.reason
+
+
+def test_bad_input(ideal_logs):
+    models = _truth_models()
+    del models["Cn"]
+    with pytest.raises(SimulationError, match="missing \\['Cn'\\]"):
+        fly_logs(ideal_logs[:1], IdentifiedAeroModel(models))
+    with pytest.raises(SimulationError, match="at least one log"):
+        fly_logs([])
+    with pytest.raises(SimulationError, match="init_window_s"):
+        fly_logs(ideal_logs[:1], init_window_s=-1)
+    log = ideal_logs[0]
+    data = log.data.copy()
+    data.loc[10, "q_rps"] = np.nan
+    with pytest.raises(FlightLogError, match="q_rps"):
+        fly_logs([FlightLog(data, log.meta)])
