@@ -132,7 +132,8 @@ class _Progress:
 
 def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
              actuators=DEFAULT_ACTUATORS, lef="dynamic", lef_spec=DEFAULT_LEF,
-             out_of_range="raise", progress=False, aero_model=None, hold="zero"):
+             out_of_range="raise", progress=False, aero_model=None, hold="zero",
+             prescribed=None):
     """Fly a batch of flights with fixed-step RK4.
 
     Parameters
@@ -175,6 +176,12 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         over ``[t_k, t_k+1)``; ``'linear'`` interpolates linearly between samples k and
         k+1 at each RK4 stage time (first-order hold: for re-flying *recorded* surface
         positions with ``actuators=None``, which are continuous, not stepped).
+    prescribed : dict of str -> array_like (B, T) or (T,), optional
+        States (names of :data:`~f16_model.dynamics.STATE_NAMES`) that follow the given
+        time histories instead of being integrated: at every RK4 stage the plant sees
+        them (interpolated as ``hold`` says) and they are logged as given. This is the
+        "measured states as pseudo-inputs" of decoupled model validation (e.g. the
+        lateral-directional equations flown with the recorded alpha, airspeed and pitch).
 
     Returns
     -------
@@ -201,12 +208,30 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     if dt_s <= 0 or int(substeps) != substeps or substeps < 1:
         raise InputError("dt_s must be positive and substeps a positive integer.")
     nt = cmd.shape[1]
+    pres_idx = []
+    if prescribed:
+        rows = []
+        for name, values in prescribed.items():
+            if name not in STATE_NAMES:
+                raise InputError(f"prescribed state {name!r} is not a state; valid: "
+                                 f"{', '.join(STATE_NAMES)}.")
+            v = np.asarray(values, float)
+            try:
+                v = np.broadcast_to(v, (nb, nt))
+            except ValueError:
+                raise InputError(f"prescribed {name!r} has shape {v.shape}; it must be "
+                                 f"(B, T) = ({nb}, {nt}) or (T,).") from None
+            if not np.isfinite(v).all():
+                raise InputError(f"prescribed {name!r} must be finite (no NaN or inf).")
+            pres_idx.append(STATE_NAMES.index(name))
+            rows.append(v)
+        cmd = np.concatenate([cmd, np.stack(rows, axis=-1)], axis=-1)
     params = DEFAULT_PARAMS if params is None else params
     p = params.broadcast_flat((nb,))
     hifi = fidelity_mask(fidelity, (nb,))
     hifi_rows = np.broadcast_to(np.asarray(hifi), (nb,))
     h = dt_s / substeps
-    cmd_t = np.ascontiguousarray(np.moveaxis(cmd, 2, 0))        # (4 or 5, B, T)
+    cmd_t = np.ascontiguousarray(np.moveaxis(cmd, 2, 0))   # (ncol + prescribed, B, T)
 
     if actuators is not None:
         gain, plim, rlim = (a[:, None] for a in actuators.as_arrays())
@@ -223,6 +248,8 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     # Augmented state rows: 0-11 plant, 12-14 surfaces, 15 flap, 16 lead-lag state.
     y = np.zeros((17, nb))
     y[:12] = x0.T
+    if pres_idx:
+        y[pres_idx] = cmd_t[ncol:, :, 0]
     y[12:15] = np.clip(cmd_t[1:4, :, 0], -plim, plim) if actuators is not None \
         else cmd_t[1:4, :, 0]
     if commanded_lef:
@@ -234,6 +261,9 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     y[16] = y[7] * RAD2DEG
 
     def rhs(y, c):
+        if pres_idx:
+            y = y.copy()
+            y[pres_idx] = c[ncol:]
         dy = np.empty_like(y)
         if actuators is not None:
             surf = y[12:15]
@@ -281,6 +311,8 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
                 k3 = rhs(y + (0.5 * h) * k2, c_mid)
                 k4 = rhs(y + h * k3, c1)
                 y = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            if pres_idx:
+                y[pres_idx] = cmd_t[ncol:, :, k + 1]
             hist[k + 1] = y
             bar.update(k + 1)
     except OutOfTableRangeError as err:
@@ -296,7 +328,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     # Outputs of every logged sample in one vectorised evaluation.
     hist = np.moveaxis(hist, 0, -1)                       # (17, B, T)
     flat = hist.reshape(17, -1)
-    c_flat = cmd_t.reshape(ncol, -1)
+    c_flat = cmd_t[:ncol].reshape(ncol, -1)
     if actuators is not None:
         surf = flat[12:15]
     else:

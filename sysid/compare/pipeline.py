@@ -42,7 +42,7 @@ from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2
 from ..identification.metrics import score
 from ..progress import Progress, say
 from ..report import versions
-from .report import plot_envelope, plot_features, write_report
+from .report import plot_envelope, plot_features, plot_simulation, write_report
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["PRESETS", "CompareError", "run", "main"]
@@ -188,7 +188,7 @@ def _evaluate(specs, models, data):
 
 
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
-        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None):
+        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None, checks=True):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
@@ -211,6 +211,9 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         No progress output.
     command : str, optional
         The command line recorded in the report.
+    checks : bool
+        With the features comparison: the classical baselines and the proof-of-match
+        simulation (:mod:`sysid.compare.checks`).
     """
     if comparison not in ("features", "envelope", "all"):
         raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
@@ -288,6 +291,20 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
                "envelope": plot_envelope(specs, results, predictions, figdir,
                                          with_thesis=cfg["protocol"] == "thesis")}
     timings["evaluation"] = time.perf_counter() - t0
+    cfg["checks"] = bool(checks and "features" in comparisons)
+    if cfg["checks"]:
+        from .checks import SIMULATION_FEATURE_SETS, run_checks
+
+        t0 = time.perf_counter()
+        net_keys = {s["coefficient"]: s["key"] for s in specs if s["kind"] == "features"
+                    and s["feature_set"] == SIMULATION_FEATURE_SETS[
+                        COEFFICIENTS[s["coefficient"]][2]].name}
+        found, traces = run_checks(
+            data, logs, {c: models[k] for c, k in net_keys.items()}, cache / "checks",
+            {"data": data_key, "networks": net_keys}, show)
+        results.update(found)
+        figures["simulation"] = plot_simulation(traces, results["simulation"], figdir)
+        timings["checks"] = time.perf_counter() - t0
     report_path = write_report(out, cfg, results, figures, timings, unique, cached)
     summary = {"config": cfg, "versions": versions(), "wall_times_s": timings,
                "models": {"total": len(unique), "from_cache": cached,
@@ -335,6 +352,9 @@ def main(argv=None):
                     help="parallel training processes (default: 1; this machine has 2 cores)")
     ap.add_argument("--epochs", type=int, default=None,
                     help="override the preset's epoch limit (e.g. for a smoke test)")
+    ap.add_argument("--no-checks", action="store_true",
+                    help="skip the classical baselines and the proof-of-match simulation "
+                         "of the features comparison")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(argv)
     command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -350,7 +370,7 @@ def main(argv=None):
             return 0
         out = args.out or f"reports/{args.preset}"
         run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
-            args.jobs, args.epochs, args.quiet, command=command)
+            args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -14,8 +14,17 @@ from ..identification.datasets import COEFFICIENTS
 from ..report import Report, fmt, subplots
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
-__all__ = ["write_report", "plot_features", "plot_envelope", "conclusion_features",
-           "conclusion_envelope", "thesis_inconsistencies", "REGIONS"]
+__all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
+           "conclusion_features", "conclusion_envelope", "conclusion_baselines",
+           "conclusion_simulation", "thesis_inconsistencies", "REGIONS"]
+
+#: Channels of the simulation figures: log column -> (label, factor to the plotted unit).
+_PLOT_CHANNELS = {"alpha_rad": ("alpha [deg]", 180 / np.pi), "beta_rad": ("beta [deg]", 180 / np.pi),
+                  "p_rps": ("p [deg/s]", 180 / np.pi), "q_rps": ("q [deg/s]", 180 / np.pi),
+                  "r_rps": ("r [deg/s]", 180 / np.pi), "phi_rad": ("phi [deg]", 180 / np.pi),
+                  "theta_rad": ("theta [deg]", 180 / np.pi), "vt_fps": ("V [ft/s]", 1.0)}
+_SHORT = {"alpha_rad": "alpha", "beta_rad": "beta", "p_rps": "p", "q_rps": "q",
+          "r_rps": "r", "phi_rad": "phi", "theta_rad": "theta", "vt_fps": "V"}
 
 #: Validation regions of the envelope comparison, with their panel titles.
 REGIONS = (("linear", "linear region"), ("nonlinear", "nonlinear region"),
@@ -68,6 +77,60 @@ def plot_features(specs, predictions, figdir):
         fig.savefig(path, dpi=90)
         paths.append((coef, path))
     return paths
+
+
+def plot_simulation(traces, simulation, figdir):
+    """One figure per validation manoeuvre: the logged flight and each family flown.
+
+    Parameters
+    ----------
+    traces : pandas.DataFrame
+        From :func:`sysid.compare.checks.run_checks` (``family`` is a model family or
+        ``"logged"``).
+    simulation : dict
+        ``results["simulation"]`` (family -> manoeuvre -> entry).
+
+    Returns
+    -------
+    list of (str, Path, str)
+        Manoeuvre, figure path, caption.
+    """
+    out = []
+    families = list(simulation)
+    for tp in dict.fromkeys(traces["test_point"].astype(str)):
+        sub = traces[traces["test_point"] == tp]
+        fig, axes = subplots(4, 2, figsize=(10, 8.5), squeeze=False)
+        goal = simulation[families[0]][tp]["goal_channels"]
+        for ax, (ch, (label, k)) in zip(axes.ravel(), _PLOT_CHANNELS.items()):
+            logged = sub[sub["family"] == "logged"]
+            ax.plot(logged["t_s"], logged[ch] * k, "k", lw=1.4, label="logged")
+            for n, fam in enumerate(families):
+                for mode, style in (("free", "-"), ("decoupled", "--")):
+                    f = sub[(sub["family"] == fam) & (sub["mode"] == mode)]
+                    if ch in simulation[fam][tp].get("prescribed", []) and mode == "decoupled":
+                        continue
+                    if not f.empty:
+                        ax.plot(f["t_s"], f[ch] * k, style, color=f"C{n}", lw=0.9,
+                                label=f"{fam} ({mode})")
+            ax.set_ylabel(label + (" *" if ch in goal else ""), fontsize=8)
+        for ax in axes[-1]:
+            ax.set_xlabel("time [s]")
+        axes[0, 0].legend(fontsize=7, ncol=2)
+        kind = simulation[families[0]][tp]["manoeuvre_type"]
+        fig.suptitle(f"{tp} ({kind}): logged flight and the identified models flown "
+                     "(solid: free, dashed: decoupled)", fontsize=10)
+        fig.tight_layout()
+        path = figdir / f"simulation_{tp}.png"
+        fig.savefig(path, dpi=80)
+        status = "; ".join(
+            f"{fam} diverged at {simulation[fam][tp]['diverged_at_s']} s"
+            if simulation[fam][tp]["diverged"] else f"{fam} flown to the end"
+            for fam in families)
+        out.append((tp, path, f"{tp}: logged flight (black) and each identified model "
+                              f"flown from the trimmed hold with the logged surfaces and "
+                              f"thrust, free (solid) and decoupled (dashed); * marks the "
+                              f"channels the manoeuvre excites. Free flight: {status}."))
+    return out
 
 
 def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
@@ -162,6 +225,44 @@ def conclusion_features(results):
     return lines
 
 
+def conclusion_baselines(verdicts):
+    """Per coefficient: does the network beat the best classical model (validation loss)?"""
+    lines = []
+    for coef, v in verdicts.items():
+        ratio = v["loss_ratio"]
+        how = (f"network loss {v['network_loss']:.3g} vs {v['best_classical']} "
+               f"{v['best_classical_loss']:.3g}" + (f", ratio {ratio:.2g}" if ratio else ""))
+        lines.append(f"{coef}: the network {'beats' if v['network_beats_classical'] else 'does not beat'} "
+                     f"the best classical model, {v['best_classical']} ({how}).")
+    return lines
+
+
+def conclusion_simulation(simulation, goal):
+    """Per family: how many validation manoeuvres it flies within the Theil U goal."""
+    lines = []
+    for fam, by_tp in simulation.items():
+        n = len(by_tp)
+        met = [tp for tp, e in by_tp.items() if e["goal_met"]]
+        div = [f"{tp} (at {e['diverged_at_s']} s: {e['reason']})" if e["diverged_at_s"]
+               is not None else f"{tp} ({e['reason']})"
+               for tp, e in by_tp.items() if e["diverged"]]
+        miss = []
+        for tp, e in by_tp.items():
+            if e["goal_met"] or e["diverged"]:
+                continue
+            bad = [f"{_SHORT[ch]} {e[ch]['theil_u']:.2g}" for ch in e["goal_channels"]
+                   if e[ch]["theil_u"] is None or e[ch]["theil_u"] > goal]
+            miss.append(f"{tp} ({', '.join(bad)})")
+        line = (f"{fam}: {len(met)} of {n} validation manoeuvres flown with Theil U <= "
+                f"{goal:g} on every excited channel.")
+        if miss:
+            line += " Missed: " + "; ".join(miss) + "."
+        if div:
+            line += " Diverged: " + "; ".join(div) + "."
+        lines.append(line)
+    return lines
+
+
 def conclusion_envelope(results):
     """Which case has the lowest loss per region; nothing is ranked with fewer than 2 cases."""
     env = results["envelope"]
@@ -248,6 +349,8 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
         for coef, path in figures.get("features", []):
             rep.img(Path(path).relative_to(out), f"{coef}: reconstructed coefficient and "
                                                  "each feature set's prediction")
+    if results.get("baselines"):
+        _write_checks(rep, out, cfg, results, figures)
     if results["envelope"]:
         rep.h(1, "Envelope coverage (thesis chapter 6)")
         cases = list(results["envelope"])
@@ -275,3 +378,64 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
         for _, path, caption in figures.get("envelope", []):
             rep.img(Path(path).relative_to(out), caption)
     return rep.write(out)
+
+
+def _write_checks(rep, out, cfg, results, figures):
+    """The baselines and simulation sections (see :mod:`sysid.compare.checks`)."""
+    from .checks import FAMILIES, THEIL_U_GOAL
+
+    rep.h(1, "Classical baselines")
+    rep.p("Each coefficient's feature-set-2 network beside three classical equation-error "
+          "models fitted on the same training manoeuvres and scored on the same validation "
+          "manoeuvres: OLS on feature set 2, stepwise regression (PSE) over its terms, and "
+          "multivariate orthogonal functions (polynomials to degree 3 in the base "
+          "variables and linear splines in alpha, selected by PSE). Every setting is fixed "
+          "before the run; parameters count the constant; seconds are fit wall times "
+          "(- for a network loaded from a cache that predates the timing).")
+    rows = []
+    for coef, by in results["baselines"].items():
+        for m in FAMILIES:
+            e = by[m]
+            o = e["overall"]
+            rows.append([coef, m, e["feature_set"], o["mse"], o["mae"], o["r2"], o["theil_u"],
+                         str(e["n_params"]), e["fit_time_s"]])
+    rep.table(["coefficient", "method", "features", "loss (MSE)", "MAE", "R2", "Theil U",
+               "parameters", "seconds"], rows)
+    rep.h(2, "Does the network beat regression? (computed from the numbers above)")
+    for line in conclusion_baselines(results["baseline_verdicts"]):
+        rep.p(line)
+    rep.h(1, "Simulation: flying the identified models")
+    rep.p("Each family's six coefficient models replace the tables in the simulator, and "
+          "every validation manoeuvre is flown again from the mean of its first second "
+          "(the trimmed hold) with the logged thrust, surfaces and flap (no actuator "
+          "model, linear interpolation between samples). Theil U of each flown channel "
+          "against the logged one; * marks the channels the manoeuvre excites, on which "
+          f"the goal Theil U <= {THEIL_U_GOAL:g} is judged. A flight that leaves the "
+          "tables' alpha/beta range or loses half its airspeed is reported as diverged.")
+    from ..identification.simulation import CHANNELS
+
+    rep.p("Free: all six degrees of freedom flown. Decoupled: the axis the manoeuvre does "
+          "not excite follows the log (the lateral states in a short period; airspeed, "
+          "alpha, pitch and altitude in the lateral manoeuvres; 'given' in the tables), "
+          "the usual way to validate one axis' model without the other's errors.")
+    for key, title in (("simulation", "free"), ("simulation_decoupled", "decoupled")):
+        for fam, by_tp in results[key].items():
+            rep.h(2, f"{fam}, {title}")
+            rows = []
+            for tp, e in by_tp.items():
+                if e["diverged"]:
+                    status = (f"diverged at {e['diverged_at_s']:.2f} s"
+                              if e["diverged_at_s"] is not None else "diverged")
+                else:
+                    status = "met" if e["goal_met"] else "missed"
+                rows.append([tp, status] + [
+                    "given" if ch in e.get("prescribed", []) else
+                    fmt(e[ch]["theil_u"]) + (" *" if ch in e["goal_channels"] else "")
+                    for ch in CHANNELS])
+            rep.table(["manoeuvre", "goal"] + [f"U {_SHORT[ch]}" for ch in CHANNELS], rows)
+    rep.h(2, "Proof of match (computed from the numbers above)")
+    for key, title in (("simulation", "Free"), ("simulation_decoupled", "Decoupled")):
+        for line in conclusion_simulation(results[key], THEIL_U_GOAL):
+            rep.p(f"{title}, {line}")
+    for _, path, caption in figures.get("simulation", []):
+        rep.img(Path(path).relative_to(out), caption)

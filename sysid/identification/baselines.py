@@ -561,16 +561,40 @@ class MOFRegressor(_LinearBaseline):
                              "spline_knots.")
         return sv, knots + 0.0, int(s)                     # + 0.0: -0.0 -> 0.0 in names
 
-    def _candidates(self, v):
-        """(n, len(terms_)) candidate terms of the variable matrix ``v`` (n, n_vars)."""
-        out = np.ones((v.shape[0], self.powers_.shape[0]))
-        for t, pw in enumerate(self.powers_):            # loop over terms, not samples
+    def _candidates(self, v, subset=None):
+        """(n, len(terms_)) candidate terms of the variable matrix ``v`` (n, n_vars).
+
+        ``subset``: indices into ``terms_``; only those columns, in that order.
+        """
+        n_poly = self.powers_.shape[0]
+        if subset is None:
+            subset = range(n_poly + len(self.spline_terms_))
+        subset = list(subset)
+        out = np.ones((v.shape[0], len(subset)))
+        spline = []
+        for j, t in enumerate(subset):                   # loop over terms, not samples
+            if t >= n_poly:
+                spline.append((j, self.spline_terms_[t - n_poly]))
+                continue
+            pw = self.powers_[t]
             for i in np.flatnonzero(pw):
-                out[:, t] *= v[:, i] ** pw[i]
-        if self.spline_terms_:
-            out = np.column_stack([out, _spline_candidates(
-                v, self.variables_, self.spline_variable_, self.spline_terms_)])
+                out[:, j] *= v[:, i] ** pw[i]
+        if spline:
+            cols = [j for j, _ in spline]
+            out[:, cols] = _spline_candidates(v, self.variables_, self.spline_variable_,
+                                              [term for _, term in spline])
         return out
+
+    def predict(self, data):
+        """Model output, shape (n_samples,): ``intercept_ + design_matrix(data) @ coef_``,
+        evaluating only the terms with a non-zero coefficient (fast for small batches,
+        e.g. inside an integration loop)."""
+        self._check_fitted()
+        names = tuple(feature_set(self.features).names)
+        cols = [names.index(name) for name in self.variables_]
+        keep = np.flatnonzero(self.coef_)
+        x = self._candidates(self._features(data)[:, cols], keep)
+        return self.intercept_ + x @ self.coef_[keep]
 
     def design_matrix(self, data):
         """Candidate terms of ``data``, shape (n, len(terms_)), columns as ``terms_``."""

@@ -8,6 +8,7 @@ ReLU units, a linear output, Adam and the mean squared error. The model code use
 """
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -257,6 +258,7 @@ class CoefficientRegressor:
         model.compile(optimizer=keras.optimizers.Adam(self.learning_rate), loss="mse",
                       steps_per_execution=self.steps_per_execution)
         callbacks = [] if progress is None else [_epoch_callback(progress)]
+        t0 = time.perf_counter()
         val = None
         if held.any():
             val = (xs[held], ys[held])
@@ -265,6 +267,7 @@ class CoefficientRegressor:
         hist = model.fit(xs[fit_rows], ys[fit_rows], batch_size=self.batch_size,
                          epochs=self.epochs, validation_data=val, shuffle=True,
                          callbacks=callbacks, verbose=self.verbose)
+        self.fit_time_s_ = time.perf_counter() - t0
         self.model_ = model
         self.history_ = {k: [float(v) for v in vals] for k, vals in hist.history.items()}
         self.n_features_in_ = x.shape[1]
@@ -330,6 +333,7 @@ class CoefficientRegressor:
         meta = {"params": self.get_params(), "x_scaler": self.x_scaler_.to_dict(),
                 "y_scaler": self.y_scaler_.to_dict(), "history": self.history_,
                 "held_out_points": self.held_out_points_, "keras_version": keras.__version__,
+                "fit_time_s": getattr(self, "fit_time_s_", None),
                 "backend": keras.backend.backend()}
         tmp = folder / "model.json.tmp"
         tmp.write_text(json.dumps(meta, indent=1))
@@ -355,6 +359,7 @@ class CoefficientRegressor:
         est.y_scaler_ = Normaliser.from_dict(meta["y_scaler"])
         est.history_ = meta["history"]
         est.held_out_points_ = meta["held_out_points"]
+        est.fit_time_s_ = meta.get("fit_time_s")       # None for models saved before it
         est.n_features_in_ = int(model.inputs[0].shape[-1])
         est.feature_names_in_ = tuple(params["features"].names)
         est.epochs_run_ = len(est.history_.get("loss", []))

@@ -38,8 +38,8 @@ from ..errors import SysidError
 from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
 from .metrics import rmse, theil_u
 
-__all__ = ["SimulationError", "CHANNELS", "GOAL_CHANNELS", "DivergenceLimits",
-           "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
+__all__ = ["SimulationError", "CHANNELS", "GOAL_CHANNELS", "PRESCRIBED_CHANNELS",
+           "MODES", "DivergenceLimits", "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
 
 #: Channels compared, as log columns, in the order of the report's tables.
 CHANNELS = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "theta_rad",
@@ -49,6 +49,15 @@ CHANNELS = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "thet
 GOAL_CHANNELS = {"short_period": ("alpha_rad", "q_rps"),
                  "bank_to_bank": ("beta_rad", "p_rps", "r_rps"),
                  "dutch_roll": ("beta_rad", "p_rps", "r_rps")}
+#: Decoupled validation: the other axis' states, taken from the log (pseudo-inputs).
+PRESCRIBED_CHANNELS = {
+    "short_period": ("beta_rad", "phi_rad", "psi_rad", "p_rps", "r_rps"),
+    "bank_to_bank": ("vt_fps", "alpha_rad", "theta_rad", "q_rps", "alt_ft"),
+    "dutch_roll": ("vt_fps", "alpha_rad", "theta_rad", "q_rps", "alt_ft"),
+}
+#: ``fly_logs`` modes: all six degrees of freedom flown, or one axis with the other's
+#: logged states as inputs.
+MODES = ("free", "decoupled")
 #: State vector index of each compared channel (f16_model.dynamics.STATE_NAMES).
 _STATE_INDEX = {"alt_ft": 2, "phi_rad": 3, "theta_rad": 4, "psi_rad": 5, "vt_fps": 6,
                 "alpha_rad": 7, "beta_rad": 8, "p_rps": 9, "q_rps": 10, "r_rps": 11}
@@ -132,9 +141,10 @@ class IdentifiedAeroModel:
     Notes
     -----
     Drag and lift turn into body axes by ``CX = -CD cos(alpha) + CL sin(alpha)``,
-    ``CZ = -CD sin(alpha) - CL cos(alpha)`` (``docs/aero-model.md``). Rows whose state
-    is non-finite (a flight that has already diverged) get zero coefficients, so one
-    diverging flight does not stop the batch; :func:`fly_logs` reports it.
+    ``CZ = -CD sin(alpha) - CL cos(alpha)`` (``docs/aero-model.md``). Rows of a flight
+    that has already diverged (a non-finite state, |alpha| or |beta| beyond 90 deg or
+    an airspeed below 1 ft/s, far past :class:`DivergenceLimits`) get zero coefficients, so that one diverging
+    flight does not stop the batch; :func:`fly_logs` reports it from the state.
     """
 
     def __init__(self, models):
@@ -164,6 +174,9 @@ class IdentifiedAeroModel:
         ok = np.ones(n, bool)
         for v in cols.values():
             ok &= np.isfinite(np.broadcast_to(v, (n,)))
+        with np.errstate(invalid="ignore"):
+            ok &= ((np.abs(cols["alpha_rad"]) <= np.pi / 2)
+                   & (np.abs(cols["beta_rad"]) <= np.pi / 2) & (cols["vt_fps"] >= 1.0))
         if not ok.all():
             cols = {k: np.where(ok, v, 0.0) for k, v in cols.items()}
         pred = {c: np.asarray(m.predict(cols), float) for c, m in models.items()
@@ -192,7 +205,8 @@ class FlownRecord:
     metrics : dict or None
         Channel -> ``{'theil_u', 'rmse'}`` against the logged channel (rmse in the
         channel's unit), plus ``'theil_u_vs_truth'`` and ``'rmse_vs_truth'`` against the
-        simulator's truth when the log has it; ``None`` when the flight diverged.
+        simulator's truth when the log has it; ``None`` for a prescribed channel, and
+        ``None`` as a whole when the flight diverged.
     diverged : bool
     diverged_at_s : float or None
     reason : str or None
@@ -200,6 +214,8 @@ class FlownRecord:
     goal_channels : tuple of str
         The channels the manoeuvre excites (:data:`GOAL_CHANNELS`; all channels for an
         unknown manoeuvre type).
+    prescribed : tuple of str
+        States taken from the log instead of flown (``mode='decoupled'``).
     """
 
     name: str
@@ -212,12 +228,14 @@ class FlownRecord:
     diverged_at_s: object = None
     reason: object = None
     goal_channels: tuple = field(default=CHANNELS)
+    prescribed: tuple = ()
 
     def to_dict(self):
         """JSON-ready summary (no time histories)."""
         return {"manoeuvre": self.manoeuvre, "diverged": self.diverged,
                 "diverged_at_s": self.diverged_at_s, "reason": self.reason,
-                "goal_channels": list(self.goal_channels), "channels": self.metrics}
+                "goal_channels": list(self.goal_channels),
+                "prescribed": list(self.prescribed), "channels": self.metrics}
 
 
 def _params_of(logs, cols):
@@ -244,9 +262,12 @@ def _initial_state(cols, init_window_s):
     return x0
 
 
-def _metrics(flown, logged, truth):
+def _metrics(flown, logged, truth, prescribed):
     out = {}
     for ch in CHANNELS:
+        if ch in prescribed:
+            out[ch] = None
+            continue
         entry = {"theil_u": theil_u(logged[ch], flown[ch]), "rmse": rmse(logged[ch], flown[ch])}
         if truth is not None:
             entry["theil_u_vs_truth"] = theil_u(truth[ch], flown[ch])
@@ -256,7 +277,7 @@ def _metrics(flown, logged, truth):
 
 
 def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None,
-             limits=DivergenceLimits(), out_of_range="clamp"):
+             limits=DivergenceLimits(), out_of_range="clamp", mode="free"):
     """Fly logged records again with an aerodynamic model and score the match.
 
     Parameters
@@ -279,6 +300,13 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     limits : DivergenceLimits
     out_of_range : {'clamp', 'raise'}
         For the tables (``aero_model=None``) only.
+    mode : {'free', 'decoupled'}
+        ``'free'``: all six degrees of freedom are flown. ``'decoupled'``: the axis the
+        manoeuvre does not excite follows the log (:data:`PRESCRIBED_CHANNELS`: the
+        lateral states in a short period; airspeed, alpha, pitch and altitude in the
+        lateral manoeuvres), the usual way of validating one axis' model (Klein &
+        Morelli 2006, ch. 12; Jategaonkar 2015, ch. 12) so that the other axis' model
+        errors do not enter.
 
     Returns
     -------
@@ -292,24 +320,31 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
         aero_model._checked()
     if not np.isfinite(init_window_s) or init_window_s < 0:
         raise SimulationError(f"init_window_s must be >= 0 s, got {init_window_s!r}.")
+    if mode not in MODES:
+        raise SimulationError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
     # The schema's checks (missing column, NaN, units) before anything is flown.
     cols = [checked_columns(log) for log in logs]
     groups = {}
     for i, (log, c) in enumerate(zip(logs, cols)):
         fid = fidelity or log.meta.get("fidelity", "hifi")
         dt = float(c["t_s"][1] - c["t_s"][0])
-        groups.setdefault((c["t_s"].size, round(dt, 12), fid), []).append(i)
+        pres = PRESCRIBED_CHANNELS.get(log.meta.get("manoeuvre"), ()) \
+            if mode == "decoupled" else ()
+        groups.setdefault((c["t_s"].size, round(dt, 12), fid, pres), []).append(i)
     out = [None] * len(logs)
-    for (_, dt, fid), idx in groups.items():
+    for (_, dt, fid, pres), idx in groups.items():
         x0 = np.stack([_initial_state(cols[i], init_window_s) for i in idx])
         cmd = np.stack([np.stack([cols[i][c] for c in _INPUTS], -1) for i in idx])
         params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
         kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
                   lef="commanded", hold="linear", out_of_range=out_of_range,
                   aero_model=aero_model)
+        given = {ch: np.stack([cols[i][ch] for i in idx]) for ch in pres}
+        for ch in pres:             # the prescribed states start on the log too
+            x0[:, _STATE_INDEX[ch]] = given[ch][:, 0]
         try:
             with np.errstate(all="ignore"):
-                sims = [(simulate(x0, cmd, params=params, **kw), None)]
+                sims = [(simulate(x0, cmd, params=params, prescribed=given, **kw), None)]
             rows = [(0, j) for j in range(len(idx))]
         except F16Error:
             # One flight stopped the batch (e.g. a model that returns NaN): fly each
@@ -318,20 +353,21 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
             for j in range(len(idx)):
                 try:
                     with np.errstate(all="ignore"):
-                        sims.append((simulate(x0[j:j + 1], cmd[j:j + 1],
-                                              params=_params_of([logs[idx[j]]],
-                                                                [cols[idx[j]]]), **kw),
-                                     None))
+                        sims.append((simulate(
+                            x0[j:j + 1], cmd[j:j + 1],
+                            params=_params_of([logs[idx[j]]], [cols[idx[j]]]),
+                            prescribed={ch: v[j:j + 1] for ch, v in given.items()}, **kw),
+                            None))
                 except F16Error as err:
                     sims.append((None, str(err)))
                 rows.append((j, 0))
         for j, i in enumerate(idx):
             sim, err = sims[rows[j][0]]
-            out[i] = _record(logs[i], cols[i], i, sim, rows[j][1], err, x0[j], limits)
+            out[i] = _record(logs[i], cols[i], i, sim, rows[j][1], err, x0[j], limits, pres)
     return out
 
 
-def _record(log, cols, i, sim, row, err, x0, limits):
+def _record(log, cols, i, sim, row, err, x0, limits, pres):
     t = cols["t_s"]
     logged = pd.DataFrame({ch: cols[ch] for ch in CHANNELS})
     truth = None
@@ -344,11 +380,12 @@ def _record(log, cols, i, sim, row, err, x0, limits):
     if sim is None:
         flown = pd.DataFrame({ch: np.full(t.size, np.nan) for ch in CHANNELS})
         return FlownRecord(name, manoeuvre, t, flown, logged, None, True, None,
-                           f"the model failed: {err}", goal)
+                           f"the model failed: {err}", goal, pres)
     flown = pd.DataFrame({ch: sim.x[row, :, _STATE_INDEX[ch]] for ch in CHANNELS})
     at, why = limits.first_violation(sim.x[row:row + 1], x0[None, 6])[0]
     if at is not None:
         return FlownRecord(name, manoeuvre, t, flown, logged, None, True,
-                           float(t[at] - t[0]), why, goal)
-    return FlownRecord(name, manoeuvre, t, flown, logged, _metrics(flown, logged, truth),
-                       goal_channels=goal)
+                           float(t[at] - t[0]), why, goal, pres)
+    return FlownRecord(name, manoeuvre, t, flown, logged,
+                       _metrics(flown, logged, truth, pres), goal_channels=goal,
+                       prescribed=pres)

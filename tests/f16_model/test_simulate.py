@@ -154,3 +154,29 @@ def test_commanded_flap_and_hold_errors():
         simulate(r.state, cmd, lef="commanded")
     with pytest.raises(InputError, match="hold must be"):
         simulate(r.state, cmd, hold="cubic")
+
+
+def test_prescribed_states_follow_their_histories():
+    """States prescribed with the flight's own histories give the same flight back
+    (q within 1e-5 rad/s, measured 1.0e-6: the prescribed histories are interpolated
+    linearly between samples), are logged exactly as given, and a
+    prescribed alpha changes the rest of the flight as an input would."""
+    r = trim(np.array([500.0]), np.array([10000.0]))
+    t = np.arange(401) * 0.01
+    cmd = np.repeat(r.controls.to_array()[:, None, :4], t.size, axis=1)
+    cmd[:, :, 1] += three_two_one_one(t, 1.0, 0.3, start_s=0.5)
+    free = simulate(r.state, cmd, hold="linear")
+    names = ("alpha_rad", "vt_fps", "theta_rad")
+    fed = simulate(r.state, cmd, hold="linear",
+                   prescribed={n: free.state(n) for n in names})
+    for n in names:
+        assert np.array_equal(fed.state(n), free.state(n))
+    assert_allclose(fed.state("q_rps"), free.state("q_rps"), rtol=0, atol=1e-5)
+    assert_allclose(fed.state("alt_ft"), free.state("alt_ft"), rtol=0, atol=1e-3)
+    other = simulate(r.state, cmd, hold="linear",
+                     prescribed={"alpha_rad": free.state("alpha_rad") + 0.01})
+    assert np.abs(other.state("q_rps") - free.state("q_rps")).max() > 1e-3
+    with pytest.raises(InputError, match="not a state"):
+        simulate(r.state, cmd, prescribed={"alpha": free.state("alpha_rad")})
+    with pytest.raises(InputError, match="shape"):
+        simulate(r.state, cmd, prescribed={"alpha_rad": np.zeros(7)})

@@ -45,6 +45,49 @@ def test_quick_run_writes_a_complete_report(quick_run):
     assert "squares: thesis" not in md
 
 
+def test_quick_run_has_baselines_and_simulation(quick_run):
+    """Every coefficient has the four methods with parameters and seconds; every
+    validation manoeuvre is flown by every family, free and decoupled, each channel
+    scored (or null when diverged or prescribed); the report carries both tables and
+    one overlay figure per validation manoeuvre."""
+    out, summary = quick_run
+    res = json.loads((out / "summary.json").read_text())["results"]
+    families = ("network", "ols", "stepwise", "mof")
+    for coef, by in res["baselines"].items():
+        assert set(by) == set(families)
+        for m in families:
+            assert by[m]["n_params"] > 1
+            assert set(by[m]["overall"]) == {"mse", "mae", "rmse", "r2", "theil_u", "nrmse"}
+        assert by["network"]["overall"] == res["features"][coef][by["network"]["feature_set"]]["overall"]
+        v = res["baseline_verdicts"][coef]
+        best = min(("ols", "stepwise", "mof"), key=lambda m: by[m]["overall"]["mse"])
+        assert v["best_classical"] == best
+        assert v["network_beats_classical"] == (by["network"]["overall"]["mse"]
+                                                < by[best]["overall"]["mse"])
+    channels = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "theta_rad",
+                "vt_fps")
+    n_val = 9                                 # the reduced campaign: 3 per type
+    for key in ("simulation", "simulation_decoupled"):
+        assert set(res[key]) == set(families)
+        for fam, by_tp in res[key].items():
+            assert len(by_tp) == n_val
+            for tp, e in by_tp.items():
+                for ch in channels:
+                    u = e[ch]["theil_u"]
+                    if e["diverged"] or ch in e["prescribed"]:
+                        assert u is None
+                    else:
+                        assert 0 <= u <= 1
+                if e["diverged"]:
+                    assert e["reason"] and not e["goal_met"]
+    md = (out / "report.md").read_text()
+    assert "# Classical baselines" in md and "# Simulation: flying the identified models" in md
+    assert "Does the network beat regression?" in md
+    figs = {p.name for p in (out / "figures").glob("simulation_*.png")}
+    assert len(figs) == n_val
+    assert {"baselines", "checks"} & set(summary["wall_times_s"]) == {"checks"}
+
+
 def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
     out, summary = quick_run
     again = run("all", "quick", out, seed=0, fidelity="hifi", epochs=2, quiet=True)
@@ -55,12 +98,13 @@ def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
 def test_same_seed_in_a_fresh_folder_gives_the_same_metrics(quick_run, tmp_path):
     _, summary = quick_run
     fresh = run("features", "quick", tmp_path / "fresh", seed=0, fidelity="hifi", epochs=2,
-                quiet=True)
+                quiet=True, checks=False)
+    assert "baselines" not in fresh["results"] and fresh["config"]["checks"] is False
     assert fresh["results"]["features"] == summary["results"]["features"]
 
 
 def test_lofi_quick_run(tmp_path):
-    s = run("all", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2,
+    s = run("all", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2, checks=False,
             quiet=True)
     assert s["config"]["fidelity"] == "lofi" and s["results"]["envelope"]
     assert set(s["results"]["features"]) == {"CD", "CL", "Cm", "CY", "Cl", "Cn"}

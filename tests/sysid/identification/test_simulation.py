@@ -135,3 +135,33 @@ def test_bad_input(ideal_logs):
     data.loc[10, "q_rps"] = np.nan
     with pytest.raises(FlightLogError, match="q_rps"):
         fly_logs([FlightLog(data, log.meta)])
+
+
+def test_decoupled_mode_takes_the_other_axis_from_the_log(ideal_logs):
+    """Decoupled: a lateral manoeuvre flies only the lateral axis (the longitudinal
+    states follow the log), so a destabilising Cm that wrecks the free flight leaves it
+    untouched; prescribed channels carry no metric; the tables still match."""
+    lateral = [log for log in ideal_logs if log.meta["manoeuvre"] == "bank_to_bank"][:1]
+    short = [log for log in ideal_logs if log.meta["manoeuvre"] == "short_period"][:1]
+    recs = fly_logs(lateral + short, mode="decoupled")
+    lat, sp = recs
+    assert lat.prescribed == ("vt_fps", "alpha_rad", "theta_rad", "q_rps", "alt_ft")
+    assert lat.metrics["alpha_rad"] is None and lat.metrics["q_rps"] is None
+    assert lat.metrics["p_rps"]["theil_u"] <= 1e-3
+    assert np.array_equal(lat.flown["alpha_rad"].to_numpy(),
+                          lateral[0].data["alpha_rad"].to_numpy())
+    assert sp.prescribed == ("beta_rad", "phi_rad", "psi_rad", "p_rps", "r_rps")
+    assert sp.metrics["q_rps"]["theil_u"] <= 1e-3
+    models = _truth_models()
+
+    class _Unstable(_TableCoefficient):
+        def predict(self, cols):
+            return super().predict(cols) + 2.0 * (np.asarray(cols["alpha_rad"]) - 0.05)
+
+    models["Cm"] = _Unstable("cm_ref")
+    aero = IdentifiedAeroModel(models)
+    assert fly_logs(lateral, aero)[0].diverged
+    dec = fly_logs(lateral, aero, mode="decoupled")[0]
+    assert not dec.diverged and dec.metrics["p_rps"]["theil_u"] <= 1e-3
+    with pytest.raises(SimulationError, match="mode must be"):
+        fly_logs(lateral, mode="both")
