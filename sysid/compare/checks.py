@@ -62,7 +62,7 @@ FAMILIES = ("network", "ols", "stepwise", "mof")
 #: The classical families.
 CLASSICAL = ("ols", "stepwise", "mof")
 #: Bump when a baseline's or the simulation's settings change (invalidates the cache).
-CHECKS_VERSION = 1
+CHECKS_VERSION = 2
 #: The feature set of each group that the network, OLS and stepwise families use.
 SIMULATION_FEATURE_SETS = {"longitudinal": LONGITUDINAL_FS2, "lateral": LATERAL_FS2}
 #: MOF variables of the lateral-directional coefficients (their tables depend on alpha).

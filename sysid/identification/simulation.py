@@ -9,9 +9,10 @@ the logged surfaces and thrust, it reproduces the logged response. This module
   :func:`f16_model.simulate.simulate`);
 * flies logs again (:func:`fly_logs`): one vectorised batch per record length, from the
   mean of the logged channels over the record's first ``init_window_s`` (the trimmed
-  hold that starts every flight-test record), with the logged thrust, elevator, aileron,
-  rudder and flap fed straight to the plant (no actuator model) and interpolated
-  linearly between samples (``hold='linear'``);
+  hold that starts every flight-test record), with the logged thrust, elevator, aileron
+  and rudder fed straight to the plant (no actuator model) and interpolated linearly
+  between samples (``hold='linear'``); the leading-edge flap follows its law on the
+  flown state (or the log, ``flap='logged'``);
 * scores each flown channel against the logged one: Theil's U and the RMSE
   (:mod:`sysid.identification.metrics`), and against the simulator's truth where the
   log carries it.
@@ -39,7 +40,7 @@ from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
 from .metrics import rmse, theil_u
 
 __all__ = ["SimulationError", "CHANNELS", "GOAL_CHANNELS", "PRESCRIBED_CHANNELS",
-           "MODES", "DivergenceLimits", "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
+           "MODES", "FLAP_SOURCES", "DivergenceLimits", "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
 
 #: Channels compared, as log columns, in the order of the report's tables.
 CHANNELS = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "theta_rad",
@@ -55,6 +56,9 @@ PRESCRIBED_CHANNELS = {
     "bank_to_bank": ("vt_fps", "alpha_rad", "theta_rad", "q_rps", "alt_ft"),
     "dutch_roll": ("vt_fps", "alpha_rad", "theta_rad", "q_rps", "alt_ft"),
 }
+#: Where the flap of a re-flown record comes from: the flight control system's flap law
+#: applied to the flown state (``'law'``), or the logged deflection (``'logged'``).
+FLAP_SOURCES = ("law", "logged")
 #: ``fly_logs`` modes: all six degrees of freedom flown, or one axis with the other's
 #: logged states as inputs.
 MODES = ("free", "decoupled")
@@ -68,6 +72,10 @@ _MASS = (("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"),
 #: Coefficient models an IdentifiedAeroModel needs, with the target each predicts.
 _MODEL_TARGETS = {"CD": "cd", "CL": "clift", "Cm": "cm_ref", "CY": "cy", "Cl": "cl_ref",
                   "Cn": "cn_ref"}
+
+
+#: Inputs given to the models for the rows of an already-diverged flight.
+_STAND_IN = {"vt_fps": 500.0, "mach": 0.5, "qbar_psf": 300.0, "alt_ft": 10000.0}
 
 
 class SimulationError(SysidError, ValueError):
@@ -178,7 +186,8 @@ class IdentifiedAeroModel:
             ok &= ((np.abs(cols["alpha_rad"]) <= np.pi / 2)
                    & (np.abs(cols["beta_rad"]) <= np.pi / 2) & (cols["vt_fps"] >= 1.0))
         if not ok.all():
-            cols = {k: np.where(ok, v, 0.0) for k, v in cols.items()}
+            # A benign stand-in row (no division by a zero airspeed), output zeroed below.
+            cols = {k: np.where(ok, v, _STAND_IN.get(k, 0.0)) for k, v in cols.items()}
         pred = {c: np.asarray(m.predict(cols), float) for c, m in models.items()
                 if c in _MODEL_TARGETS}
         alpha = np.asarray(cols["alpha_rad"], float)
@@ -277,7 +286,7 @@ def _metrics(flown, logged, truth, prescribed):
 
 
 def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None,
-             limits=DivergenceLimits(), out_of_range="clamp", mode="free"):
+             limits=DivergenceLimits(), out_of_range="clamp", mode="free", flap="law"):
     """Fly logged records again with an aerodynamic model and score the match.
 
     Parameters
@@ -300,6 +309,15 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     limits : DivergenceLimits
     out_of_range : {'clamp', 'raise'}
         For the tables (``aero_model=None``) only.
+    flap : {'law', 'logged'}
+        ``'law'`` (default): the leading-edge flap follows the flight control system's
+        law (:func:`f16_model.actuators.lef_dynamics`) on the flown state, as on the
+        aircraft, where the flap is scheduled on alpha and qbar/ps, not a pilot input;
+        ``'logged'``: the logged deflection is fed like the other surfaces (for logs
+        of an aircraft whose flap law is not this model's). Models identified from
+        data in which the flap follows alpha split the alpha effect between the two;
+        flying them with the logged flap breaks that relation once the flown alpha
+        departs from the logged one.
     mode : {'free', 'decoupled'}
         ``'free'``: all six degrees of freedom are flown. ``'decoupled'``: the axis the
         manoeuvre does not excite follows the log (:data:`PRESCRIBED_CHANNELS`: the
@@ -322,6 +340,8 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
         raise SimulationError(f"init_window_s must be >= 0 s, got {init_window_s!r}.")
     if mode not in MODES:
         raise SimulationError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
+    if flap not in FLAP_SOURCES:
+        raise SimulationError(f"flap must be one of {', '.join(FLAP_SOURCES)}, got {flap!r}.")
     # The schema's checks (missing column, NaN, units) before anything is flown.
     cols = [checked_columns(log) for log in logs]
     groups = {}
@@ -334,11 +354,12 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     out = [None] * len(logs)
     for (_, dt, fid, pres), idx in groups.items():
         x0 = np.stack([_initial_state(cols[i], init_window_s) for i in idx])
-        cmd = np.stack([np.stack([cols[i][c] for c in _INPUTS], -1) for i in idx])
+        inputs = _INPUTS if flap == "logged" else _INPUTS[:4]
+        cmd = np.stack([np.stack([cols[i][c] for c in inputs], -1) for i in idx])
         params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
         kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
-                  lef="commanded", hold="linear", out_of_range=out_of_range,
-                  aero_model=aero_model)
+                  lef="commanded" if flap == "logged" else "dynamic", hold="linear",
+                  out_of_range=out_of_range, aero_model=aero_model)
         given = {ch: np.stack([cols[i][ch] for i in idx]) for ch in pres}
         for ch in pres:             # the prescribed states start on the log too
             x0[:, _STATE_INDEX[ch]] = given[ch][:, 0]

@@ -165,3 +165,14 @@ def test_decoupled_mode_takes_the_other_axis_from_the_log(ideal_logs):
     assert not dec.diverged and dec.metrics["p_rps"]["theil_u"] <= 1e-3
     with pytest.raises(SimulationError, match="mode must be"):
         fly_logs(lateral, mode="both")
+
+
+def test_flap_from_the_law_or_the_log(ideal_logs):
+    """Both flap sources give the tables' flight back (the law reproduces the logged
+    flap when the state matches); anything else is an error."""
+    log = ideal_logs[:1]
+    for flap in ("law", "logged"):
+        r = fly_logs(log, flap=flap)[0]
+        assert max(m["theil_u"] for m in r.metrics.values()) <= 1e-3, flap
+    with pytest.raises(SimulationError, match="flap must be"):
+        fly_logs(log, flap="dynamic")
