@@ -1,6 +1,6 @@
 """Flying identified models: cost of the aerodynamic model inside the RK4 loop.
 
-Re-flies the 6 manoeuvres of the ``quick`` campaign (ideal sensors, cut to their first
+Re-flies the 9 validation manoeuvres of the ``reduced`` campaign (ideal sensors, cut to their first
 ``--seconds``) with :func:`sysid.identification.simulation.fly_logs`, in one batch, with:
 
 * the tables (``aero_model=None``): the baseline, measured in the same run;
@@ -22,7 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sysid.coefficients.preprocess import preprocess_logs  # noqa: E402
-from sysid.flighttest.campaign import quick_campaign  # noqa: E402
+from sysid.flighttest.campaign import reduced_campaign  # noqa: E402
 from sysid.flighttest.flight import fly_points  # noqa: E402
 from sysid.flighttest.flightlog import FlightLog  # noqa: E402
 from sysid.identification.baselines import OLSRegressor  # noqa: E402
@@ -35,7 +35,7 @@ _FS = {"longitudinal": LONGITUDINAL_FS2, "lateral": LATERAL_FS2}
 
 
 def main(seconds=3.0):
-    camp = quick_campaign()
+    camp = reduced_campaign()
     logs = fly_points(camp.points, camp, sensors="ideal", seed=0)
     data = preprocess_logs(logs)
     ols, nets = {}, {}
@@ -45,7 +45,8 @@ def main(seconds=3.0):
         nets[coef] = CoefficientRegressor(_FS[group], target, epochs=1,
                                           validation_fraction=0).fit(cd.train)
     n = int(round(seconds * camp.log_rate_hz)) + 1
-    short = [FlightLog(log.data.iloc[:n].reset_index(drop=True), log.meta) for log in logs]
+    short = [FlightLog(log.data.iloc[:n].reset_index(drop=True), log.meta) for log in logs
+             if log.meta["role"] == "validation"]
     cases = {
         "tables": None,
         "OLS (fs2)": IdentifiedAeroModel(ols),

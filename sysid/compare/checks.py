@@ -97,12 +97,13 @@ def baseline_models(coefficient, train):
     """The unfitted classical models of one coefficient (method -> estimator)."""
     target, _, group = COEFFICIENTS[coefficient]
     fs = SIMULATION_FEATURE_SETS[group]
+    knots = alpha_knots(train["alpha_rad"])
     return {
         "ols": OLSRegressor(fs, target),
         "stepwise": StepwiseRegressor(fs, target, criterion="pse"),
+        # No knot inside a narrow alpha range: polynomials only.
         "mof": MOFRegressor(_MOF_VARIABLES[group], target, max_degree=_MOF_DEGREE,
-                            spline_variable="alpha",
-                            spline_knots=alpha_knots(train["alpha_rad"])),
+                            spline_variable="alpha" if knots else None, spline_knots=knots),
     }
 
 
@@ -195,7 +196,19 @@ def _fly(families, logs, mode, show):
     return results, traces
 
 
-def run_checks(data, logs, networks, cache_dir, key_doc, show=True):
+def _diagnose(networks, logs, show):
+    """Each network flown alone, the tables giving the other five coefficients (free)."""
+    out = {}
+    t0 = time.perf_counter()
+    for coef, net in networks.items():
+        recs = fly_logs(logs, IdentifiedAeroModel({coef: net.to_numpy()}, others="tables"))
+        out[coef] = {r.name: _simulation_entry(r) for r in recs}
+    say(f"  diagnosis: each network flown alone with the tables for the others "
+        f"({time.perf_counter() - t0:.1f} s)", show)
+    return {"network": out}
+
+
+def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=False):
     """Baselines and simulation of a comparison run (cached).
 
     Parameters
@@ -212,6 +225,9 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True):
         JSON-able description of the inputs (data and model keys) for the cache key.
     show : bool
         Stage lines on stderr.
+    diagnose : bool
+        Also fly each network alone with the tables for the other five coefficients
+        (``simulation_diagnosis``): which coefficient's model breaks the match.
 
     Returns
     -------
@@ -221,7 +237,7 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True):
         ``"logged"`` --, ``mode`` -- ``free``, ``decoupled`` or ``logged`` --,
         ``test_point``, ``t_s`` and :data:`CHANNELS`).
     """
-    doc = dict(key_doc, version=CHECKS_VERSION)
+    doc = dict(key_doc, version=CHECKS_VERSION, diagnose=bool(diagnose))
     key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
     folder = Path(cache_dir) / key
     if (folder / "checks.json").exists():
@@ -241,6 +257,8 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True):
     traces = pd.concat(traces + more, ignore_index=True)
     out = {"baselines": baselines, "baseline_verdicts": verdicts(baselines),
            "simulation": simulation, "simulation_decoupled": decoupled}
+    if diagnose:
+        out["simulation_diagnosis"] = _diagnose(networks, val_logs, show)
     tmp = folder.with_name(folder.name + ".partial")
     if tmp.exists():
         shutil.rmtree(tmp)

@@ -56,7 +56,7 @@ PRESETS = {
     "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 20, "patience": 8,
               "batch_size": 1024, "validation_fraction": 0.0},
     "thesis": {"campaign": "thesis", "protocol": "thesis", "epochs": 200, "patience": 15,
-               "batch_size": 1024},
+               "batch_size": 1024, "diagnose": True},
 }
 #: Presets of ``python -m sysid.compare weight-balance`` (see sysid.weight_balance.report).
 WB_PRESET_NAMES = ("quick", "paper")
@@ -301,7 +301,8 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
                         COEFFICIENTS[s["coefficient"]][2]].name}
         found, traces = run_checks(
             data, logs, {c: models[k] for c, k in net_keys.items()}, cache / "checks",
-            {"data": data_key, "networks": net_keys}, show)
+            {"data": data_key, "networks": net_keys}, show,
+            diagnose=cfg_p.get("diagnose", False))
         results.update(found)
         figures["simulation"] = plot_simulation(traces, results["simulation"], figdir)
         timings["checks"] = time.perf_counter() - t0

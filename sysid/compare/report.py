@@ -16,7 +16,7 @@ from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
            "conclusion_features", "conclusion_envelope", "conclusion_baselines",
-           "conclusion_simulation", "thesis_inconsistencies", "REGIONS"]
+           "conclusion_simulation", "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
 #: Channels of the simulation figures: log column -> (label, factor to the plotted unit).
 _PLOT_CHANNELS = {"alpha_rad": ("alpha [deg]", 180 / np.pi), "beta_rad": ("beta [deg]", 180 / np.pi),
@@ -437,5 +437,55 @@ def _write_checks(rep, out, cfg, results, figures):
     for key, title in (("simulation", "Free"), ("simulation_decoupled", "Decoupled")):
         for line in conclusion_simulation(results[key], THEIL_U_GOAL):
             rep.p(f"{title}, {line}")
+    if results.get("simulation_diagnosis"):
+        _write_diagnosis(rep, results["simulation_diagnosis"]["network"], THEIL_U_GOAL)
     for _, path, caption in figures.get("simulation", []):
         rep.img(Path(path).relative_to(out), caption)
+
+
+def _worst_goal(e):
+    """Largest Theil U over the excited channels (inf when diverged)."""
+    if e["diverged"]:
+        return float("inf")
+    return max(e[ch]["theil_u"] for ch in e["goal_channels"])
+
+
+def diagnosis_lines(diag, goal):
+    """Per manoeuvre: which coefficient's network, flown alone, breaks the match most."""
+    lines = []
+    tps = list(next(iter(diag.values())))
+    for tp in tps:
+        worst = {c: _worst_goal(d[tp]) for c, d in diag.items()}
+        culprit = max(worst, key=worst.get)
+        bad = [c for c, u in worst.items() if u > goal]
+        if not bad:
+            lines.append(f"{tp}: every network alone keeps Theil U <= {goal:g} "
+                         f"(the worst, {culprit}, {worst[culprit]:.2g}); the miss comes from "
+                         "their combination.")
+        else:
+            how = ", ".join(f"{c} {'diverges' if worst[c] == float('inf') else f'{worst[c]:.2g}'}"
+                            for c in sorted(bad, key=lambda c: -worst[c]))
+            lines.append(f"{tp}: alone, {how} (worst excited-channel Theil U); the largest "
+                         f"share of the mismatch is {culprit}'s.")
+    return lines
+
+
+def _write_diagnosis(rep, diag, goal):
+    rep.h(2, "Why the networks miss: one coefficient at a time")
+    rep.p("Each coefficient's network flown alone in free flight, the simulator's tables "
+          "giving the other five coefficients: the worst Theil U over the manoeuvre's "
+          "excited channels. A coefficient whose network alone breaks the match is a cause "
+          "of the miss.")
+    coefs = list(diag)
+    rows = []
+    for tp in next(iter(diag.values())):
+        row = [tp]
+        for c in coefs:
+            e = diag[c][tp]
+            row.append(f"diverged at {e['diverged_at_s']:.2f} s" if e["diverged"]
+                       and e["diverged_at_s"] is not None else
+                       "diverged" if e["diverged"] else fmt(_worst_goal(e)))
+        rows.append(row)
+    rep.table(["manoeuvre"] + coefs, rows)
+    for line in diagnosis_lines(diag, goal):
+        rep.p(line)

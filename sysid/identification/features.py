@@ -375,7 +375,7 @@ class FeatureSet:
             n = lengths.pop() if lengths else 0
         out = np.empty((n, len(self.expressions)), dtype=np.float64)
         for j, (tree, _) in enumerate(self._parsed):
-            out[:, j] = np.broadcast_to(np.asarray(_interpret(tree, env), np.float64), (n,))
+            out[:, j] = _interpret(tree, env)       # a constant broadcasts on assignment
         return out
 
     def to_dict(self):

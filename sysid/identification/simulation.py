@@ -145,6 +145,10 @@ class IdentifiedAeroModel:
         (``cl_ref``, ``cm_ref``, ``cn_ref``), as the modelling data set defines them.
         A :class:`~sysid.identification.regressor.NumpyNetwork` or any baseline of
         :mod:`sysid.identification.baselines` qualifies.
+    others : {None, 'tables'}
+        ``'tables'``: coefficients without a model come from the simulator's tables
+        (the truth), so that one identified coefficient can be flown at a time -- the
+        diagnosis of a mismatch; ``None``: all six are required.
 
     Notes
     -----
@@ -155,12 +159,15 @@ class IdentifiedAeroModel:
     flight does not stop the batch; :func:`fly_logs` reports it from the state.
     """
 
-    def __init__(self, models):
+    def __init__(self, models, others=None):
         self.models = models
+        self.others = others
 
     def _checked(self):
+        if self.others not in (None, "tables"):
+            raise SimulationError(f"others must be None or 'tables', got {self.others!r}.")
         missing = [c for c in _MODEL_TARGETS if c not in self.models]
-        if missing:
+        if missing and self.others is None:
             raise SimulationError(f"IdentifiedAeroModel needs a model for each of "
                                   f"{', '.join(_MODEL_TARGETS)}; missing {missing}.")
         return self.models
@@ -188,10 +195,28 @@ class IdentifiedAeroModel:
         if not ok.all():
             # A benign stand-in row (no division by a zero airspeed), output zeroed below.
             cols = {k: np.where(ok, v, _STAND_IN.get(k, 0.0)) for k, v in cols.items()}
-        pred = {c: np.asarray(m.predict(cols), float) for c, m in models.items()
-                if c in _MODEL_TARGETS}
+        pred, matrices = {}, {}
+        for c, m in models.items():
+            if c not in _MODEL_TARGETS:
+                continue
+            if hasattr(m, "predict_matrix"):
+                # Models on one feature set (e.g. CD, CL, Cm on long_fs2) share its matrix.
+                key = tuple(m.features.expressions)
+                if key not in matrices:
+                    matrices[key] = m.features.evaluate(cols)
+                pred[c] = np.asarray(m.predict_matrix(matrices[key]), float)
+            else:
+                pred[c] = np.asarray(m.predict(cols), float)
         alpha = np.asarray(cols["alpha_rad"], float)
         ca, sa = np.cos(alpha), np.sin(alpha)
+        if len(pred) < len(_MODEL_TARGETS):
+            from f16_model.aero_model import table_aero_model
+
+            with np.errstate(all="ignore"):
+                t = table_aero_model(out_of_range="clamp")(state, controls, ctx)
+            truth = {"CD": -t[:, 0] * ca - t[:, 2] * sa, "CL": t[:, 0] * sa - t[:, 2] * ca,
+                     "CY": t[:, 1], "Cl": t[:, 3], "Cm": t[:, 4], "Cn": t[:, 5]}
+            pred = {c: pred.get(c, truth[c]) for c in _MODEL_TARGETS}
         cx = -pred["CD"] * ca + pred["CL"] * sa
         cz = -pred["CD"] * sa - pred["CL"] * ca
         out = np.stack([cx, pred["CY"], cz, pred["Cl"], pred["Cm"], pred["Cn"]], axis=-1)

@@ -106,3 +106,29 @@ def test_figures_leave_the_callers_matplotlib_alone(tmp_path):
     plot_envelope(specs, _results(["sp_train"]), _predictions(specs), tmp_path)
     assert matplotlib.get_backend() == before
     assert len(plt.get_fignums()) == n_open
+
+
+def _sim_entry(u_alpha, u_q, diverged=False):
+    e = {"diverged": diverged, "diverged_at_s": 3.5 if diverged else None,
+         "reason": "alpha exceeded 45 deg" if diverged else None,
+         "goal_channels": ["alpha_rad", "q_rps"], "prescribed": [],
+         "goal_met": (not diverged) and max(u_alpha, u_q) <= 0.1}
+    e["alpha_rad"] = {"theil_u": None if diverged else u_alpha, "rmse": None}
+    e["q_rps"] = {"theil_u": None if diverged else u_q, "rmse": None}
+    return e
+
+
+def test_diagnosis_names_the_coefficient_that_breaks_the_match():
+    from sysid.compare.report import conclusion_simulation, diagnosis_lines
+
+    diag = {"CD": {"a": _sim_entry(0.01, 0.02), "b": _sim_entry(0.01, 0.03)},
+            "Cm": {"a": _sim_entry(0.3, 0.5), "b": _sim_entry(0.02, 0.04)},
+            "CL": {"a": _sim_entry(0.02, 0.2), "b": _sim_entry(0, 0, diverged=True)}}
+    a, b = diagnosis_lines(diag, 0.1)
+    assert a.startswith("a: alone, Cm 0.5, CL 0.2") and "largest share of the mismatch is Cm's" in a
+    assert b.startswith("b: alone, CL diverges") and "is CL's" in b
+    ok = diagnosis_lines({"CD": {"a": _sim_entry(0.01, 0.02)}}, 0.1)[0]
+    assert "every network alone keeps Theil U <= 0.1" in ok
+    line = conclusion_simulation({"network": {"a": _sim_entry(0.05, 0.2),
+                                              "b": _sim_entry(0.01, 0.01)}}, 0.1)[0]
+    assert line.startswith("network: 1 of 2 validation manoeuvres") and "a (q 0.2)" in line

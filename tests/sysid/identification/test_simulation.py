@@ -176,3 +176,23 @@ def test_flap_from_the_law_or_the_log(ideal_logs):
         assert max(m["theil_u"] for m in r.metrics.values()) <= 1e-3, flap
     with pytest.raises(SimulationError, match="flap must be"):
         fly_logs(log, flap="dynamic")
+
+
+def test_one_coefficient_at_a_time_with_the_tables_for_the_others(ideal_logs):
+    """others='tables': the missing coefficients are the truth, so a model of one
+    coefficient alone is flown (the diagnosis of a mismatch). With the truth's own Cm
+    as that model, the flight equals the tables' (1e-9 rad); with a biased Cm it does not."""
+    logs = ideal_logs[:1]
+    tables = fly_logs(logs)[0]
+    one = fly_logs(logs, IdentifiedAeroModel({"Cm": _TableCoefficient("cm_ref")},
+                                             others="tables"))[0]
+    assert_allclose(one.flown.to_numpy(), tables.flown.to_numpy(), rtol=0, atol=1e-9)
+
+    class _Biased(_TableCoefficient):
+        def predict(self, cols):
+            return super().predict(cols) + 0.002
+
+    off = fly_logs(logs, IdentifiedAeroModel({"Cm": _Biased("cm_ref")}, others="tables"))[0]
+    assert off.metrics["alpha_rad"]["theil_u"] > 10 * one.metrics["alpha_rad"]["theil_u"]
+    with pytest.raises(SimulationError, match="others must be"):
+        fly_logs(logs, IdentifiedAeroModel({}, others="truth"))
