@@ -79,6 +79,14 @@ def plot_features(specs, predictions, figdir):
     return paths
 
 
+def _flight_status(fam, e):
+    if not e["diverged"]:
+        return f"{fam} flown to the end"
+    if e["diverged_at_s"] is None:
+        return f"{fam} failed ({e['reason']})"
+    return f"{fam} diverged at {e['diverged_at_s']:.2f} s"
+
+
 def plot_simulation(traces, simulation, figdir):
     """One figure per validation manoeuvre: the logged flight and each family flown.
 
@@ -122,10 +130,7 @@ def plot_simulation(traces, simulation, figdir):
         fig.tight_layout()
         path = figdir / f"simulation_{tp}.png"
         fig.savefig(path, dpi=80)
-        status = "; ".join(
-            f"{fam} diverged at {simulation[fam][tp]['diverged_at_s']} s"
-            if simulation[fam][tp]["diverged"] else f"{fam} flown to the end"
-            for fam in families)
+        status = "; ".join(_flight_status(fam, simulation[fam][tp]) for fam in families)
         out.append((tp, path, f"{tp}: logged flight (black) and each identified model "
                               f"flown from the trimmed hold with the logged surfaces and "
                               f"thrust, free (solid) and decoupled (dashed); * marks the "
@@ -243,7 +248,7 @@ def conclusion_simulation(simulation, goal):
     for fam, by_tp in simulation.items():
         n = len(by_tp)
         met = [tp for tp, e in by_tp.items() if e["goal_met"]]
-        div = [f"{tp} (at {e['diverged_at_s']} s: {e['reason']})" if e["diverged_at_s"]
+        div = [f"{tp} (at {e['diverged_at_s']:.2f} s: {e['reason']})" if e["diverged_at_s"]
                is not None else f"{tp} ({e['reason']})"
                for tp, e in by_tp.items() if e["diverged"]]
         miss = []
