@@ -443,7 +443,8 @@ def _write_checks(rep, out, cfg, results, figures):
         for line in conclusion_simulation(results[key], THEIL_U_GOAL):
             rep.p(f"{title}, {line}")
     if results.get("simulation_diagnosis"):
-        _write_diagnosis(rep, results["simulation_diagnosis"]["network"], THEIL_U_GOAL)
+        _write_diagnosis(rep, results["simulation_diagnosis"]["network"], THEIL_U_GOAL,
+                         results["simulation"].get("network"))
     for _, path, caption in figures.get("simulation", []):
         rep.img(Path(path).relative_to(out), caption)
 
@@ -455,15 +456,22 @@ def _worst_goal(e):
     return max(e[ch]["theil_u"] for ch in e["goal_channels"])
 
 
-def diagnosis_lines(diag, goal):
-    """Per manoeuvre: which coefficient's network, flown alone, breaks the match most."""
+def diagnosis_lines(diag, goal, combined=None):
+    """Per manoeuvre: which coefficient's network, flown alone, breaks the match most.
+
+    ``combined``: the free flights of all six networks (``results["simulation"]
+    ["network"]``); a manoeuvre they fly within the goal is said to be met.
+    """
     lines = []
     tps = list(next(iter(diag.values())))
     for tp in tps:
         worst = {c: _worst_goal(d[tp]) for c, d in diag.items()}
         culprit = max(worst, key=worst.get)
         bad = [c for c, u in worst.items() if u > goal]
-        if not bad:
+        if combined is not None and combined[tp]["goal_met"]:
+            lines.append(f"{tp}: met by the six networks together (alone, the worst is "
+                         f"{culprit}, {worst[culprit]:.2g}).")
+        elif not bad:
             lines.append(f"{tp}: every network alone keeps Theil U <= {goal:g} "
                          f"(the worst, {culprit}, {worst[culprit]:.2g}); the miss comes from "
                          "their combination.")
@@ -475,7 +483,7 @@ def diagnosis_lines(diag, goal):
     return lines
 
 
-def _write_diagnosis(rep, diag, goal):
+def _write_diagnosis(rep, diag, goal, combined=None):
     rep.h(2, "Why the networks miss: one coefficient at a time")
     rep.p("Each coefficient's network flown alone in free flight, the simulator's tables "
           "giving the other five coefficients: the worst Theil U over the manoeuvre's "
@@ -492,5 +500,5 @@ def _write_diagnosis(rep, diag, goal):
                        "diverged" if e["diverged"] else fmt(_worst_goal(e)))
         rows.append(row)
     rep.table(["manoeuvre"] + coefs, rows)
-    for line in diagnosis_lines(diag, goal):
+    for line in diagnosis_lines(diag, goal, combined):
         rep.p(line)

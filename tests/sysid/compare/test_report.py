@@ -129,6 +129,9 @@ def test_diagnosis_names_the_coefficient_that_breaks_the_match():
     assert b.startswith("b: alone, CL diverges") and "is CL's" in b
     ok = diagnosis_lines({"CD": {"a": _sim_entry(0.01, 0.02)}}, 0.1)[0]
     assert "every network alone keeps Theil U <= 0.1" in ok
+    met = diagnosis_lines(diag, 0.1, {"a": _sim_entry(0.05, 0.06), "b": _sim_entry(0.5, 0.5)})
+    assert met[0].startswith("a: met by the six networks together (alone, the worst is Cm, 0.5)")
+    assert met[1] == b
     line = conclusion_simulation({"network": {"a": _sim_entry(0.05, 0.2),
                                               "b": _sim_entry(0.01, 0.01)}}, 0.1)[0]
     assert line.startswith("network: 1 of 2 validation manoeuvres") and "a (q 0.2)" in line
