@@ -208,7 +208,8 @@ def _diagnose(networks, logs, show):
     return {"network": out}
 
 
-def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=False):
+def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=False,
+               decoupled=True):
     """Baselines and simulation of a comparison run (cached).
 
     Parameters
@@ -225,6 +226,8 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
         JSON-able description of the inputs (data and model keys) for the cache key.
     show : bool
         Stage lines on stderr.
+    decoupled : bool
+        Also fly every manoeuvre decoupled (``simulation_decoupled``).
     diagnose : bool
         Also fly each network alone with the tables for the other five coefficients
         (``simulation_diagnosis``): which coefficient's model breaks the match.
@@ -232,12 +235,14 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
     Returns
     -------
     (dict, pandas.DataFrame)
-        ``{"baselines", "baseline_verdicts", "simulation", "simulation_decoupled"}``
+        ``{"baselines", "baseline_verdicts", "simulation"}``, ``"simulation_decoupled"``
+        with ``decoupled``, ``"simulation_diagnosis"`` with ``diagnose``,
         and the flown and logged time histories (columns ``family`` -- a family or
         ``"logged"`` --, ``mode`` -- ``free``, ``decoupled`` or ``logged`` --,
         ``test_point``, ``t_s`` and :data:`CHANNELS`).
     """
-    doc = dict(key_doc, version=CHECKS_VERSION, diagnose=bool(diagnose))
+    doc = dict(key_doc, version=CHECKS_VERSION, diagnose=bool(diagnose),
+               decoupled=bool(decoupled))
     key = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
     folder = Path(cache_dir) / key
     if (folder / "checks.json").exists():
@@ -251,12 +256,15 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
         families[method] = IdentifiedAeroModel({c: fitted[c][method] for c in COEFFICIENTS})
     val_logs = [log for log in logs if log.meta.get("role") == "validation"]
     say(f"simulation: flying the {len(val_logs)} validation manoeuvres with each of "
-        f"{len(families)} identified models, free and decoupled", show)
+        f"{len(families)} identified models, free" + (" and decoupled" if decoupled else ""),
+        show)
     simulation, traces = _fly(families, val_logs, "free", show)
-    decoupled, more = _fly(families, val_logs, "decoupled", show)
-    traces = pd.concat(traces + more, ignore_index=True)
     out = {"baselines": baselines, "baseline_verdicts": verdicts(baselines),
-           "simulation": simulation, "simulation_decoupled": decoupled}
+           "simulation": simulation}
+    if decoupled:
+        out["simulation_decoupled"], more = _fly(families, val_logs, "decoupled", show)
+        traces += more
+    traces = pd.concat(traces, ignore_index=True)
     if diagnose:
         out["simulation_diagnosis"] = _diagnose(networks, val_logs, show)
     tmp = folder.with_name(folder.name + ".partial")

@@ -52,9 +52,11 @@ __all__ = ["PRESETS", "CompareError", "run", "main"]
 #: and 3 validation manoeuvres per type), so its report quotes no thesis figure; it trains
 #: on all 8 training manoeuvres for a fixed 20 epochs, because holding 2 of 8 out for
 #: early stopping removes a quarter of the envelope (docs/modelling.md gives the numbers).
+#: Its proof of match flies free flight only; the thesis preset adds the decoupled flights
+#: and the one-coefficient-at-a-time diagnosis (``sysid.compare.checks``).
 PRESETS = {
     "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 20, "patience": 8,
-              "batch_size": 1024, "validation_fraction": 0.0},
+              "batch_size": 1024, "validation_fraction": 0.0, "decoupled": False},
     "thesis": {"campaign": "thesis", "protocol": "thesis", "epochs": 200, "patience": 15,
                "batch_size": 1024, "diagnose": True},
 }
@@ -302,7 +304,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         found, traces = run_checks(
             data, logs, {c: models[k] for c, k in net_keys.items()}, cache / "checks",
             {"data": data_key, "networks": net_keys}, show,
-            diagnose=cfg_p.get("diagnose", False))
+            diagnose=cfg_p.get("diagnose", False), decoupled=cfg_p.get("decoupled", True))
         results.update(found)
         figures["simulation"] = plot_simulation(traces, results["simulation"], figdir)
         timings["checks"] = time.perf_counter() - t0

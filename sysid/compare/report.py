@@ -424,7 +424,7 @@ def _write_checks(rep, out, cfg, results, figures):
           "alpha, pitch and altitude in the lateral manoeuvres; 'given' in the tables), "
           "the usual way to validate one axis' model without the other's errors.")
     for key, title in (("simulation", "free"), ("simulation_decoupled", "decoupled")):
-        for fam, by_tp in results[key].items():
+        for fam, by_tp in results.get(key, {}).items():
             rep.h(2, f"{fam}, {title}")
             rows = []
             for tp, e in by_tp.items():
@@ -440,7 +440,7 @@ def _write_checks(rep, out, cfg, results, figures):
             rep.table(["manoeuvre", "goal"] + [f"U {_SHORT[ch]}" for ch in CHANNELS], rows)
     rep.h(2, "Proof of match (computed from the numbers above)")
     for key, title in (("simulation", "Free"), ("simulation_decoupled", "Decoupled")):
-        for line in conclusion_simulation(results[key], THEIL_U_GOAL):
+        for line in conclusion_simulation(results.get(key, {}), THEIL_U_GOAL):
             rep.p(f"{title}, {line}")
     if results.get("simulation_diagnosis"):
         _write_diagnosis(rep, results["simulation_diagnosis"]["network"], THEIL_U_GOAL,

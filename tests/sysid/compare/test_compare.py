@@ -47,7 +47,8 @@ def test_quick_run_writes_a_complete_report(quick_run):
 
 def test_quick_run_has_baselines_and_simulation(quick_run):
     """Every coefficient has the four methods with parameters and seconds; every
-    validation manoeuvre is flown by every family, free and decoupled, each channel
+    validation manoeuvre is flown by every family (free; decoupled is the thesis
+    preset's, tested in tests/sysid/identification/test_simulation.py), each channel
     scored (or null when diverged or prescribed); the report carries both tables and
     one overlay figure per validation manoeuvre."""
     out, summary = quick_run
@@ -67,7 +68,8 @@ def test_quick_run_has_baselines_and_simulation(quick_run):
     channels = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "theta_rad",
                 "vt_fps")
     n_val = 9                                 # the reduced campaign: 3 per type
-    for key in ("simulation", "simulation_decoupled"):
+    assert "simulation_decoupled" not in res and "simulation_diagnosis" not in res
+    for key in ("simulation",):
         assert set(res[key]) == set(families)
         for fam, by_tp in res[key].items():
             assert len(by_tp) == n_val

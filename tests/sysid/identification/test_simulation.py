@@ -60,12 +60,20 @@ def _truth_models(**kw):
     return {c: _TableCoefficient(t, **kw) for c, t in _TARGETS.items()}
 
 
-def test_flying_the_tables_reproduces_ideal_logs(ideal_logs):
+@pytest.fixture(scope="module")
+def short_logs(ideal_logs):
+    """The quick campaign's ideal-sensor logs cut to 8 s: the 5 s trimmed hold and the
+    input (the tests' cost is the RK4 loop, proportional to the record length)."""
+    return [FlightLog(log.data[log.data["t_s"] <= 8.0].reset_index(drop=True), log.meta)
+            for log in ideal_logs]
+
+
+def test_flying_the_tables_reproduces_ideal_logs(short_logs):
     """From the logged trimmed hold, with the logged surfaces, thrust and flap, the tables
     give the logged flight back to integration accuracy: Theil U <= 1e-3 on every
     channel (measured 2.4e-5 to 1.8e-4), alpha within 2e-5 rad (measured 4.6e-6)."""
-    recs = fly_logs(ideal_logs)
-    assert [r.name for r in recs] == [log.meta["test_point"] for log in ideal_logs]
+    recs = fly_logs(short_logs)
+    assert [r.name for r in recs] == [log.meta["test_point"] for log in short_logs]
     for r in recs:
         assert not r.diverged and r.metrics is not None
         for ch in CHANNELS:
@@ -78,20 +86,20 @@ def test_flying_the_tables_reproduces_ideal_logs(ideal_logs):
     assert short and all(r.goal_channels == ("alpha_rad", "q_rps") for r in short)
 
 
-def test_identified_model_of_the_truth_flies_as_the_tables(ideal_logs):
+def test_identified_model_of_the_truth_flies_as_the_tables(short_logs):
     """Six coefficient models that return the tables' CD, CL, CY, Cl, Cm_ref, Cn_ref fly
     the same flight as the tables: the stability-to-body conversion is exact (1e-9 rad)."""
-    logs = ideal_logs[:3]
+    logs = short_logs[:3]
     tables = fly_logs(logs)
     ident = fly_logs(logs, IdentifiedAeroModel(_truth_models()))
     for a, b in zip(tables, ident):
         assert_allclose(b.flown.to_numpy(), a.flown.to_numpy(), rtol=0, atol=1e-9)
 
 
-def test_a_failing_or_diverging_model_is_a_result(ideal_logs):
+def test_a_failing_or_diverging_model_is_a_result(short_logs):
     """A model that returns NaN above Mach 0.6 marks those flights diverged; the others
     are flown as with the truth. A destabilising Cm diverges and says when and why."""
-    logs = ideal_logs[:2]          # short periods at Mach 0.5 and 0.65
+    logs = short_logs[:2]          # short periods at Mach 0.5 and 0.65
     recs = fly_logs(logs, IdentifiedAeroModel(_truth_models(nan_above_mach=0.6)))
     fast = [log.meta["mach"] > 0.6 for log in logs]
     assert any(fast) and not all(fast)
@@ -121,28 +129,28 @@ def test_a_failing_or_diverging_model_is_a_result(ideal_logs):
     assert r.diverged and "exceeded" in r.reason
 
 
-def test_bad_input(ideal_logs):
+def test_bad_input(short_logs):
     models = _truth_models()
     del models["Cn"]
     with pytest.raises(SimulationError, match="missing \\['Cn'\\]"):
-        fly_logs(ideal_logs[:1], IdentifiedAeroModel(models))
+        fly_logs(short_logs[:1], IdentifiedAeroModel(models))
     with pytest.raises(SimulationError, match="at least one log"):
         fly_logs([])
     with pytest.raises(SimulationError, match="init_window_s"):
-        fly_logs(ideal_logs[:1], init_window_s=-1)
-    log = ideal_logs[0]
+        fly_logs(short_logs[:1], init_window_s=-1)
+    log = short_logs[0]
     data = log.data.copy()
     data.loc[10, "q_rps"] = np.nan
     with pytest.raises(FlightLogError, match="q_rps"):
         fly_logs([FlightLog(data, log.meta)])
 
 
-def test_decoupled_mode_takes_the_other_axis_from_the_log(ideal_logs):
+def test_decoupled_mode_takes_the_other_axis_from_the_log(short_logs):
     """Decoupled: a lateral manoeuvre flies only the lateral axis (the longitudinal
     states follow the log), so a destabilising Cm that wrecks the free flight leaves it
     untouched; prescribed channels carry no metric; the tables still match."""
-    lateral = [log for log in ideal_logs if log.meta["manoeuvre"] == "bank_to_bank"][:1]
-    short = [log for log in ideal_logs if log.meta["manoeuvre"] == "short_period"][:1]
+    lateral = [log for log in short_logs if log.meta["manoeuvre"] == "bank_to_bank"][:1]
+    short = [log for log in short_logs if log.meta["manoeuvre"] == "short_period"][:1]
     recs = fly_logs(lateral + short, mode="decoupled")
     lat, sp = recs
     assert lat.prescribed == ("vt_fps", "alpha_rad", "theta_rad", "q_rps", "alt_ft")
@@ -167,10 +175,10 @@ def test_decoupled_mode_takes_the_other_axis_from_the_log(ideal_logs):
         fly_logs(lateral, mode="both")
 
 
-def test_flap_from_the_law_or_the_log(ideal_logs):
+def test_flap_from_the_law_or_the_log(short_logs):
     """Both flap sources give the tables' flight back (the law reproduces the logged
     flap when the state matches); anything else is an error."""
-    log = ideal_logs[:1]
+    log = short_logs[:1]
     for flap in ("law", "logged"):
         r = fly_logs(log, flap=flap)[0]
         assert max(m["theil_u"] for m in r.metrics.values()) <= 1e-3, flap
@@ -178,11 +186,11 @@ def test_flap_from_the_law_or_the_log(ideal_logs):
         fly_logs(log, flap="dynamic")
 
 
-def test_one_coefficient_at_a_time_with_the_tables_for_the_others(ideal_logs):
+def test_one_coefficient_at_a_time_with_the_tables_for_the_others(short_logs):
     """others='tables': the missing coefficients are the truth, so a model of one
     coefficient alone is flown (the diagnosis of a mismatch). With the truth's own Cm
     as that model, the flight equals the tables' (1e-9 rad); with a biased Cm it does not."""
-    logs = ideal_logs[:1]
+    logs = short_logs[:1]
     tables = fly_logs(logs)[0]
     one = fly_logs(logs, IdentifiedAeroModel({"Cm": _TableCoefficient("cm_ref")},
                                              others="tables"))[0]
