@@ -71,7 +71,8 @@ def short_logs(ideal_logs):
 def test_flying_the_tables_reproduces_ideal_logs(short_logs):
     """From the logged trimmed hold, with the logged surfaces, thrust and flap, the tables
     give the logged flight back to integration accuracy: Theil U <= 1e-3 on every
-    channel (measured 2.4e-5 to 1.8e-4), alpha within 2e-5 rad (measured 4.6e-6)."""
+    channel, alpha RMSE <= 2e-5 rad (measured on the full 20 s records with the flap law:
+    Theil U at most 2.1e-4, alpha RMSE at most 4.9e-6 rad)."""
     recs = fly_logs(short_logs)
     assert [r.name for r in recs] == [log.meta["test_point"] for log in short_logs]
     for r in recs:
