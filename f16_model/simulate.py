@@ -245,6 +245,14 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         _, qbar, ps, _, _ = _atmos(alt, np.maximum(vt, 0.01))
         return lef_static_deg(alpha * RAD2DEG, qbar, ps) * mask
 
+    def held_flap(y, c, mask):
+        """The flap the plant sees when no flap law is integrated (rows as in ``y``)."""
+        if commanded_lef:
+            return c[4] * mask
+        if lef == "static":
+            return static_lef(y[2], y[6], y[7], mask)
+        return y[15]
+
     # Augmented state rows: 0-11 plant, 12-14 surfaces, 15 flap, 16 lead-lag state.
     y = np.zeros((17, nb))
     y[:12] = x0.T
@@ -279,12 +287,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
             flap = y[15]
         else:
             dy[15:17] = 0.0
-            if commanded_lef:
-                flap = c[4] * lef_mask
-            elif lef == "static":
-                flap = static_lef(y[2], y[6], y[7], lef_mask)
-            else:
-                flap = y[15]
+            flap = held_flap(y, c, lef_mask)
         out = _evaluate(tuple(y[:12]), (c[0], surf[0], surf[1], surf[2], flap), hifi, p,
                         out_of_range, None, full=False, aero_model=aero_model)
         dy[:12] = out["xdot"]
@@ -334,12 +337,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     else:
         surf = c_flat[1:4]
     mask_flat = np.repeat(lef_mask, nt)
-    if commanded_lef:
-        flap = c_flat[4] * mask_flat
-    elif lef == "static":
-        flap = static_lef(flat[2], flat[6], flat[7], mask_flat)
-    else:
-        flap = flat[15]
+    flap = flat[15] if dynamic_lef else held_flap(flat, c_flat, mask_flat)
     # Flap command of the dynamic law, logged as the commanded flap.
     if dynamic_lef:
         _, qbar, ps, _, _ = _atmos(flat[2], np.maximum(flat[6], 0.01))

@@ -52,6 +52,13 @@ class _TableCoefficient:
                 "cy": c.cy, "cl_ref": c.cl, "cm_ref": c.cm_ref, "cn_ref": c.cn_ref}
 
 
+class _Unstable(_TableCoefficient):
+    """The tables' Cm plus a destabilising 2.0 per rad of alpha above 0.05 rad."""
+
+    def predict(self, cols):
+        return super().predict(cols) + 2.0 * (np.asarray(cols["alpha_rad"]) - 0.05)
+
+
 _TARGETS = {"CD": "cd", "CL": "clift", "Cm": "cm_ref", "CY": "cy", "Cl": "cl_ref",
             "Cn": "cn_ref"}
 
@@ -114,10 +121,6 @@ def test_a_failing_or_diverging_model_is_a_result(short_logs):
 
     models = _truth_models()
 
-    class _Unstable(_TableCoefficient):
-        def predict(self, cols):
-            return super().predict(cols) + 2.0 * (np.asarray(cols["alpha_rad"]) - 0.05)
-
     models["Cm"] = _Unstable("cm_ref")
     recs = fly_logs(logs[:1], IdentifiedAeroModel(models))
     r = recs[0]
@@ -162,10 +165,6 @@ def test_decoupled_mode_takes_the_other_axis_from_the_log(short_logs):
     assert sp.prescribed == ("beta_rad", "phi_rad", "psi_rad", "p_rps", "r_rps")
     assert sp.metrics["q_rps"]["theil_u"] <= 1e-3
     models = _truth_models()
-
-    class _Unstable(_TableCoefficient):
-        def predict(self, cols):
-            return super().predict(cols) + 2.0 * (np.asarray(cols["alpha_rad"]) - 0.05)
 
     models["Cm"] = _Unstable("cm_ref")
     aero = IdentifiedAeroModel(models)
