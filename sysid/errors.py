@@ -5,7 +5,7 @@ import numpy as np
 from f16_model.errors import F16Error
 
 __all__ = ["plain", "SysidError", "PreprocessingError", "FlightLogError", "CampaignError",
-           "CompareError"]
+           "CompareError", "CompatError"]
 
 
 class SysidError(F16Error):
@@ -26,6 +26,10 @@ class CampaignError(SysidError, ValueError):
 
 class CompareError(SysidError, ValueError):
     """A comparison or report cannot run as configured (unknown preset, bad option)."""
+
+
+class CompatError(SysidError, ValueError):
+    """The data compatibility check cannot estimate the sensor errors of a flight."""
 
 
 def plain(value):

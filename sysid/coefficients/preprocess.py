@@ -168,7 +168,17 @@ def _preprocess_batch(logs, method, angular_accel_rps2, diff_options):
     return names, mat.reshape(len(chans), nl * n), used
 
 
-def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, **diff_options):
+def _compat_options(compat):
+    if compat is True:
+        return {}
+    if isinstance(compat, dict):
+        return dict(compat)
+    raise PreprocessingError(f"compat must be False, True or a dict of options of "
+                             f"sysid.compat.reconstruct, got {compat!r}.")
+
+
+def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False,
+               **diff_options):
     """Reconstruct the total coefficients of one flight log.
 
     Parameters
@@ -180,6 +190,9 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, **diff_optio
     angular_accel_rps2 : array_like, shape (T, 3), optional
         Angular accelerations from another source (e.g. an angular accelerometer, or
         the simulator's truth in tests); the rates are then not differentiated.
+    compat : bool or dict
+        Correct the log first by the data compatibility check
+        (:func:`sysid.compat.reconstruct`; a dict gives its options). Off by default.
     **diff_options
         Passed to the differentiator (e.g. ``cutoff_hz``, ``window_s``).
 
@@ -197,19 +210,24 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, **diff_optio
     if angular_accel_rps2 is not None and np.shape(angular_accel_rps2) != (len(log.data), 3):
         raise PreprocessingError(f"angular_accel_rps2 must have shape ({len(log.data)}, 3), "
                                  f"got {np.shape(angular_accel_rps2)}.")
+    if compat is not False:
+        from ..compat import reconstruct
+        log = reconstruct(log, **_compat_options(compat)).logs[0]
     names, mat, used = _preprocess_batch([log], method, angular_accel_rps2, diff_options)
     res = pd.DataFrame(mat.T, columns=names, copy=False)
     res.attrs["meta"] = dict(log.meta, differentiator=used)
     return res
 
 
-def preprocess_logs(logs, method=DEFAULT_METHOD, **diff_options):
+def preprocess_logs(logs, method=DEFAULT_METHOD, compat=False, **diff_options):
     """Preprocess several logs into one modelling data set.
 
     Logs of equal length are processed together as one array batch. Adds the columns
     ``test_point``, ``manoeuvre``, ``region`` and ``role`` from each log's metadata, so
     that splits are made by manoeuvre, never by sample. Logs must agree on whether they
-    carry truth.
+    carry truth. With ``compat`` (True or a dict of options), the logs are first
+    corrected by the data compatibility check of their flights
+    (:func:`sysid.compat.correct_logs`).
     """
     logs = list(logs)
     if not logs:
@@ -217,6 +235,9 @@ def preprocess_logs(logs, method=DEFAULT_METHOD, **diff_options):
     for log in logs:
         if not isinstance(log, FlightLog):
             raise PreprocessingError(f"expected FlightLog objects, got {type(log).__name__}.")
+    if compat is not False:
+        from ..compat import correct_logs
+        logs = correct_logs(logs, **_compat_options(compat))[0]
     groups = {}
     for i, log in enumerate(logs):
         groups.setdefault(len(log.data), []).append(i)

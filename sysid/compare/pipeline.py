@@ -190,7 +190,8 @@ def _evaluate(specs, models, data):
 
 
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
-        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None, checks=True):
+        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None, checks=True,
+        compat=False):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
@@ -216,6 +217,10 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     checks : bool
         With the features comparison: the classical baselines and the proof-of-match
         simulation (:mod:`sysid.compare.checks`).
+    compat : bool
+        Correct the logs by the data compatibility check of their flights
+        (:func:`sysid.compat.correct_logs`) before preprocessing; the report scores the
+        estimates against the drawn sensor errors (:mod:`sysid.compare.compat`).
     """
     if comparison not in ("features", "envelope", "all"):
         raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
@@ -247,12 +252,27 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
                         fidelity=fidelity, sensors=sensors, seed=seed, progress=show)
     timings["campaign"] = time.perf_counter() - t0
 
+    compat_found = None
+    if compat:
+        from ..compat import COMPAT_VERSION, correct_logs
+        from .compat import compat_results
+
+        t0 = time.perf_counter()
+        say("data compatibility: estimating the sensor errors of each flight", show)
+        corrected, compat_res = correct_logs(logs)
+        compat_found = compat_results(logs, compat_res, preprocess_logs(logs),
+                                      preprocess_logs(corrected))
+        logs = corrected
+        timings["compat"] = time.perf_counter() - t0
+
     t0 = time.perf_counter()
     say("preprocessing into total coefficients", show)
     data = preprocess_logs(logs)
     data_key = {"campaign": hashlib.sha256(campaign_to_toml(campaign).encode()).hexdigest(),
                 "fidelity": fidelity, "sensors": sensors, "seed": int(seed),
                 "differentiator": DEFAULT_METHOD}
+    if compat:
+        data_key["compat"] = COMPAT_VERSION
     data_path = cache / f"data_{_config_hash(data_key, 12)}.parquet"
     if not data_path.exists():
         tmp = data_path.with_suffix(".tmp")
@@ -276,6 +296,8 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     t0 = time.perf_counter()
     say("evaluating on the validation manoeuvres and plotting", show)
     results, predictions = _evaluate(specs, models, data)
+    if compat_found is not None:
+        results["compat"] = compat_found
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
     counts = campaign.counts()
@@ -288,7 +310,8 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
            "envelope_feature_set": _ENVELOPE_FS.name, "differentiator": DEFAULT_METHOD,
            "command": command or f"python -m sysid.compare {comparison} --preset {preset} "
                                  f"--out {out} --seed {seed} --fidelity {fidelity} "
-                                 f"--sensors {sensors}"}
+                                 f"--sensors {sensors}" + (" --compat" if compat else ""),
+           "compat": bool(compat)}
     figures = {"features": plot_features(specs, predictions, figdir),
                "envelope": plot_envelope(specs, results, predictions, figdir,
                                          with_thesis=cfg["protocol"] == "thesis")}
@@ -358,11 +381,19 @@ def main(argv=None):
     ap.add_argument("--no-checks", action="store_true",
                     help="skip the classical baselines and the proof-of-match simulation "
                          "of the features comparison")
+    ap.add_argument("--compat", action="store_true",
+                    help="correct the logs by the data compatibility check (sensor biases "
+                         "and vane scale factors per flight) before preprocessing")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(argv)
     command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
     try:
         if args.comparison == "weight-balance":
+            if args.compat:
+                raise CompareError("--compat belongs to the features/envelope/all "
+                                   "comparisons: the weight-balance report always shows the "
+                                   "in-flight estimates from corrected logs beside the "
+                                   "uncorrected ones.")
             if args.preset not in WB_PRESET_NAMES:
                 raise CompareError(
                     f"preset {args.preset!r} belongs to the features/envelope/all "
@@ -373,7 +404,8 @@ def main(argv=None):
             return 0
         out = args.out or f"reports/{args.preset}"
         run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
-            args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks)
+            args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks,
+            compat=args.compat)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

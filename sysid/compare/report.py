@@ -313,6 +313,9 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
           f"batch {cfg['training']['batch_size']}. "
           f"{len(specs)} models, {cached} from the cache. Regenerate with: {cfg['command']}")
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
+    if results.get("compat"):
+        from .compat import write_compat
+        write_compat(rep, results["compat"])
     if results["features"]:
         rep.h(1, "Feature sets (thesis chapter 5)")
         rows = []

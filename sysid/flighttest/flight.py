@@ -30,7 +30,7 @@ from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
 from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 from .storage import CampaignStore
 
-__all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "SizingResult", "size_inputs",
+__all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "flight_of", "SizingResult", "size_inputs",
            "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S", "DEFAULT_BATCH_SIZE"]
 
 _CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
@@ -234,13 +234,18 @@ def _fly_prepared(points, campaign, tr, fidelity, sensors, seed, params, accel_p
                 "alpha_rad": float(tr.state.alpha_rad[i]), "phi_rad": float(tr.state.phi_rad[i]),
                 "vt_fps": float(tr.state.vt_fps[i])},
         }
+        if preset.per_flight:
+            meta["flight"] = flight_of(p)
         metas.append(meta)
+    # Per-flight errors: a fresh generator of the flight for each of its records.
+    erngs = [point_rng(seed, flight_of(p)) for p in points] if preset.per_flight else None
     return logs_from_simulation(sim, params, preset,
-                                [point_rng(seed, p.name) for p in points], accel_pos_ft, metas)
+                                [point_rng(seed, p.name) for p in points], accel_pos_ft, metas,
+                                erngs)
 
 
 def logs_from_simulation(sim, params, sensors, rngs, accel_pos_ft=DEFAULT_ACCEL_POS_FT,
-                         metas=None):
+                         metas=None, error_rngs=None):
     """One :class:`FlightLog` per flight of a simulation, through a sensor model.
 
     Parameters
@@ -256,6 +261,9 @@ def logs_from_simulation(sim, params, sensors, rngs, accel_pos_ft=DEFAULT_ACCEL_
     accel_pos_ft : (3,) accelerometer position relative to the c.g. (ft, body axes)
     metas : sequence of dict, optional
         Extra metadata per flight; the geometry, sensor and thrust-line entries are added.
+    error_rngs : sequence of numpy.random.Generator, optional
+        Sources of the bias and scale-factor draws per record (``per_flight`` presets:
+        equal generators for the records of one flight); by default ``rngs``.
     """
     preset = sensor_preset(sensors)
     nb = sim.x.shape[0]
@@ -271,12 +279,19 @@ def logs_from_simulation(sim, params, sensors, rngs, accel_pos_ft=DEFAULT_ACCEL_
         "accel_pos_ft": [float(v) for v in accel_pos_ft],
         "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
         "heng_slugft2ps": float(params.heng_slugft2ps)}
+    erngs = [None] * nb if error_rngs is None else list(error_rngs)
     return [_log(sim, i, preset, rng, accel_pos_ft,
-                 {c: float(v[i]) for c, v in mass_block.items()}, dict(meta) | geometry)
-            for i, (rng, meta) in enumerate(zip(rngs, metas))]
+                 {c: float(v[i]) for c, v in mass_block.items()}, dict(meta) | geometry, erng)
+            for i, (rng, meta, erng) in enumerate(zip(rngs, metas, erngs))]
 
 
-def _log(sim, i, preset, rng, accel_pos_ft, mass, meta):
+def flight_of(point):
+    """The flight (sortie) a campaign test point is flown in: one per altitude, so that
+    each flight holds longitudinal and lateral manoeuvres at several Mach numbers."""
+    return f"flight_h{point.alt_ft / 1000:g}k"
+
+
+def _log(sim, i, preset, rng, accel_pos_ft, mass, meta, error_rng=None):
     t = np.asarray(sim.t_s, float)
     x, u, xd = sim.x[i], sim.u[i], sim.xdot[i]
     a_cg = np.stack([sim.outputs[k][i] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
@@ -291,7 +306,8 @@ def _log(sim, i, preset, rng, accel_pos_ft, mass, meta):
         "elevator_deg": u[:, 1], "aileron_deg": u[:, 2], "rudder_deg": u[:, 3],
         "lef_deg": u[:, 4], "thrust_lbf": u[:, 0],
     }
-    meas = apply_sensors(true, preset, rng, t)
+    drawn = {}
+    meas = apply_sensors(true, preset, rng, t, errors=drawn, error_rng=error_rng)
     cols = {"t_s": t}
     cols.update({k: meas[k] for k in MEASURED_COLUMNS if k != "t_s"})
     cols.update({c: np.full(t.size, v) for c, v in mass.items()})
@@ -306,7 +322,7 @@ def _log(sim, i, preset, rng, accel_pos_ft, mass, meta):
         truth[name] = getattr(sim.coefficients, name)[i]
     truth["cl_ref"] = truth["cl"]     # the reference point lies on the x axis
     cols.update({TRUTH_PREFIX + k: v for k, v in truth.items()})
-    meta.update({"sensor_preset": preset.name,
+    meta.update({"sensor_preset": preset.name, "sensor_errors": drawn,
                  "dt_s": float(t[1] - t[0]) if t.size > 1 else 0.0})
     return FlightLog(pd.DataFrame(cols), meta)
 

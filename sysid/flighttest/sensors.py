@@ -13,6 +13,17 @@ Presets (:data:`SENSOR_PRESETS`):
     The ``flight_test`` noise without biases: a calibrated system (the in-flight
     weight-and-balance estimator needs it, since a vane bias of 0.05 deg alone moves
     the weight estimate by a few hundred lbf; see ``docs/weight-balance.md``).
+``flight_test_uncalibrated``
+    Uncalibrated air-data vanes: upwash and sidewash scale factors drawn per record
+    (measured alpha = (1 + k) alpha + bias with k uniform in 0.05-0.15; beta with k
+    in 0.0-0.1), vane biases of 0.3 deg (1 sigma), gyro biases of 0.05 deg/s and
+    accelerometer biases of 0.05 ft/s^2, and the ``flight_test`` noise. These errors
+    are drawn once per flight (``per_flight``: one instrumentation state for the
+    records of a sortie), the noise per record. The data compatibility check
+    (:mod:`sysid.compat`) estimates them.
+
+Every record's drawn errors are returned by :func:`apply_sensors` (``errors``) and
+stored in the log's ``meta['sensor_errors']``, so that estimates can be scored.
 
 Noise and bias figures (1 sigma) are typical of a flight-test data-acquisition
 system with a vane air-data boom, an inertial measurement unit and surface
@@ -49,12 +60,21 @@ class SensorPreset:
         Channel -> standard deviation of a constant bias drawn once per record.
     delay_s : dict
         Channel -> pure time delay (s), applied by linear interpolation.
+    scale : dict
+        Channel -> ``(low, high)``: a scale-factor error ``k`` drawn uniformly once per
+        record, ``measured = (1 + k) true + bias + noise``.
+    per_flight : bool
+        Biases and scale factors are drawn once per flight (the records flown with one
+        instrumentation state share them; the simulated campaigns name the flight in
+        ``meta['flight']``), not once per record. Noise is always per record.
     """
 
     name: str
     noise: dict = field(default_factory=dict)
     bias: dict = field(default_factory=dict)
     delay_s: dict = field(default_factory=dict)
+    scale: dict = field(default_factory=dict)
+    per_flight: bool = False
 
 
 _NOISE = {
@@ -72,6 +92,11 @@ _BIAS = {
     "ax_fps2": 0.01, "ay_fps2": 0.01, "az_fps2": 0.01,
 }
 _AIR_DATA = ("alpha_rad", "beta_rad", "vt_fps", "mach", "alt_ft", "qbar_psf")
+_BIAS_UNCALIBRATED = {
+    "alpha_rad": 0.3 * _DEG, "beta_rad": 0.3 * _DEG,
+    "p_rps": 0.05 * _DEG, "q_rps": 0.05 * _DEG, "r_rps": 0.05 * _DEG,
+    "ax_fps2": 0.05, "ay_fps2": 0.05, "az_fps2": 0.05,
+}
 
 SENSOR_PRESETS = {
     "ideal": SensorPreset("ideal"),
@@ -79,6 +104,9 @@ SENSOR_PRESETS = {
     "flight_test_noise": SensorPreset("flight_test_noise", dict(_NOISE)),
     "flight_test_delayed": SensorPreset("flight_test_delayed", dict(_NOISE), dict(_BIAS),
                                         {c: 0.02 for c in _AIR_DATA}),
+    "flight_test_uncalibrated": SensorPreset(
+        "flight_test_uncalibrated", dict(_NOISE), dict(_BIAS_UNCALIBRATED),
+        scale={"alpha_rad": (0.05, 0.15), "beta_rad": (0.0, 0.1)}, per_flight=True),
 }
 
 
@@ -91,7 +119,7 @@ def sensor_preset(name):
     return SENSOR_PRESETS[name]
 
 
-def apply_sensors(truth, preset, rng, t_s):
+def apply_sensors(truth, preset, rng, t_s, errors=None, error_rng=None):
     """Measured channels from true ones.
 
     Parameters
@@ -101,6 +129,14 @@ def apply_sensors(truth, preset, rng, t_s):
     preset : SensorPreset or str
     rng : numpy.random.Generator
     t_s : ndarray (T,)
+    errors : dict, optional
+        Filled with the drawn errors: ``{"bias": {channel: value}, "scale": {channel:
+        k}, "delay_s": {channel: tau}}`` (the channels' units; only channels with the
+        error).
+    error_rng : numpy.random.Generator, optional
+        Source of the bias and scale-factor draws (a generator of the flight, for
+        ``per_flight`` presets); by default ``rng``, the draws interleaved with the
+        noise channel by channel.
 
     Returns
     -------
@@ -108,16 +144,28 @@ def apply_sensors(truth, preset, rng, t_s):
     """
     preset = sensor_preset(preset)
     out = {}
+    drawn = {"bias": {}, "scale": {}, "delay_s": {}}
+    erng = rng if error_rng is None else error_rng
     for name in truth:          # fixed order: the draws do not depend on dict contents
         v = np.asarray(truth[name], float)
         tau = preset.delay_s.get(name, 0.0)
         if tau:
             v = np.interp(t_s - tau, t_s, v)      # holds the first value before t = tau
+            drawn["delay_s"][name] = float(tau)
+        if name in preset.scale:
+            lo, hi = preset.scale[name]
+            k = float(erng.uniform(lo, hi))
+            v = (1.0 + k) * v
+            drawn["scale"][name] = k
         sb = preset.bias.get(name, 0.0)
         sn = preset.noise.get(name, 0.0)
         if sb:
-            v = v + sb * rng.standard_normal()
+            b = float(sb * erng.standard_normal())
+            v = v + b
+            drawn["bias"][name] = b
         if sn:
             v = v + sn * rng.standard_normal(v.shape)
         out[name] = v
+    if errors is not None:
+        errors.update(drawn)
     return out
