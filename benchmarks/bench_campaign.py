@@ -18,8 +18,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sysid.coefficients.differentiate import DEFAULT_METHOD, differentiate  # noqa: E402
 from sysid.coefficients.preprocess import preprocess_logs  # noqa: E402
+from sysid.differentiate import DEFAULT_METHOD, differentiate  # noqa: E402
 from sysid.flighttest.campaign import thesis_campaign  # noqa: E402
 from sysid.flighttest.flight import fly_points  # noqa: E402
 

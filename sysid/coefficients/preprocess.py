@@ -40,10 +40,10 @@ Conventions (stated once; ``docs/preprocessing.md`` derives them):
 import numpy as np
 import pandas as pd
 
+from ..differentiate import DEFAULT_METHOD, differentiate
 from ..errors import PreprocessingError
 from ..flighttest.flightlog import TRUTH_PREFIX, FlightLog, checked_columns
 from ..kinematics import accel_to_cg, cross
-from .differentiate import DEFAULT_METHOD, differentiate
 
 __all__ = ["preprocess", "preprocess_logs", "STATE_COLUMNS", "COEFFICIENT_COLUMNS"]
 
@@ -186,7 +186,7 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False
     log : FlightLog
         Any log that follows the schema (``docs/flight-log.md``).
     method : str
-        Differentiator for the angular accelerations (:mod:`sysid.coefficients.differentiate`).
+        Differentiator for the angular accelerations (:mod:`sysid.differentiate`).
     angular_accel_rps2 : array_like, shape (T, 3), optional
         Angular accelerations from another source (e.g. an angular accelerometer, or
         the simulator's truth in tests); the rates are then not differentiated.

@@ -30,8 +30,8 @@ import pandas as pd
 
 from f16_model.errors import F16Error
 
-from ..coefficients.differentiate import DEFAULT_METHOD
 from ..coefficients.preprocess import preprocess_logs
+from ..differentiate import DEFAULT_METHOD
 from ..errors import CompareError
 from ..flighttest.campaign import campaign_to_toml
 from ..flighttest.campaign import preset as campaign_preset

@@ -60,7 +60,7 @@ import pandas as pd
 
 from f16_model.units import DEG2RAD, G_DYNAMICS_FPS2, RAD2DEG
 
-from ..coefficients.differentiate import DEFAULT_METHOD, differentiate
+from ..differentiate import DEFAULT_METHOD, differentiate
 from ..errors import CompatError, plain
 from ..flighttest.flightlog import TRUTH_PREFIX, FlightLog, checked_columns
 
@@ -804,7 +804,7 @@ def reconstruct_flights(flights, *, wind=False, delay=False, fixed=(), max_iter=
     flagged = [set() for _ in flights]
     done = [None] * len(flights)
     todo = list(range(len(flights)))
-    for _round in range(3):
+    for _round in range(4):
         if not todo:
             break
         problem = _Problem([recs[i] for i in todo], wind, delay, [fixed_f[i] for i in todo])
@@ -813,24 +813,18 @@ def reconstruct_flights(flights, *, wind=False, delay=False, fixed=(), max_iter=
         for f, i in enumerate(todo):
             theta, parts, rinv, it = fits[f]
             m_inv, undetermined = _covariance(_weighted(problem, f, parts, rinv)[2])
-            std_w = _std(m_inv, undetermined)
-            bad = _unidentified(problem, f, m_inv, std_w, fixed_f[i])
-            done[i] = (problem, f, fits[f], m_inv, undetermined)
-            if bad and _round < 2:
+            # The generator depends on the seed and the flight only, so that a flight
+            # estimated alone or in a batch draws the same noise.
+            rng = np.random.default_rng([int(seed), zlib.crc32(flights[i][0].name.encode())])
+            cov = m_inv + _input_noise_cov(problem, f, theta, parts, rinv, m_inv, n_draws, rng)
+            bad = _unidentified(problem, f, cov, _std(cov, undetermined), fixed_f[i])
+            done[i] = (problem, f, fits[f], (m_inv, cov, undetermined))
+            if bad and _round < 3:
                 flagged[i] |= bad
                 fixed_f[i] |= bad
                 again.append(i)
         todo = again
-    out = []
-    for i in range(len(flights)):
-        problem, f, fit, m_inv, undetermined = done[i]
-        # The generator depends on the seed and the flight only, so that a flight
-        # estimated alone or in a batch draws the same noise.
-        rng = np.random.default_rng([int(seed), zlib.crc32(flights[i][0].name.encode())])
-        cov_in = _input_noise_cov(problem, f, fit[0], fit[1], fit[2], m_inv, n_draws, rng)
-        out.append(_result(problem, f, fit, (m_inv, m_inv + cov_in, undetermined),
-                           flagged[i], wind, delay))
-    return out
+    return [_result(*done[i], flagged[i], wind, delay) for i in range(len(flights))]
 
 
 def _result(problem, f, fit, stats, flagged, wind, delay):
@@ -886,7 +880,8 @@ def _result(problem, f, fit, stats, flagged, wind, delay):
                         logs=logs, residuals=pd.DataFrame(rows), initial_states=states,
                         wind_fps=wind_v, delay_s=delay_v, unidentifiable=tuple(sorted(flagged)),
                         noise_std=noise, iterations=iters,
-                        correlation=pd.DataFrame(corr, index=free, columns=free))
+                        correlation=pd.DataFrame(corr, index=free, columns=free),
+                        reconstructed=recon)
 
 
 def _corrected(log, biases, scales, delay, estimates):

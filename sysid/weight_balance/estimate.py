@@ -12,6 +12,12 @@ so that a bad log stops the command before any training. Logs are the project's 
 or ``.mat`` files, or CSV files with those columns (units in the names, as the schema of
 ``docs/flight-log.md``). One row per steady segment is printed, and written to ``FILE``
 (atomically) with ``--csv``. Stage lines and progress go to stderr.
+
+With ``--compat`` the logs are first corrected by the data compatibility check
+(:func:`sysid.compat.reconstruct`), as the records of one flight (they share their
+sensor errors): vane, gyro and accelerometer biases and the vane scale factors. The
+check needs the channels of :data:`sysid.compat.ESTIMATOR_COLUMNS` and the accelerometer
+position (the log's ``meta['accel_pos_ft']``, or ``--accel-pos`` for CSV logs).
 """
 
 import argparse
@@ -22,6 +28,7 @@ from pathlib import Path
 import pandas as pd
 
 from f16_model.errors import F16Error
+from f16_model.units import RAD2DEG
 
 from ..errors import FlightLogError, SysidError
 from ..flighttest.flightlog import FlightLog
@@ -75,7 +82,43 @@ def _parser():
                          "steady flight")
     ap.add_argument("--seed", type=int, default=0,
                     help="training seed (with --train; default: 0)")
+    ap.add_argument("--compat", action="store_true",
+                    help="correct the logs first by the data compatibility check "
+                         "(sensor biases and vane scale factors), the logs taken as the "
+                         "records of one flight")
+    ap.add_argument("--accel-pos", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                    help="accelerometer position relative to the c.g., ft, body axes "
+                         "(for --compat, where a log's metadata lacks accel_pos_ft)")
     return ap
+
+
+def _corrected(logs, paths, accel_pos):
+    """The logs corrected by the compatibility check of one flight; stage lines."""
+    from ..compat import ESTIMATOR_COLUMNS, reconstruct
+
+    fixed = []
+    for path, log in zip(paths, logs):
+        missing = [c for c in ESTIMATOR_COLUMNS if c not in log.data.columns]
+        if missing:
+            raise FlightLogError(f"{path}: --compat needs the column(s) {missing} (the "
+                                 "kinematic reconstruction reads them).")
+        if "accel_pos_ft" not in log.meta:
+            if accel_pos is None:
+                raise FlightLogError(f"{path}: --compat needs the accelerometer position: "
+                                     "the log's meta has no accel_pos_ft; pass --accel-pos "
+                                     "X Y Z (ft from the c.g., body axes).")
+            log = FlightLog(log.data, dict(log.meta, accel_pos_ft=list(accel_pos)))
+        fixed.append(log)
+    say(f"data compatibility: estimating the sensor errors of the {len(fixed)} log(s) as "
+        "one flight")
+    res = reconstruct(fixed)
+    say("  alpha bias {:.4f} deg, scale {:.4f}; beta bias {:.4f} deg, scale {:.4f}".format(
+        res.biases["alpha_rad"] * RAD2DEG, res.scale_factors["alpha_rad"],
+        res.biases["beta_rad"] * RAD2DEG, res.scale_factors["beta_rad"]))
+    if res.unidentifiable:
+        say(f"  not identifiable from these logs (held at zero): "
+            f"{', '.join(res.unidentifiable)}")
+    return res.logs
 
 
 def _checked_logs(paths):
@@ -142,6 +185,8 @@ def main(argv=None):
         folder = Path(args.models)
         # Everything that can be checked without the networks, before any training.
         logs = _checked_logs(args.logs)
+        if args.compat:
+            logs = _corrected(logs, args.logs, args.accel_pos)
         if args.csv and not Path(args.csv).resolve().parent.is_dir():
             raise SysidError(f"--csv {args.csv}: the folder {Path(args.csv).parent} does "
                              "not exist.")

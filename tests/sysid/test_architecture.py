@@ -4,9 +4,9 @@ Every ``import`` and ``from ... import`` of every module under ``sysid/`` is rea
 :mod:`ast` (function-level imports included, since they run too), resolved to the module
 it loads and checked against the stage order of ``docs/architecture.md``::
 
-    base (errors, kinematics, report, progress, backend)
-      -> flighttest -> coefficients -> identification -> compare
-      -> flighttest -> weight_balance ------------------> compare
+    base (errors, kinematics, differentiate, report, progress, backend)
+      -> flighttest -> compat -> coefficients -> identification -> compare
+      -> flighttest -> compat -> weight_balance ------------------> compare
 """
 
 import ast
@@ -22,17 +22,19 @@ ROOT = Path(__file__).resolve().parents[2]
 ALLOWED = {
     "base": set(),
     "flighttest": {"base"},
-    "coefficients": {"base", "flighttest"},
-    "identification": {"base", "flighttest", "coefficients"},
-    "weight_balance": {"base", "flighttest"},
-    "compare": {"base", "flighttest", "coefficients", "identification", "weight_balance"},
-    "commands": {"base", "flighttest", "coefficients", "identification", "weight_balance",
-                 "compare"},
+    "compat": {"base", "flighttest"},
+    "coefficients": {"base", "flighttest", "compat"},
+    "identification": {"base", "flighttest", "compat", "coefficients"},
+    "weight_balance": {"base", "flighttest", "compat"},
+    "compare": {"base", "flighttest", "compat", "coefficients", "identification",
+                "weight_balance"},
+    "commands": {"base", "flighttest", "compat", "coefficients", "identification",
+                 "weight_balance", "compare"},
 }
 #: top-level modules of ``sysid`` that are command shims (``python -m sysid.fly``).
 COMMAND_SHIMS = {"fly", "wb_estimate"}
 #: modules holding numerical kernels: no printing, no files, no plotting.
-KERNELS = ["sysid/kinematics.py", "sysid/coefficients/differentiate.py",
+KERNELS = ["sysid/kinematics.py", "sysid/differentiate.py",
            "sysid/identification/metrics.py", "sysid/weight_balance/physics.py"]
 
 
@@ -121,11 +123,12 @@ GRAPH = _graph(MODULES)
 
 
 def test_layout_has_the_stage_packages():
-    for pkg in ("flighttest", "coefficients", "identification", "compare", "weight_balance"):
+    for pkg in ("flighttest", "compat", "coefficients", "identification", "compare",
+                "weight_balance"):
         assert f"sysid.{pkg}" in MODULES and MODULES[f"sysid.{pkg}"][1], pkg
     flat = [m for m in MODULES if m.count(".") == 1 and not MODULES[m][1]]
-    assert sorted(flat) == ["sysid.backend", "sysid.errors", "sysid.fly", "sysid.kinematics",
-                            "sysid.progress",
+    assert sorted(flat) == ["sysid.backend", "sysid.differentiate", "sysid.errors", "sysid.fly",
+                            "sysid.kinematics", "sysid.progress",
                             "sysid.report", "sysid.wb_estimate"]
 
 
@@ -176,7 +179,7 @@ def test_numerical_kernels_do_no_io(rel):
 
 def test_every_module_imports_alone():
     """Each package imports in a fresh interpreter (an import cycle would fail here)."""
-    pkgs = ["sysid.flighttest", "sysid.coefficients", "sysid.identification",
+    pkgs = ["sysid.flighttest", "sysid.compat", "sysid.coefficients", "sysid.identification",
             "sysid.weight_balance", "sysid.compare", "sysid.fly", "sysid.wb_estimate"]
     code = "; ".join(f"import {p}" for p in pkgs)
     for p in pkgs:

@@ -5,12 +5,12 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from sysid.coefficients.differentiate import DEFAULT_METHOD, differentiate
 from sysid.coefficients.preprocess import (
     COEFFICIENT_COLUMNS,
     preprocess,
     preprocess_logs,
 )
+from sysid.differentiate import DEFAULT_METHOD, differentiate
 from sysid.errors import FlightLogError, PreprocessingError
 from sysid.flighttest.flightlog import FlightLog
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from ..errors import PreprocessingError, plain
+from .errors import PreprocessingError, plain
 
 __all__ = [
     "Derivative", "METHODS", "DEFAULT_METHOD", "differentiate", "central_difference",

@@ -1,4 +1,4 @@
-"""Tests of :mod:`sysid.coefficients.differentiate` (smoothing numerical differentiation).
+"""Tests of :mod:`sysid.differentiate` (smoothing numerical differentiation).
 
 Error bounds are relative to the derivative amplitude ``A*w`` of the test sine; each
 bound states the figure measured when the test was written (worst over 73 phases of a
@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 from scipy import signal
 
 from f16_model.errors import F16Error
-from sysid.coefficients.differentiate import (
+from sysid.differentiate import (
     DEFAULT_METHOD,
     METHODS,
     Derivative,
