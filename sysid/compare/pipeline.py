@@ -36,7 +36,7 @@ from ..errors import CompareError
 from ..flighttest.campaign import campaign_to_toml
 from ..flighttest.campaign import preset as campaign_preset
 from ..flighttest.flight import fly_campaign
-from ..flighttest.sensors import SENSOR_PRESETS
+from ..flighttest.sensors import SENSOR_PRESETS, sensor_settings
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2
 from ..identification.metrics import score
@@ -268,9 +268,11 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     t0 = time.perf_counter()
     say("preprocessing into total coefficients", show)
     data = preprocess_logs(logs)
+    # The sensor model's definition is part of the key: a changed preset must not reuse
+    # data or models of the old one.
     data_key = {"campaign": hashlib.sha256(campaign_to_toml(campaign).encode()).hexdigest(),
                 "fidelity": fidelity, "sensors": sensors, "seed": int(seed),
-                "differentiator": DEFAULT_METHOD}
+                "sensor_model": sensor_settings(sensors), "differentiator": DEFAULT_METHOD}
     if compat:
         data_key["compat"] = COMPAT_VERSION
     data_path = cache / f"data_{_config_hash(data_key, 12)}.parquet"

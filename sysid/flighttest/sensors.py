@@ -7,14 +7,15 @@ Presets (:data:`SENSOR_PRESETS`):
     accelerometer still sits away from the c.g.).
 ``flight_test``
     A realistic flight-test grade: white Gaussian noise per channel, a constant bias
-    per channel drawn once per record, and no delay. ``flight_test_delayed`` adds a
+    per channel drawn once per flight (``per_flight``: the records of one sortie share
+    one instrumentation state), and no delay. ``flight_test_delayed`` adds a
     20 ms delay to the air-data channels (alpha, beta, airspeed, Mach, altitude, qbar).
 ``flight_test_noise``
     The ``flight_test`` noise without biases: a calibrated system (the in-flight
     weight-and-balance estimator needs it, since a vane bias of 0.05 deg alone moves
     the weight estimate by a few hundred lbf; see ``docs/weight-balance.md``).
 ``flight_test_uncalibrated``
-    Uncalibrated air-data vanes: upwash and sidewash scale factors drawn per record
+    Uncalibrated air-data vanes: upwash and sidewash scale factors
     (measured alpha = (1 + k) alpha + bias with k uniform in 0.05-0.15; beta with k
     in 0.0-0.1), vane biases of 0.3 deg (1 sigma), gyro biases of 0.05 deg/s and
     accelerometer biases of 0.05 ft/s^2, and the ``flight_test`` noise. These errors
@@ -37,7 +38,7 @@ import numpy as np
 
 from ..errors import FlightLogError
 
-__all__ = ["SensorPreset", "SENSOR_PRESETS", "sensor_preset", "apply_sensors",
+__all__ = ["SensorPreset", "SENSOR_PRESETS", "sensor_preset", "apply_sensors", "sensor_settings",
            "DEFAULT_ACCEL_POS_FT"]
 
 _DEG = np.pi / 180.0
@@ -57,12 +58,14 @@ class SensorPreset:
     noise : dict
         Channel -> white-noise standard deviation.
     bias : dict
-        Channel -> standard deviation of a constant bias drawn once per record.
+        Channel -> standard deviation of a constant bias drawn once per record (once
+        per flight with ``per_flight``).
     delay_s : dict
         Channel -> pure time delay (s), applied by linear interpolation.
     scale : dict
         Channel -> ``(low, high)``: a scale-factor error ``k`` drawn uniformly once per
-        record, ``measured = (1 + k) true + bias + noise``.
+        record (per flight with ``per_flight``), ``measured = (1 + k) true + bias +
+        noise``.
     per_flight : bool
         Biases and scale factors are drawn once per flight (the records flown with one
         instrumentation state share them; the simulated campaigns name the flight in
@@ -100,10 +103,10 @@ _BIAS_UNCALIBRATED = {
 
 SENSOR_PRESETS = {
     "ideal": SensorPreset("ideal"),
-    "flight_test": SensorPreset("flight_test", dict(_NOISE), dict(_BIAS)),
+    "flight_test": SensorPreset("flight_test", dict(_NOISE), dict(_BIAS), per_flight=True),
     "flight_test_noise": SensorPreset("flight_test_noise", dict(_NOISE)),
     "flight_test_delayed": SensorPreset("flight_test_delayed", dict(_NOISE), dict(_BIAS),
-                                        {c: 0.02 for c in _AIR_DATA}),
+                                        {c: 0.02 for c in _AIR_DATA}, per_flight=True),
     "flight_test_uncalibrated": SensorPreset(
         "flight_test_uncalibrated", dict(_NOISE), dict(_BIAS_UNCALIBRATED),
         scale={"alpha_rad": (0.05, 0.15), "beta_rad": (0.0, 0.1)}, per_flight=True),
@@ -117,6 +120,20 @@ def sensor_preset(name):
     if name not in SENSOR_PRESETS:
         raise FlightLogError(f"unknown sensor preset {name!r}; valid: {sorted(SENSOR_PRESETS)}.")
     return SENSOR_PRESETS[name]
+
+
+def sensor_settings(preset):
+    """A preset's error model as a JSON-serialisable dict (noise, bias, delay; scale and
+    ``per_flight`` when set): what a campaign folder and a cache key record of it."""
+    preset = sensor_preset(preset)
+    out = {"noise": {k: float(v) for k, v in preset.noise.items()},
+           "bias": {k: float(v) for k, v in preset.bias.items()},
+           "delay_s": {k: float(v) for k, v in preset.delay_s.items()}}
+    if preset.scale:
+        out["scale"] = {k: [float(v) for v in lim] for k, lim in preset.scale.items()}
+    if preset.per_flight:
+        out["per_flight"] = True
+    return out
 
 
 def apply_sensors(truth, preset, rng, t_s, errors=None, error_rng=None):

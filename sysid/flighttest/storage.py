@@ -51,7 +51,7 @@ from f16_model import AircraftParams
 from ..errors import FlightLogError, plain
 from .campaign import campaign_to_toml, load_campaign
 from .flightlog import FlightLog
-from .sensors import DEFAULT_ACCEL_POS_FT, sensor_preset
+from .sensors import DEFAULT_ACCEL_POS_FT, sensor_preset, sensor_settings
 
 __all__ = [
     "META_KEY", "FORMAT_VERSION", "MANIFEST_NAME", "MAT_RESERVED", "atomic_write",
@@ -521,9 +521,7 @@ def _run_settings(fidelity, sensors, seed, accel_pos_ft, params):
         "format_version": FORMAT_VERSION,
         "fidelity": fidelity,
         "sensors": preset.name,
-        "sensor_errors": {"noise": {k: float(v) for k, v in preset.noise.items()},
-                          "bias": {k: float(v) for k, v in preset.bias.items()},
-                          "delay_s": {k: float(v) for k, v in preset.delay_s.items()}},
+        "sensor_errors": sensor_settings(preset),
         "seed": int(seed),
         "accel_pos_ft": pos,
         "params": _params_dict(params),

@@ -174,17 +174,24 @@ def test_other_simulator_rate_and_accelerometer_position(uncalibrated):
         assert c["alpha_rad"] < 0.02 and c["beta_rad"] < 0.02, c
 
 
-def test_per_flight_preset_shares_errors_and_legacy_presets_do_not(uncalibrated, noisy_logs):
+def test_per_flight_presets_share_errors_within_a_flight(uncalibrated, noisy_logs):
     errs = [lg.meta["sensor_errors"] for lg in uncalibrated]
     assert len({lg.meta["flight"] for lg in uncalibrated}) == 1
     assert all(e == errs[0] for e in errs)
     assert 0.05 <= errs[0]["scale"]["alpha_rad"] <= 0.15
     assert 0.0 <= errs[0]["scale"]["beta_rad"] <= 0.1
-    ft = noisy_logs                       # flight_test: errors drawn per record
-    assert "flight" not in ft[0].meta
-    assert ft[0].meta["sensor_errors"]["bias"] != ft[1].meta["sensor_errors"]["bias"]
-    assert ft[0].meta["sensor_errors"]["scale"] == {}
-    assert len(group_by_flight(ft)) == len(ft) and len(group_by_flight(uncalibrated)) == 1
+    # flight_test: one flight per altitude of the quick campaign, biases only.
+    flights = group_by_flight(noisy_logs)
+    assert len(flights) == len({lg.meta["alt_ft"] for lg in noisy_logs}) == 2
+    for flight in flights:
+        e0 = flight[0].meta["sensor_errors"]
+        assert e0["scale"] == {} and len(e0["bias"]) == 8
+        assert all(lg.meta["sensor_errors"] == e0 for lg in flight)
+    assert flights[0][0].meta["sensor_errors"] != flights[1][0].meta["sensor_errors"]
+    # Logs without a flight (real data, per-record presets) are flights of their own.
+    alone = [FlightLog(lg.data, {k: v for k, v in lg.meta.items() if k != "flight"})
+             for lg in noisy_logs]
+    assert len(group_by_flight(alone)) == len(alone)
 
 
 def test_corrected_logs_give_coefficients_closer_to_the_truth(uncalibrated):
