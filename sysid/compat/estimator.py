@@ -506,8 +506,9 @@ class _Problem:
         full, x0s = self.unpack(f, theta)
         b = np.array([full[k] for k in INPUT_BIASES])
         o = np.array([full.get(k, 0.0) for k in _OUTPUT_PARAMS + _WIND + ("delay_s",)])
-        out = []
-        for j, rec in enumerate(self.flights[f]):
+        recs = self.flights[f]
+        prepared = []
+        for j, rec in enumerate(recs):
             n = rec.y.shape[0]
             u = _inputs(rec, b[None])                                         # (T, 6, 1)
             # The noise enters the rates, the specific forces and, through the rates'
@@ -519,12 +520,27 @@ class _Problem:
                                                            axis=0).derivative
             un = _inputs(rec, np.repeat(b[None], n_draws, 0), rec.gyro[:, None, :] + ng,
                          rec.accel[:, None, :] + na, wd)
-            ub = np.concatenate([u, un], axis=2)
-            xs = _integrate(np.repeat(x0s[j][:, None], n_draws + 1, 1), ub, rec.dt)
-            y = _outputs(xs, np.repeat(o[None], n_draws + 1, 0), rec.dt)
-            d = y[:, :, 1:] - y[:, :, :1]
-            d[:, 5] = (d[:, 5] + np.pi) % (2 * np.pi) - np.pi
-            out.append(d)
+            prepared.append(np.concatenate([u, un], axis=2))
+        # Records of one length and rate integrate together, at most ~4096 trajectories
+        # at a time (memory).
+        out = [None] * len(recs)
+        groups = {}
+        for j, rec in enumerate(recs):
+            groups.setdefault((rec.y.shape[0], rec.dt), []).append(j)
+        per = max(1, 4096 // (n_draws + 1))
+        for (n, dt), idx in groups.items():
+            for c in range(0, len(idx), per):
+                chunk = idx[c:c + per]
+                ub = np.concatenate([prepared[j] for j in chunk], axis=2)
+                x0 = np.concatenate([np.repeat(x0s[j][:, None], n_draws + 1, 1)
+                                     for j in chunk], axis=1)
+                xs = _integrate(x0, ub, dt)
+                y = _outputs(xs, np.repeat(o[None], xs.shape[2], 0), dt)
+                for k, j in enumerate(chunk):
+                    yj = y[:, :, k * (n_draws + 1):(k + 1) * (n_draws + 1)]
+                    d = yj[:, :, 1:] - yj[:, :, :1]
+                    d[:, 5] = (d[:, 5] + np.pi) % (2 * np.pi) - np.pi
+                    out[j] = d
         return out
 
 
