@@ -248,7 +248,9 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     t0 = time.perf_counter()
     say(f"campaign {campaign.name}: {len(campaign.points)} manoeuvres ({fidelity}, "
         f"{sensors})", show)
-    logs = fly_campaign(campaign, cache / f"campaign_{fidelity}_{sensors}_{seed}",
+    # The folder name carries the sensor model's definition: a changed preset flies anew.
+    sensor_tag = _config_hash(sensor_settings(sensors), 8)
+    logs = fly_campaign(campaign, cache / f"campaign_{fidelity}_{sensors}_{seed}_{sensor_tag}",
                         fidelity=fidelity, sensors=sensors, seed=seed, progress=show)
     timings["campaign"] = time.perf_counter() - t0
 

@@ -1,6 +1,7 @@
 """End-to-end `python -m sysid.compare` on the quick preset (tiny epoch limit)."""
 
 import json
+import shutil
 
 import pytest
 
@@ -146,3 +147,27 @@ def test_paper_preset_belongs_to_weight_balance(capsys):
     assert "weight-balance" in err and "paper" in err
     assert main(["weight-balance", "--preset", "thesis", "--quiet"]) == 2
     assert "weight-balance takes quick or paper" in capsys.readouterr().err
+
+
+def test_compat_run_scores_the_estimates_and_corrects_the_data(quick_run, tmp_path, capsys):
+    out, summary = quick_run
+    (tmp_path / "c" / "cache").mkdir(parents=True)
+    for camp in (out / "cache").glob("campaign_*"):       # the flown campaign, reused
+        shutil.copytree(camp, tmp_path / "c" / "cache" / camp.name)
+    s = run("features", "quick", tmp_path / "c", seed=0, fidelity="hifi", epochs=2,
+            quiet=True, checks=False, compat=True)
+    c = s["results"]["compat"]
+    assert s["config"]["compat"] is True and "--compat" in s["config"]["command"]
+    assert c["flights"] == 2 and c["records"] == 6 and c["truth_known"]
+    # Every identified parameter of both flights within 3 standard errors of its draw.
+    assert all(p["max_error_in_std"] < 3.0 for p in c["parameters"].values()), c
+    for coef in ("cd", "clift", "cy"):
+        sy = c["coefficients"][coef]["systematic"]
+        assert sy["corrected"] < 0.5 * sy["uncorrected"], coef
+    text = (tmp_path / "c" / "report.md").read_text()
+    assert "Data compatibility" in text and "largest |error| / std" in text
+    # Corrected data train other models than the uncorrected ones.
+    key = s["results"]["features"]["CD"]["long_fs1"]["model_key"]
+    assert key != summary["results"]["features"]["CD"]["long_fs1"]["model_key"]
+    assert main(["weight-balance", "--compat", "--quiet"]) == 2
+    assert "--compat belongs to" in capsys.readouterr().err
