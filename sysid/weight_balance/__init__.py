@@ -11,11 +11,19 @@ neutral_point`, :mod:`~sysid.weight_balance.inflight` (steady segments of flight
 
 from .data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .inflight import SteadyDetector, estimate_weight_balance, simulate_wb_flights
-from .models import WBModels, fit_wb, fit_wxnn, load_wb_models, save_wb_models
+from .models import (
+    WBEnsemble,
+    WBModels,
+    fit_wb,
+    fit_wb_ensemble,
+    fit_wxnn,
+    load_wb_models,
+    save_wb_models,
+)
 from .neutral_point import neutral_points
 from .physics import weight_from_cz, xcg_from_cm
 
 __all__ = ["WBSpec", "evaluation_spec", "training_spec", "wb_trims", "SteadyDetector",
-           "estimate_weight_balance", "simulate_wb_flights", "WBModels", "fit_wb",
-           "fit_wxnn", "load_wb_models", "save_wb_models", "neutral_points",
-           "weight_from_cz", "xcg_from_cm"]
+           "estimate_weight_balance", "simulate_wb_flights", "WBModels", "WBEnsemble",
+           "fit_wb", "fit_wb_ensemble", "fit_wxnn", "load_wb_models", "save_wb_models",
+           "neutral_points", "weight_from_cz", "xcg_from_cm"]

@@ -40,6 +40,7 @@ from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
 from ..flighttest.flight import logs_from_simulation
 from ..flighttest.flightlog import FlightLog, checked_columns
+from ..flighttest.sensors import sensor_preset
 from .data import WBDataError, WBEnvelopeError
 from .models import S_FT2, XCG_REF, WBModelError
 
@@ -214,8 +215,10 @@ def estimate_weight_balance(log, models, detector=None, outside="raise",
     log : FlightLog
         Needs the channels :data:`ESTIMATOR_COLUMNS` (no mass columns: those are the
         unknowns).
-    models : WBModels or WXNNModel
-        Trained networks (:func:`sysid.weight_balance.models.fit_wb`).
+    models : WBModels, WXNNModel or WBEnsemble
+        Trained networks (:func:`sysid.weight_balance.models.fit_wb`,
+        :func:`~sysid.weight_balance.models.fit_wxnn` or
+        :func:`~sysid.weight_balance.models.fit_wb_ensemble`).
     detector : SteadyDetector, optional
     outside : {'raise', 'drop'}
         A segment outside the networks' training envelope raises
@@ -346,9 +349,16 @@ def wb_flight_logs(sim, params, phases=DEFAULT_PHASES, sensors="flight_test", se
     dt_s = float(sim.t_s[1] - sim.t_s[0])
     weight = float(np.broadcast_to(params.weight_lbf, (len(phases),))[0])
     rng = np.random.default_rng(seed)
-    logs = logs_from_simulation(sim, params, sensors, [rng] * len(phases), metas=[{
-        "test_point": p.name, "mach": p.mach, "alt_ft": p.alt_ft, "gamma_deg": p.gamma_deg,
-        "weight_lbf": weight, "seed": int(seed)} for p in phases])
+    per_flight = sensor_preset(sensors).per_flight
+    metas = [{"test_point": p.name, "mach": p.mach, "alt_ft": p.alt_ft,
+              "gamma_deg": p.gamma_deg, "weight_lbf": weight, "seed": int(seed)}
+             | ({"flight": "wb_flight"} if per_flight else {}) for p in phases]
+    # Per-flight errors (one instrumentation state for the three phases): a fresh
+    # generator of the flight for each record.
+    erngs = ([np.random.default_rng([int(seed), 1]) for _ in phases] if per_flight
+             else None)
+    logs = logs_from_simulation(sim, params, sensors, [rng] * len(phases), metas=metas,
+                                error_rngs=erngs)
     out = []
     for log, p in zip(logs, phases):
         n = int(round(p.duration_s / dt_s)) + 1

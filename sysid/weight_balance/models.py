@@ -18,9 +18,10 @@ from f16_model import AircraftParams
 from ..backend import load_keras
 from ..errors import SysidError
 
-__all__ = ["INPUTS", "W_SCALE", "build_wnn", "build_xnn", "build_wxnn", "fit_wb",
-           "fit_wxnn", "WBModels", "WXNNModel", "WBModelError", "save_wb_models",
-           "load_wb_models"]
+__all__ = ["INPUTS", "W_SCALE", "ENSEMBLE_MEMBERS", "ENSEMBLE_SEED_STRIDE", "build_wnn",
+           "build_xnn", "build_wxnn", "fit_wb", "fit_wb_ensemble", "ensemble_seeds",
+           "fit_wxnn", "WBModels", "WBEnsemble", "WXNNModel", "WBModelError",
+           "save_wb_models", "load_wb_models"]
 
 #: Network inputs (columns of :func:`sysid.weight_balance.data.wb_trims`), in order.
 INPUTS = ("mach", "alpha_deg", "elevator_deg", "gamma_deg")
@@ -28,6 +29,11 @@ W_SCALE = 24000.0
 #: Reference area (ft^2) and reference point (cbar) of the fixed layers: the plant's.
 S_FT2 = float(AircraftParams().s_ft2)
 XCG_REF = float(AircraftParams().xcg_ref)
+#: Members of the paper-protocol ensemble (:func:`fit_wb_ensemble`), chosen a priori.
+ENSEMBLE_MEMBERS = 5
+#: Member ``k`` of an ensemble with run seed ``s`` is trained with seed ``s + 1000 k``
+#: (:func:`ensemble_seeds`): member 0 is the single network of the same seed.
+ENSEMBLE_SEED_STRIDE = 1000
 
 
 class WBModelError(SysidError, ValueError):
@@ -204,6 +210,212 @@ def fit_wb(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
                     (mean, var, hidden))
 
 
+def _check_members(members):
+    if isinstance(members, bool) or not isinstance(members, (int, np.integer)) \
+            or members < 1:
+        raise WBModelError(f"an ensemble needs an integer number of members >= 1, got "
+                           f"{members!r}.")
+    return int(members)
+
+
+def ensemble_seeds(seed, members=ENSEMBLE_MEMBERS):
+    """The training seeds of the members of an ensemble.
+
+    Parameters
+    ----------
+    seed : int
+        The run seed (>= 0).
+    members : int
+        The number of members K (>= 1).
+
+    Returns
+    -------
+    tuple of int
+        ``seed + ENSEMBLE_SEED_STRIDE * k`` for ``k = 0 .. K-1``: member 0 is the single
+        network :func:`fit_wb` trains with ``seed``, and run seeds below
+        :data:`ENSEMBLE_SEED_STRIDE` give disjoint sets of members.
+
+    Raises
+    ------
+    WBModelError
+        ``members`` is not an integer >= 1, or ``seed`` is not an integer >= 0.
+    """
+    members = _check_members(members)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise WBModelError(f"the seed must be an integer >= 0, got {seed!r}.")
+    return tuple(int(seed) + ENSEMBLE_SEED_STRIDE * k for k in range(members))
+
+
+class _MeanOfModels:
+    """The mean of several Keras models' outputs, called like a Keras model."""
+
+    def __init__(self, models):
+        self.models = tuple(models)
+
+    def __call__(self, x, training=False):
+        keras = load_keras()
+
+        outs = [m(x, training=training) for m in self.models]
+        if len(outs) == 1:
+            return outs[0]
+        return keras.ops.mean(keras.ops.stack(outs, axis=0), axis=0)
+
+
+class WBEnsemble:
+    """An ensemble of trained WNN+XNN pairs, with the interface of :class:`WBModels`.
+
+    The ensemble's implicit coefficients are the members' means,
+    ``Cz = mean_k Cz_k`` and ``Cm_ref = mean_k Cm_ref_k`` (each of shape (n,)), and the
+    fixed layers are applied to them: ``W = -qbar S Cz / cos(theta)`` (lbf; the mean of
+    the members' weights, since the layer is linear in Cz) and
+    ``xcg = xcg_ref + Cm_ref / Cz`` (fraction of cbar). The ensemble is therefore itself
+    a structured network: its weight, c.g., neutral point
+    (:func:`sysid.weight_balance.neutral_point.neutral_points`, through
+    :attr:`cz_model` and :attr:`cm_model`) and in-flight estimates
+    (:func:`sysid.weight_balance.inflight.estimate_weight_balance`) all follow from the
+    same averaged Cz and Cm_ref.
+
+    Parameters
+    ----------
+    members : sequence of WBModels
+        The trained pairs (at least one), trained on the same training set.
+    seeds : sequence of int, optional
+        The seed each member was trained with (recorded in :attr:`results`).
+
+    Attributes
+    ----------
+    members : tuple of WBModels
+    seeds : tuple of int or None
+    envelope : WBEnvelope or None
+        The training envelope, the members' (they must agree).
+    results : dict
+        ``{"members": [member results...], "seeds": [...]}``; each member's results are
+        those of :func:`fit_wb` (iterations, stopping reason, RMSE of WNN and XNN).
+    cz_model, cm_model : callable
+        ``model(x, training=False)``: ``(n, 4)`` inputs :data:`INPUTS` -> ``(n, 1)``
+        tensor of the members' mean implicit Cz and Cm_ref, called as the Keras
+        ``cz_model`` and ``cm_model`` of :class:`WBModels` are (differentiable by
+        ``tf.GradientTape``, for the neutral point).
+
+    Raises
+    ------
+    WBModelError
+        No members, a member that is not a :class:`WBModels`, or members with
+        different training envelopes.
+    """
+
+    def __init__(self, members, seeds=None):
+        members = tuple(members)
+        if not members:
+            raise WBModelError("an ensemble needs at least one member.")
+        bad = [k for k, m in enumerate(members) if not isinstance(m, WBModels)]
+        if bad:
+            raise WBModelError(f"ensemble members must be WBModels (fit_wb), member(s) {bad} "
+                               "are not.")
+        if any(m.envelope != members[0].envelope for m in members[1:]):
+            raise WBModelError("the ensemble members were trained on different training "
+                               "sets (their envelopes differ).")
+        if seeds is not None:
+            seeds = tuple(int(s) for s in seeds)
+            if len(seeds) != len(members):
+                raise WBModelError(f"{len(seeds)} seeds for {len(members)} members.")
+        self.members, self.seeds = members, seeds
+        self.envelope = members[0].envelope
+        self.results = {"members": [m.results for m in members],
+                        "seeds": None if seeds is None else list(seeds)}
+        self.cz_model = _MeanOfModels([m.cz_model for m in members])
+        self.cm_model = _MeanOfModels([m.cm_model for m in members])
+
+    def __len__(self):
+        return len(self.members)
+
+    def member_predictions(self, df):
+        """Each member's weight and c.g.
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            Columns :data:`INPUTS` (or ``gamma_rad`` for ``gamma_deg``), ``qbar_psf``
+            and ``theta_rad``; n rows.
+
+        Returns
+        -------
+        weight_lbf, xcg : numpy.ndarray
+            Shape (K, n): weight in lbf and c.g. in fractions of cbar, one row per member.
+        """
+        pred = [m.predict(df) for m in self.members]
+        return np.stack([p[0] for p in pred]), np.stack([p[1] for p in pred])
+
+    def predict(self, df):
+        """Weight (lbf) and c.g. (fraction of cbar) from the members' mean Cz and Cm_ref.
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            As :meth:`member_predictions`; n rows.
+
+        Returns
+        -------
+        weight_lbf, xcg : numpy.ndarray
+            Shape (n,) each. The weight is the mean of the members' weights (equal to
+            the fixed layer on the mean Cz); ``xcg = xcg_ref + mean(Cm_ref) / mean(Cz)``.
+            With one member both equal that member's :meth:`WBModels.predict`.
+        """
+        x, _, _ = _inputs(df)
+        w = np.mean([m.predict(df)[0] for m in self.members], axis=0)
+        cz, cm = self._implicit(x)
+        return w, XCG_REF + cm / cz
+
+    def _implicit(self, x):
+        cz = np.mean([np.asarray(m.cz_model(x, training=False), float)[:, 0]
+                      for m in self.members], axis=0)
+        cm = np.mean([np.asarray(m.cm_model(x, training=False), float)[:, 0]
+                      for m in self.members], axis=0)
+        return cz, cm
+
+    def implicit(self, df):
+        """The mean implicit coefficients (Cz, Cm_ref) of the members, shape (n,) each."""
+        x, _, _ = _inputs(df)
+        return self._implicit(x)
+
+
+def fit_wb_ensemble(train, members=ENSEMBLE_MEMBERS, seed=0, method="lm", **kwargs):
+    """Train an ensemble of WNN+XNN pairs from seeds derived from one run seed.
+
+    Member ``k`` is :func:`fit_wb` with ``seed + ENSEMBLE_SEED_STRIDE * k``
+    (:func:`ensemble_seeds`) on the same training set and labels, so the members differ
+    only in their initial weights; all randomness follows from ``seed``. The members
+    are trained one after the other.
+
+    Parameters
+    ----------
+    train : pandas.DataFrame
+        The training trims with noisy labels (:func:`sysid.weight_balance.data.wb_trims`).
+    members : int
+        The number of members K (>= 1); the default :data:`ENSEMBLE_MEMBERS` was chosen
+        a priori.
+    seed : int
+        The run seed (>= 0).
+    method : {'lm', 'adam'}
+        The training method of every member (:func:`fit_wb`).
+    **kwargs
+        Further arguments of :func:`fit_wb` (``max_iter``, ``epochs``, ``hidden``,
+        ``noise_weight_lbf``, ``noise_xcg``).
+
+    Returns
+    -------
+    WBEnsemble
+        With one member it predicts exactly as ``fit_wb(train, seed=seed)``.
+
+    Raises
+    ------
+    WBModelError
+        ``members`` is not an integer >= 1, a bad seed or method, or bad training data.
+    """
+    seeds = ensemble_seeds(seed, members)
+    return WBEnsemble([fit_wb(train, method=method, seed=s, **kwargs) for s in seeds], seeds)
+
+
 def build_wxnn(mean, var, hidden=7):
     """One-part WXNN (the paper's Fig. 2): one trunk, two outputs, both fixed layers.
 
@@ -296,11 +508,38 @@ def fit_wxnn(train, method="lm", seed=0, max_iter=300, epochs=2000, hidden=7,
     return WXNNModel(wxnn, coef_model, {"wxnn": res}, _envelope(train), (mean, var, hidden))
 
 
-def save_wb_models(models, folder):
-    """Save trained networks (:class:`WBModels` or :class:`WXNNModel`) into ``folder``.
+def _net_arrays(models, prefix=""):
+    """(kind, {file key: array}, {network: number of arrays}) of one trained model."""
+    kind = "wxnn" if isinstance(models, WXNNModel) else "wnn_xnn"
+    nets = {"wxnn": models.wxnn} if kind == "wxnn" else {"wnn": models.wnn, "xnn": models.xnn}
+    arrays = {f"{prefix}{name}_{i}": w for name, net in nets.items()
+              for i, w in enumerate(net.get_weights())}
+    return kind, arrays, {name: len(net.get_weights()) for name, net in nets.items()}
 
-    Writes ``wb_weights.npz`` (every layer weight) and ``wb_models.json`` (kind, input
-    normalisation, hidden size, envelope, training results), each atomically.
+
+def _build_meta(models):
+    if getattr(models, "norm", None) is None:
+        raise WBModelError("these networks carry no build information (train them with "
+                           "fit_wb or fit_wxnn to save them).")
+    mean, var, hidden = models.norm
+    return {"mean": [float(v) for v in mean], "var": [float(v) for v in var],
+            "hidden": int(hidden)}
+
+
+def save_wb_models(models, folder):
+    """Save trained networks (:class:`WBModels`, :class:`WXNNModel` or
+    :class:`WBEnsemble`) into ``folder``.
+
+    Writes ``wb_weights.npz`` (every layer weight; an ensemble's member ``k`` under the
+    prefix ``m{k}_``) and then ``wb_models.json`` (kind, input normalisation, hidden
+    size, envelope, training results; for an ensemble one entry per member and the
+    seeds), each atomically.
+
+    Raises
+    ------
+    WBModelError
+        The networks carry no build information (not trained by :func:`fit_wb`,
+        :func:`fit_wxnn` or :func:`fit_wb_ensemble`).
     """
     import dataclasses
     import io
@@ -309,30 +548,58 @@ def save_wb_models(models, folder):
 
     from ..flighttest.storage import atomic_write
 
-    if getattr(models, "norm", None) is None:
-        raise WBModelError("these networks carry no build information (train them with "
-                           "fit_wb or fit_wxnn to save them).")
+    if isinstance(models, WBEnsemble):
+        arrays, members = {}, []
+        for k, m in enumerate(models.members):
+            entry = _build_meta(m)
+            _, a, counts = _net_arrays(m, f"m{k}_")
+            arrays.update(a)
+            members.append({**entry, "results": m.results, "counts": counts})
+        meta = {"kind": "wnn_xnn_ensemble", "seeds": models.seeds, "members": members}
+    else:
+        meta = _build_meta(models)
+        kind, arrays, counts = _net_arrays(models)
+        meta = {"kind": kind, **meta, "results": models.results, "counts": counts}
+    meta["envelope"] = (None if models.envelope is None
+                        else dataclasses.asdict(models.envelope))
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    kind = "wxnn" if isinstance(models, WXNNModel) else "wnn_xnn"
-    nets = {"wxnn": models.wxnn} if kind == "wxnn" else {"wnn": models.wnn, "xnn": models.xnn}
-    arrays = {f"{name}_{i}": w for name, net in nets.items()
-              for i, w in enumerate(net.get_weights())}
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     atomic_write(folder / "wb_weights.npz", lambda f: f.write(buf.getvalue()))
-    mean, var, hidden = models.norm
-    meta = {"kind": kind, "mean": [float(v) for v in mean], "var": [float(v) for v in var],
-            "hidden": int(hidden), "results": models.results,
-            "envelope": None if models.envelope is None else dataclasses.asdict(models.envelope),
-            "counts": {name: len(net.get_weights()) for name, net in nets.items()}}
     text = json.dumps(meta, indent=1, default=float).encode()
     atomic_write(folder / "wb_models.json", lambda f: f.write(text))
     return folder
 
 
+def _load_pair(entry, arrays, env, prefix=""):
+    mean, var, hidden = np.array(entry["mean"]), np.array(entry["var"]), entry["hidden"]
+    weights = {name: [arrays[f"{prefix}{name}_{i}"] for i in range(n)]
+               for name, n in entry["counts"].items()}
+    if entry.get("kind") == "wxnn":
+        net, coef = build_wxnn(mean, var, hidden)
+        net.set_weights(weights["wxnn"])
+        return WXNNModel(net, coef, entry["results"], env, (mean, var, hidden))
+    wnn, cz_model = build_wnn(mean, var, hidden)
+    wnn.set_weights(weights["wnn"])
+    xnn, cm_model = build_xnn(cz_model, mean, var, hidden)
+    xnn.set_weights(weights["xnn"])
+    return WBModels(wnn, cz_model, xnn, cm_model, entry["results"], env, (mean, var, hidden))
+
+
 def load_wb_models(folder):
-    """Load networks saved by :func:`save_wb_models`; they predict identically."""
+    """Load networks saved by :func:`save_wb_models`; they predict identically.
+
+    Returns
+    -------
+    WBModels, WXNNModel or WBEnsemble
+        As saved.
+
+    Raises
+    ------
+    WBModelError
+        The folder holds no saved networks, or a file is unreadable or incomplete.
+    """
     import json
     from pathlib import Path
 
@@ -343,20 +610,13 @@ def load_wb_models(folder):
         meta = json.loads((folder / "wb_models.json").read_text())
         with np.load(folder / "wb_weights.npz") as z:
             arrays = {k: z[k] for k in z.files}
-        mean, var, hidden = np.array(meta["mean"]), np.array(meta["var"]), meta["hidden"]
-        weights = {name: [arrays[f"{name}_{i}"] for i in range(n)]
-                   for name, n in meta["counts"].items()}
-    except (OSError, ValueError, KeyError) as err:
+        env = None if meta["envelope"] is None else WBEnvelope(
+            **{k: tuple(v) for k, v in meta["envelope"].items()})
+        if meta["kind"] == "wnn_xnn_ensemble":
+            members = [_load_pair(e, arrays, env, f"m{k}_")
+                       for k, e in enumerate(meta["members"])]
+            return WBEnsemble(members, meta["seeds"])
+        return _load_pair(meta, arrays, env)
+    except (OSError, ValueError, KeyError, TypeError) as err:
         raise WBModelError(f"cannot load weight-and-balance networks from {folder}: {err}.") \
             from None
-    env = None if meta["envelope"] is None else WBEnvelope(
-        **{k: tuple(v) for k, v in meta["envelope"].items()})
-    if meta["kind"] == "wxnn":
-        net, coef = build_wxnn(mean, var, hidden)
-        net.set_weights(weights["wxnn"])
-        return WXNNModel(net, coef, meta["results"], env, (mean, var, hidden))
-    wnn, cz_model = build_wnn(mean, var, hidden)
-    wnn.set_weights(weights["wnn"])
-    xnn, cm_model = build_xnn(cz_model, mean, var, hidden)
-    xnn.set_weights(weights["xnn"])
-    return WBModels(wnn, cz_model, xnn, cm_model, meta["results"], env, (mean, var, hidden))

@@ -4,7 +4,10 @@
 preset follows the paper's protocol on this aircraft (:func:`sysid.weight_balance.data.training_spec`,
 :func:`sysid.weight_balance.data.evaluation_spec`); ``quick`` uses coarse grids. Both train the WNN
 then the XNN by Levenberg–Marquardt (to the noise floor) and by Adam, and score them on
-the noise-free evaluation trims.
+the noise-free evaluation trims. The headline variant is the mean of an ensemble of
+LM-trained pairs (:func:`sysid.weight_balance.models.fit_wb_ensemble`, members from seeds
+derived from the run seed), reported with the spread over its members; the single
+network of the run seed (the ensemble's first member) is kept beside it.
 """
 
 import dataclasses
@@ -19,7 +22,14 @@ from ..progress import say
 from ..report import Report, subplots, versions
 from .data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .inflight import estimate_weight_balance, fly_wb_phases, wb_flight_logs
-from .models import fit_wb, fit_wxnn
+from .models import (
+    ENSEMBLE_MEMBERS,
+    WBEnsemble,
+    ensemble_seeds,
+    fit_wb,
+    fit_wb_ensemble,
+    fit_wxnn,
+)
 from .neutral_point import SMALL_STEP_DEG, neutral_points
 
 __all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
@@ -31,10 +41,21 @@ TARGETS = {"weight_p99_lbf": 180.0, "weight_max_lbf": 310.0, "xcg_p99": 0.010,
 #: The paper's neutral-point result: within 5 % MAC for 99 % of the evaluation points.
 NP_TOLERANCE = 0.05
 #: Trained variants: (label, trainer, method, training set).
-VARIANTS = (("lm", fit_wb, "lm", "paper"), ("adam", fit_wb, "adam", "paper"),
-            ("wxnn_lm", fit_wxnn, "lm", "paper"), ("lm_climb", fit_wb, "lm", "climb"))
-LABELS = {"lm": "WNN+XNN, LM", "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM",
+#: ``lm_ensemble`` comes after ``lm``: the single network of the run seed is the ensemble's
+#: first member (``fit_wb_ensemble`` would train it again, identically), so only the
+#: other members are trained.
+VARIANTS = (("lm", fit_wb, "lm", "paper"), ("lm_ensemble", fit_wb_ensemble, "lm", "paper"),
+            ("adam", fit_wb, "adam", "paper"), ("wxnn_lm", fit_wxnn, "lm", "paper"),
+            ("lm_climb", fit_wb, "lm", "climb"))
+LABELS = {"lm_ensemble": "WNN+XNN, LM, ensemble mean", "lm": "WNN+XNN, LM, one network",
+          "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM",
           "lm_climb": "WNN+XNN, LM, + 10-deg climbs"}
+#: The paper-protocol variant of the figures and the neutral-point text.
+HEADLINE = "lm_ensemble"
+#: The order of the variants in the report's tables (the headline first).
+ORDER = (HEADLINE, "lm", "adam", "wxnn_lm", "lm_climb")
+#: Error statistics whose spread over the ensemble members is reported.
+SPREAD_KEYS = ("weight_p99_lbf", "weight_max_lbf", "xcg_p99", "xcg_max")
 #: Extra training setting of the ``lm_climb`` variant, and the climb-evaluation settings.
 CLIMB_TRAIN_GAMMA_DEG = (10.0,)
 CLIMB_EVAL_SETTINGS = ("gamma:3", "gamma:6", "gamma:15")
@@ -61,9 +82,12 @@ def _climb_eval(ev, n=5):
 
 
 WB_PRESETS = {
-    "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150, "climb_n": 3},
+    "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150, "climb_n": 3,
+              "ensemble": 2, "in_flight_sensors": ("flight_test_noise", "flight_test")},
     "paper": {"specs": lambda: (training_spec(), evaluation_spec()), "adam_epochs": 3000,
-              "lm_iter": 300, "climb_n": 5},
+              "lm_iter": 300, "climb_n": 5, "ensemble": ENSEMBLE_MEMBERS,
+              "in_flight_sensors": ("flight_test_noise", "flight_test",
+                                    "flight_test_uncalibrated")},
 }
 
 
@@ -78,6 +102,24 @@ def _stats(ew, ex):
             "weight_rmse_lbf": float(np.sqrt(np.mean(ew ** 2))),
             "xcg_p99": float(np.percentile(ax, 99)), "xcg_max": float(ax.max()),
             "xcg_rmse": float(np.sqrt(np.mean(ex ** 2)))}
+
+
+def _member_stats(ensemble, sets):
+    """Per-member statistics on each data set of ``sets`` (name -> trims), and their
+    min/mean/max over the members (``spread``, per set)."""
+    per_set = {}
+    for name, data in sets.items():
+        mw, mx = ensemble.member_predictions(data)
+        per_set[name] = [_stats(w - data["weight_lbf"].to_numpy(), x - data["xcg"].to_numpy())
+                         for w, x in zip(mw, mx)]
+    members = [{"seed": s, **{name: st[k] for name, st in per_set.items()}}
+               for k, s in enumerate(ensemble.seeds)]
+
+    def agg(st):
+        return {k: {"min": float(min(e[k] for e in st)), "mean": float(np.mean([e[k] for e in st])),
+                    "max": float(max(e[k] for e in st))} for k in SPREAD_KEYS}
+
+    return members, {name: agg(st) for name, st in per_set.items()}
 
 
 def _maps(data, ew, ex, path):
@@ -98,32 +140,54 @@ def _maps(data, ew, ex, path):
 
 
 def _inflight(models, seed, variants=("lm", "lm_climb"),
-              sensors=("flight_test_noise", "flight_test")):
+              sensors=("flight_test_noise", "flight_test", "flight_test_uncalibrated")):
     """Estimator on simulated climb/cruise/descent logs at the hidden truth.
 
     One simulation, logged through each sensor preset; with the first preset also the
-    paper's steady load factor (``cos(theta)``) beside the measured one.
+    paper's steady load factor (``cos(theta)``) beside the measured one. The logs of
+    every preset with sensor biases are also corrected by the data compatibility check
+    (:func:`sysid.compat.reconstruct`, the three records as one flight) and estimated
+    again (key ``<preset>+compat``); ``compat`` holds its estimates against the drawn
+    errors.
     """
+    from ..compat import correction_error_deg, reconstruct, sensor_error_table
+    from ..flighttest.sensors import sensor_preset
+
     w_true, x_true = INFLIGHT_TRUTH
-    out, plots = {}, []
+    out, plots, compat = {}, [], {}
     sim, params = fly_wb_phases(w_true, x_true)
     for sens in sensors:
         logs = wb_flight_logs(sim, params, sensors=sens, seed=seed)
-        for v in variants:
-            for lf in ("measured", "steady") if sens == sensors[0] else ("measured",):
-                rows = []
-                for log in logs:
-                    est = estimate_weight_balance(log, models[v], load_factor=lf)
-                    if sens == sensors[0] and v == variants[-1] and lf == "measured":
-                        plots.append((log, est))
-                    for r in est.segments.itertuples(index=False):
-                        rows.append({
-                            "phase": log.name, "t_start_s": float(r.t_start_s),
-                            "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
-                            "weight_error_lbf": float(r.weight_lbf - w_true),
-                            "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
-                out[f"{sens}/{v}/{lf}"] = rows
-    return out, plots
+        runs = [(sens, logs)]
+        if sensor_preset(sens).bias:
+            t0 = time.perf_counter()
+            res = reconstruct(logs, seed=seed)
+            tab = sensor_error_table(res, logs[0])
+            vane = [correction_error_deg(res, lg, fx) for lg, fx in zip(logs, res.logs)]
+            compat[sens] = {
+                "wall_s": time.perf_counter() - t0, "unidentifiable": list(res.unidentifiable),
+                # JSON: an unidentifiable parameter's std and error ratio are null.
+                "parameters": [{k: None if isinstance(v, float) and not np.isfinite(v) else v
+                                for k, v in r.items()} for r in tab.to_dict("records")],
+                "vane_correction_error_deg": {c: max(v[c] for v in vane)
+                                              for c in ("alpha_rad", "beta_rad")}}
+            runs.append((f"{sens}+compat", res.logs))
+        for name, run_logs in runs:
+            for v in variants:
+                for lf in ("measured", "steady") if sens == sensors[0] else ("measured",):
+                    rows = []
+                    for log in run_logs:
+                        est = estimate_weight_balance(log, models[v], load_factor=lf)
+                        if sens == sensors[0] and v == variants[-1] and lf == "measured":
+                            plots.append((log, est))
+                        for r in est.segments.itertuples(index=False):
+                            rows.append({
+                                "phase": log.name, "t_start_s": float(r.t_start_s),
+                                "t_end_s": float(r.t_end_s), "weight_lbf": float(r.weight_lbf),
+                                "weight_error_lbf": float(r.weight_lbf - w_true),
+                                "xcg": float(r.xcg), "xcg_error": float(r.xcg - x_true)})
+                    out[f"{name}/{v}/{lf}"] = rows
+    return out, plots, compat
 
 
 def _inflight_figure(plots, path):
@@ -211,6 +275,22 @@ def _histograms(ev_errors, tr_errors, noise, path):
     fig.savefig(path, dpi=90)
 
 
+def _ensemble_from(single, train, members, seed, **kwargs):
+    """The ensemble of ``fit_wb_ensemble(train, members, seed, **kwargs)``, reusing its
+    first member ``single`` (``fit_wb(train, seed=seed, **kwargs)``, already trained)."""
+    seeds = ensemble_seeds(seed, members)
+    return WBEnsemble([single] + [fit_wb(train, seed=s, **kwargs) for s in seeds[1:]], seeds)
+
+
+def _seeds(ensemble):
+    return ", ".join(str(s) for s in ensemble.seeds)
+
+
+def _row(stats):
+    """p99 and max weight (lbf) and c.g. (% cbar) errors, as a table row."""
+    return [stats[k] * (100 if "xcg" in k else 1) for k in SPREAD_KEYS]
+
+
 def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
            command=None):
     """Generate the data, train (LM and Adam), evaluate and write the report folder."""
@@ -241,9 +321,15 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     results, models, errors = {}, {}, {}
     for method, trainer, how, which in VARIANTS:
         t0 = time.perf_counter()
-        say(f"training {LABELS[method]}", show)
-        models[method] = trainer(sets[which], method=how, seed=seed, max_iter=cfg["lm_iter"],
-                                 epochs=cfg["adam_epochs"])
+        extra = {"members": cfg["ensemble"]} if trainer is fit_wb_ensemble else {}
+        say(f"training {LABELS[method]}" + (f" ({cfg['ensemble']} members)" if extra else ""),
+            show)
+        if extra:
+            models[method] = _ensemble_from(models["lm"], sets[which], cfg["ensemble"], seed,
+                                            method=how, max_iter=cfg["lm_iter"])
+        else:
+            models[method] = trainer(sets[which], method=how, seed=seed,
+                                     max_iter=cfg["lm_iter"], epochs=cfg["adam_epochs"])
         times[f"train_{method}"] = time.perf_counter() - t0
         ew, ex = _errors(models[method], evald)
         tw, tx = _errors(models[method], sets[which])
@@ -252,23 +338,31 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
         results[method] = {"training": models[method].results,
                            "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx),
                            "climb_evaluation": _stats(cw, cx)}
+        if extra:
+            results[method]["members"], results[method]["spread"] = _member_stats(
+                models[method], {"evaluation": evald, "training_vs_truth": sets[which],
+                                 "climb_evaluation": climbd})
         ev = results[method]["evaluation"]
-        say(f"  {method}: weight p99 {ev['weight_p99_lbf']:.0f} lbf, c.g. p99 "
-            f"{ev['xcg_p99'] * 100:.2f} % cbar ({times[f'train_{method}']:.1f} s)", show)
+        say(f"  {method}: weight p99 {ev['weight_p99_lbf']:.0f} lbf, max "
+            f"{ev['weight_max_lbf']:.0f} lbf, c.g. p99 {ev['xcg_p99'] * 100:.2f} % cbar "
+            f"({times[f'train_{method}']:.1f} s)", show)
     t0 = time.perf_counter()
     say("flying the in-flight records and estimating", show)
-    inflight, plots = _inflight(models, seed)
+    inflight, plots, inflight_compat = _inflight(models, seed,
+                                                 variants=(HEADLINE, "lm", "lm_climb"),
+                                                 sensors=cfg["in_flight_sensors"])
     times["in_flight"] = time.perf_counter() - t0
     _inflight_figure(plots, out / "figures" / "wb_in_flight.png")
-    ew, ex, tw, tx = errors["lm"]
+    ew, ex, tw, tx = errors[HEADLINE]
     noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
         (train["xcg_label"] - train["xcg"]).to_numpy()
     _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
     _histograms((ew, ex), (tw, tx), noise, out / "figures" / "wb_error_histograms.png")
     t0 = time.perf_counter()
     say("neutral points", show)
-    npd = neutral_points(models["lm"], evald)
-    np_results = {"lm": _np_stats(npd),
+    npd = neutral_points(models[HEADLINE], evald)
+    np_results = {HEADLINE: _np_stats(npd),
+                  "lm": _np_stats(neutral_points(models["lm"], evald)),
                   "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}
     times["neutral_points"] = time.perf_counter() - t0
     _np_figures(evald, npd, out / "figures" / "np_error_map.png",
@@ -280,12 +374,15 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           "without a trim), label noise 200 lbf and 1.5 % cbar. Evaluation set: "
           f"{len(evald)} noise-free trims ({evald.attrs['conditions']} conditions). "
           "Networks: WNN and XNN, 7 tanh - 7 tanh - linear with fixed physics output "
-          "layers, trained in sequence. Regenerate with: "
+          "layers, trained in sequence. Paper protocol (headline): the mean of an ensemble "
+          f"of {cfg['ensemble']} LM-trained pairs (seeds {_seeds(models[HEADLINE])}, the "
+          "number of members fixed in advance), beside the single network of the run seed "
+          "(the ensemble's first member). Regenerate with: "
           + (command or f"python -m sysid.compare weight-balance --preset {preset} --out {out}"))
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items()))
     labels = LABELS
     rows = []
-    for method, _, _, _ in VARIANTS:
+    for method in ORDER:
         e = results[method]["evaluation"]
         rows.append([labels[method], e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
                      e["xcg_max"] * 100])
@@ -293,6 +390,22 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
                  TARGETS["xcg_p99"] * 100, TARGETS["xcg_max"] * 100])
     rep.h(1, "Errors on the evaluation set")
     rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
+               "c.g. max [% cbar]"], rows)
+    rep.h(2, "The ensemble and its members")
+    ens = results[HEADLINE]
+    rep.p(f"{cfg['ensemble']} WNN+XNN pairs trained by LM on the same training set and "
+          f"labels from the seeds {_seeds(models[HEADLINE])} (run seed + 1000 k; all "
+          "randomness follows from the run seed, no member is selected). The ensemble "
+          "averages the members' implicit Cz and Cm_ref and applies the fixed layers to the "
+          "means: its weight is the mean of the members' weights, its c.g. "
+          "xcg_ref + mean(Cm_ref) / mean(Cz). Evaluation set:")
+    rows = [[f"member {k} (seed {m['seed']})"] + _row(m["evaluation"])
+            for k, m in enumerate(ens["members"])]
+    for agg in ("min", "mean", "max"):
+        rows.append([f"members: {agg}"] + [ens["spread"]["evaluation"][k][agg]
+                                          * (100 if "xcg" in k else 1) for k in SPREAD_KEYS])
+    rows.append([LABELS[HEADLINE]] + _row(ens["evaluation"]))
+    rep.table(["network", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
                "c.g. max [% cbar]"], rows)
     rep.p("Climb evaluation set: the evaluation grid at fixed flight-path angles "
           f"{', '.join(c[6:] for c in CLIMB_EVAL_SETTINGS)} deg (thrust free; "
@@ -303,9 +416,15 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           f"setting to the training set ({len(train_climb)} trims).")
     rows = [[labels[m]] + [results[m]["climb_evaluation"][k] * (100 if "xcg" in k else 1)
                            for k in ("weight_p99_lbf", "weight_max_lbf", "xcg_p99", "xcg_max")]
-            for m, _, _, _ in VARIANTS]
+            for m in ORDER]
     rep.table(["training (climb evaluation)", "weight p99 [lbf]", "weight max [lbf]",
                "c.g. p99 [% cbar]", "c.g. max [% cbar]"], rows)
+    sp = results[HEADLINE]["spread"]["climb_evaluation"]
+    rep.p(f"Between the training settings the ensemble's members disagree: on the climb "
+          f"evaluation set their weight p99 ranges from {sp['weight_p99_lbf']['min']:.0f} to "
+          f"{sp['weight_p99_lbf']['max']:.0f} lbf and their c.g. p99 from "
+          f"{sp['xcg_p99']['min'] * 100:.2f} to {sp['xcg_p99']['max'] * 100:.2f} % cbar "
+          "(summary.json: results.lm_ensemble.members and .spread).")
     rep.h(1, "In flight: estimates from simulated flight logs")
     rep.p(f"Climb (Mach 0.6, 10,000 ft, +5 deg), cruise (Mach 0.75, 25,000 ft) and descent "
           f"(Mach 0.5, 15,000 ft, -3 deg), 90 s each, at {INFLIGHT_TRUTH[0]:.0f} lbf and c.g. "
@@ -324,9 +443,34 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     rep.table(["sensors", "networks", "load factor", "segments",
                "max abs. weight error [lbf]", "max abs. c.g. error [% cbar]"], rows)
     rep.p("`flight_test_noise` is the flight-test sensor noise without biases; "
-          "`flight_test` adds constant biases drawn per record (alpha and beta 0.05 deg "
-          "1-sigma), which enter the weight directly through Cz(alpha). Segments "
-          "(flight_test_noise, + 10-deg climbs):")
+          "`flight_test` adds constant biases drawn per flight (alpha and beta vanes 0.05 "
+          "deg, gyros 0.01 deg/s, accelerometers 0.01 ft/s^2, 1-sigma), which enter the "
+          "weight directly through Cz(alpha); `flight_test_uncalibrated` has vane scale "
+          "factors of 5-15 % (alpha) and 0-10 % (beta) and biases of 0.3 deg, 0.05 deg/s "
+          "and 0.05 ft/s^2. '+compat': the same logs corrected first by the data "
+          "compatibility check (`sysid.compat.reconstruct`, the three records as one "
+          "flight; docs/compatibility.md).")
+    rows = []
+    for sens, c in inflight_compat.items():
+        for r in c["parameters"]:
+            if r["parameter"] in ("alpha_rad", "beta_rad", "alpha_scale", "beta_scale",
+                                  "q_rps", "az_fps2"):
+                scale = 180 / np.pi if r["parameter"] in ("alpha_rad", "beta_rad", "q_rps") \
+                    else 1.0
+                unit = {"alpha_rad": "deg", "beta_rad": "deg", "q_rps": "deg/s"}.get(
+                    r["parameter"], r["unit"])
+                rows.append([sens, f"{r['parameter']} [{unit}]", r["true"] * scale,
+                             r["estimate"] * scale,
+                             r["std"] * scale if r["identified"] else "unidentifiable",
+                             r["error_in_std"] if r["identified"] else ""])
+    rep.p("Sensor errors estimated from the three in-flight records against the drawn "
+          "ones (a selection; summary.json has all of them):")
+    rep.table(["sensors", "parameter", "true", "estimated", "std", "|error| / std"], rows)
+    rep.p("Largest systematic error left in the corrected vanes: " + "; ".join(
+        f"{sens}: alpha {c['vane_correction_error_deg']['alpha_rad']:.4f} deg, beta "
+        f"{c['vane_correction_error_deg']['beta_rad']:.4f} deg ({c['wall_s']:.0f} s)"
+        for sens, c in inflight_compat.items()) + ". Segments (flight_test_noise, "
+        "+ 10-deg climbs):")
     rep.table(["phase", "t start [s]", "t end [s]", "weight [lbf]", "error [lbf]",
                "c.g. [cbar]", "error [% cbar]"],
               [[r["phase"], r["t_start_s"], r["t_end_s"], r["weight_lbf"],
@@ -337,22 +481,31 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
             "weight and c.g. against the hidden truth")
     rep.h(1, "Training")
     rows = []
-    for method, _, _, _ in VARIANTS:
-        for net, tr in results[method]["training"].items():
-            rows.append([labels[method], net.upper(),
+    for method in ORDER:
+        training = results[method]["training"]
+        if "members" in training:            # an ensemble: one block per member
+            nets = [(f"{labels[method]}, member {k} (seed {s})", net, tr)
+                    for k, (s, res) in enumerate(zip(training["seeds"], training["members"]))
+                    for net, tr in res.items()]
+        else:
+            nets = [(labels[method], net, tr) for net, tr in training.items()]
+        for label, net, tr in nets:
+            rows.append([label, net.upper(),
                          str(tr.get("iterations", tr.get("epochs"))), tr.get("reason", "epochs"),
                          tr["rmse_lbf"] if "rmse_lbf" in tr else "",
                          tr["rmse_cbar"] * 100 if "rmse_cbar" in tr else "",
                          times[f"train_{method}"]])
     rep.table(["variant", "network", "iterations/epochs", "stop", "RMSE vs labels [lbf]",
                "RMSE vs labels [% cbar]", "variant wall [s]"], rows)
-    for method, _, _, _ in VARIANTS:
+    rep.p(f"The ensemble's member 0 is the '{labels['lm']}' variant (trained once); the "
+          "ensemble's wall time is that of its other members.")
+    for method in ORDER:
         tt = results[method]["training_vs_truth"]
         rep.p(f"{labels[method]}: on the training set the RMSE against the truth is "
               f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar "
               "(injected label noise 200 lbf, 1.5 % cbar).")
     rep.img("figures/wb_error_maps.png", "Maximum absolute errors per Mach/altitude cell "
-            "(Levenberg-Marquardt), the paper's Figs. 7 and 8")
+            f"({labels[HEADLINE]}, LM), the paper's Figs. 7 and 8")
     rep.img("figures/wb_error_histograms.png", "Error distributions: evaluation set (top) and "
             "training set against the injected noise (bottom), the paper's Figs. 5, 6 and 9")
     rep.h(1, "Neutral point on the evaluation set")
@@ -369,27 +522,30 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
              "xn_nn_autodiff": "networks, autodiff"}
     for variant, st in np_results.items():
         for col, label in names.items():
-            if col == "xn_ref_small" and variant != "lm":
+            if col == "xn_ref_small" and variant != HEADLINE:
                 continue
             rows.append([label if col == "xn_ref_small" else f"{labels[variant]}: {label}",
                          st[col]["within_5pct_mac"] * 100, st[col]["p99"] * 100,
                          st[col]["max"] * 100])
     rep.table(["estimate", "within 5 % MAC [%]", "p99 abs. error [% MAC]",
                "max abs. error [% MAC]"], rows)
-    g = np_results["lm"]["gamma_term_per_rad"]
+    g = np_results[HEADLINE]["gamma_term_per_rad"]
     rep.p("The paper's eq. (17) gamma term, (1/Cz) dCm/dgamma, is the distance of the "
           "neutral point from the thrust axis (eq. A18): zero in this plant, whose thrust "
-          "acts along body x through the c.g. The trained WNN+XNN (LM) give "
+          f"acts along body x through the c.g. The trained {labels[HEADLINE]} gives "
           f"|(1/Cz) dCm/dgamma| of {g['p50']:.2g} per rad at the median and {g['p99']:.2g} "
           "at the 99th percentile, so the term is left out.")
     rep.img("figures/np_error_map.png", "Maximum neutral-point error per Mach/altitude cell "
-            "(WNN+XNN, LM, 1-deg differences), the paper's Fig. 10")
+            f"({labels[HEADLINE]}, 1-deg differences), the paper's Fig. 10")
     rep.img("figures/np_error_histogram.png", "Distribution of the neutral-point error, "
             "the paper's Fig. 11")
     rep.write(out)
     results["neutral_point"] = np_results
     results["in_flight"] = inflight
-    summary = {"config": {"preset": preset, "seed": seed}, "versions": versions(),
+    results["in_flight_compat"] = inflight_compat
+    summary = {"config": {"preset": preset, "seed": seed, "ensemble_members": cfg["ensemble"],
+                          "ensemble_seeds": list(models[HEADLINE].seeds)},
+               "versions": versions(),
                "wall_times_s": times, "targets": TARGETS, "results": results,
                "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}
     tmp = out / ".summary.json.tmp"

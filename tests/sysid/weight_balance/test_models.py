@@ -70,6 +70,16 @@ def test_quick_weight_balance_report(tmp_path):
     lm, adam = s["results"]["lm"]["evaluation"], s["results"]["adam"]["evaluation"]
     assert lm["weight_p99_lbf"] < adam["weight_p99_lbf"]      # LM beats 300 Adam epochs
     assert lm["weight_p99_lbf"] < 400.0 and lm["xcg_p99"] < 0.025
+    # the headline ensemble: member 0 is the single network, the spread over its members
+    ens = s["results"]["lm_ensemble"]
+    assert s["config"]["ensemble_seeds"] == [0, 1000] and len(ens["members"]) == 2
+    assert ens["members"][0]["evaluation"] == lm
+    assert set(ens["spread"]) == {"evaluation", "training_vs_truth", "climb_evaluation"}
+    for k, sp in ens["spread"]["evaluation"].items():
+        vals = [m["evaluation"][k] for m in ens["members"]]
+        assert sp["min"] == min(vals) and sp["max"] == max(vals)
+        np.testing.assert_allclose(sp["mean"], np.mean(vals), rtol=1e-12)
+    assert ens["evaluation"]["weight_p99_lbf"] < 400.0
     # the one-part WXNN (measured on quick: 217 lbf, 1.06 % cbar at p99)
     wx = s["results"]["wxnn_lm"]["evaluation"]
     assert wx["weight_p99_lbf"] < 400.0 and wx["xcg_p99"] < 0.025
@@ -79,6 +89,14 @@ def test_quick_weight_balance_report(tmp_path):
     assert npr["xn_ref_small"]["within_5pct_mac"] > 0.95
     md = (out / "report.md").read_text()
     assert f"{TARGETS['weight_p99_lbf']:.5g}" in md
+    # In flight with biased sensors, corrected by the compatibility check first: within
+    # the p99 targets (measured on quick, seed 0: 29 lbf, 0.14 % cbar).
+    segs = s["results"]["in_flight"]["flight_test+compat/lm_climb/measured"]
+    assert max(abs(r["weight_error_lbf"]) for r in segs) < TARGETS["weight_p99_lbf"]
+    assert max(abs(r["xcg_error"]) for r in segs) < TARGETS["xcg_p99"]
+    comp = s["results"]["in_flight_compat"]["flight_test"]
+    assert comp["vane_correction_error_deg"]["alpha_rad"] < 0.01
+    assert "+compat" in md
     assert main(["weight-balance", "--preset", "thesis", "--out", str(out), "--quiet"]) == 2
 
 
