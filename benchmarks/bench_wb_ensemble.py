@@ -12,8 +12,8 @@ the member with the lowest WNN training cost of each group of 5 (LM restarts cho
 training cost, which uses no evaluation data).
 
 Run: ``python benchmarks/bench_wb_ensemble.py [--seeds 0 1 2] [--members 10]
-[--preset paper|quick]`` (paper, 3 seeds x 10 members: about 10 min of training on an
-idle 2-core machine, more under load).
+[--preset paper|quick]`` (paper, 3 seeds x 10 members: 27 min on the 2-core machine
+while it ran other work too; the seed-1 and seed-2 members mostly run to ``max_iter``).
 """
 
 import argparse
