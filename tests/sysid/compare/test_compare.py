@@ -158,7 +158,9 @@ def test_compat_run_scores_the_estimates_and_corrects_the_data(quick_run, tmp_pa
             quiet=True, checks=False, compat=True)
     c = s["results"]["compat"]
     assert s["config"]["compat"] is True and "--compat" in s["config"]["command"]
-    assert c["flights"] == 2 and c["records"] == 6 and c["truth_known"]
+    # The quick preset flies the reduced campaign: 33 records at 3 altitudes, one
+    # flight each (flight_test errors are drawn per flight).
+    assert c["flights"] == 3 and c["records"] == 33 and c["truth_known"]
     # Every identified parameter of both flights within 3 standard errors of its draw.
     assert all(p["max_error_in_std"] < 3.0 for p in c["parameters"].values()), c
     for coef in ("cd", "clift", "cy"):
