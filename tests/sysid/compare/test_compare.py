@@ -149,6 +149,7 @@ def test_paper_preset_belongs_to_weight_balance(capsys):
     assert "weight-balance takes quick or paper" in capsys.readouterr().err
 
 
+@pytest.mark.slow          # ~45 s beyond the quick run; the default run stays under 14 min
 def test_compat_run_scores_the_estimates_and_corrects_the_data(quick_run, tmp_path, capsys):
     out, summary = quick_run
     (tmp_path / "c" / "cache").mkdir(parents=True)
