@@ -105,29 +105,54 @@ def _label(spec):
     return f"{spec['kind']} {spec['coefficient']} {spec.get('case', spec['feature_set'])}"
 
 
-def _train(spec, data_path, cache_dir, train_cfg, progress_desc=None):
-    """Train one model into the cache unless it is there; returns True if it was cached.
-
-    Runs in worker processes too (``--jobs``), so it returns nothing heavier than a flag.
-    ``progress_desc``: show the epochs under this label (single process only).
-    """
-    from ..identification.regressor import CoefficientRegressor
-
-    folder = Path(cache_dir) / spec["key"]
-    if (folder / "model.json").exists():
-        return True
-    data = pd.read_parquet(data_path)
-    cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
-    est = CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target, **train_cfg)
-    with Progress(train_cfg["epochs"], progress_desc or "", unit="epoch",
-                  enabled=progress_desc is not None) as bar:
-        est.fit(cd.train, progress=bar)
+def _save_atomic(est, folder):
     tmp = folder.with_name(folder.name + ".partial")
     if tmp.exists():
         shutil.rmtree(tmp)
     est.save(tmp)
     tmp.rename(folder)          # atomic: a cache entry is complete or absent
-    return False
+
+
+def _estimators(specs, data, train_cfg):
+    """The unfitted regressors of ``specs`` and their training frames."""
+    from ..identification.regressor import CoefficientRegressor
+
+    ests, frames = [], []
+    for spec in specs:
+        cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
+        ests.append(CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target,
+                                         **train_cfg))
+        frames.append(cd.train)
+    return ests, frames
+
+
+def _stacks(specs, data, train_cfg):
+    """``specs`` sorted into stacks trained as one computation (lists of specs)."""
+    from ..identification.stacked import stack_groups
+
+    ests, frames = _estimators(specs, data, train_cfg)
+    return [[specs[i] for i in g] for g in stack_groups(ests, frames)]
+
+
+def _train_stack(specs, data_path, cache_dir, train_cfg, progress_desc=None):
+    """Train a stack of models into the cache (those not there); returns the count trained.
+
+    Runs in worker processes too (``--jobs``), so it returns nothing heavier than a count.
+    ``progress_desc``: show the epochs under this label (single process only).
+    """
+    from ..identification.stacked import fit_stacked
+
+    todo = [s for s in specs if not (Path(cache_dir) / s["key"] / "model.json").exists()]
+    if not todo:
+        return 0
+    data = pd.read_parquet(data_path)
+    ests, frames = _estimators(todo, data, train_cfg)
+    with Progress(train_cfg["epochs"], progress_desc or "", unit="epoch",
+                  enabled=progress_desc is not None) as bar:
+        fit_stacked(ests, frames, progress=bar)
+    for spec, est in zip(todo, ests):
+        _save_atomic(est, Path(cache_dir) / spec["key"])
+    return len(todo)
 
 
 def _load(spec, cache_dir):
@@ -141,25 +166,36 @@ def _load(spec, cache_dir):
 
 
 def _train_all(specs, data_path, cache_dir, train_cfg, jobs, show):
-    n = len(specs)
-    flags = []
-    if jobs > 1:
+    """Train what the cache lacks, in stacks; returns ``({key: model}, n_cached)``."""
+    cache_dir = Path(cache_dir)
+    todo = []
+    for s in specs:
+        if (cache_dir / s["key"] / "model.json").exists():
+            _load(s, cache_dir)              # a corrupt entry stops the run here
+        else:
+            todo.append(s)
+    cached = len(specs) - len(todo)
+    if cached:
+        say(f"  {cached} model(s) from the cache", show)
+    stacks = _stacks(todo, pd.read_parquet(data_path), train_cfg) if todo else []
+    n = len(stacks)
+
+    def label(k, stack):
+        return (f"  [{k}/{n}] " + (_label(stack[0]) if len(stack) == 1 else
+                                   f"stack of {len(stack)}: "
+                                   + ", ".join(_label(s) for s in stack)))
+
+    if jobs > 1 and n > 1:
         with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-            futs = [pool.submit(_train, s, data_path, cache_dir, train_cfg) for s in specs]
-            for k, (s, f) in enumerate(zip(specs, futs), start=1):
-                flags.append(f.result())
-                say(f"  [{k}/{n}] {_label(s)}" + (" (cached)" if flags[-1] else " trained"),
-                    show)
+            futs = [pool.submit(_train_stack, st, data_path, cache_dir, train_cfg)
+                    for st in stacks]
+            for k, (st, f) in enumerate(zip(stacks, futs), start=1):
+                f.result()
+                say(label(k, st) + " trained", show)
     else:
-        for k, s in enumerate(specs, start=1):
-            if (Path(cache_dir) / s["key"] / "model.json").exists():
-                _load(s, cache_dir)          # a corrupt entry stops the run here
-                flags.append(True)
-                say(f"  [{k}/{n}] {_label(s)} (cached)", show)
-                continue
-            flags.append(_train(s, data_path, cache_dir, train_cfg,
-                                f"  [{k}/{n}] {_label(s)}" if show else None))
-    return {s["key"]: _load(s, cache_dir) for s in specs}, sum(flags)
+        for k, st in enumerate(stacks, start=1):
+            _train_stack(st, data_path, cache_dir, train_cfg, label(k, st) if show else None)
+    return {s["key"]: _load(s, cache_dir) for s in specs}, cached
 
 
 def _metrics_table(frame, target, pred_col):

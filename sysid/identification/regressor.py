@@ -8,7 +8,6 @@ ReLU units, a linear output, Adam and the mean squared error. The model code use
 """
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -82,20 +81,6 @@ def _split_by_manoeuvre(groups, fraction, rng):
     n = groups.shape[0]
     held[int(round((1 - fraction) * n)):] = True
     return held
-
-
-def _epoch_callback(progress):
-    """A Keras callback advancing ``progress`` once per epoch (status: the losses)."""
-    keras = load_keras()
-
-    class _Epochs(keras.callbacks.Callback):
-        def on_epoch_end(self, epoch, logs=None):
-            logs = logs or {}
-            progress.set_postfix(", ".join(f"{k} {v:.3g}" for k, v in logs.items()
-                                           if k in ("loss", "val_loss")))
-            progress.update(1)
-
-    return _Epochs()
 
 
 #: Hidden activations :class:`NumpyNetwork` evaluates (Keras names).
@@ -237,43 +222,17 @@ class CoefficientRegressor:
         Returns
         -------
         self
-        """
-        keras = load_keras()
 
-        if "test_point" not in data.columns:
-            raise ModelError("fit needs a 'test_point' column to hold out whole manoeuvres.")
-        x, y = self._xy(data)
-        if x.shape[0] < 2:
-            raise ModelError("fit needs at least two samples.")
-        rng = np.random.default_rng(self.seed)
-        held = _split_by_manoeuvre(data["test_point"].astype(str).to_numpy(),
-                                   self.validation_fraction, rng)
-        fit_rows = ~held
-        self.x_scaler_ = Normaliser().fit(x[fit_rows])
-        self.y_scaler_ = Normaliser().fit(y[fit_rows, None])
-        xs = self.x_scaler_.transform(x).astype("float32")
-        ys = self.y_scaler_.transform(y[:, None]).astype("float32")
-        keras.utils.set_random_seed(int(self.seed))
-        model = build_network(x.shape[1], self.hidden_layers, self.units, self.activation)
-        model.compile(optimizer=keras.optimizers.Adam(self.learning_rate), loss="mse",
-                      steps_per_execution=self.steps_per_execution)
-        callbacks = [] if progress is None else [_epoch_callback(progress)]
-        t0 = time.perf_counter()
-        val = None
-        if held.any():
-            val = (xs[held], ys[held])
-            callbacks.append(keras.callbacks.EarlyStopping(
-                monitor="val_loss", patience=self.patience, restore_best_weights=True))
-        hist = model.fit(xs[fit_rows], ys[fit_rows], batch_size=self.batch_size,
-                         epochs=self.epochs, validation_data=val, shuffle=True,
-                         callbacks=callbacks, verbose=self.verbose)
-        self.fit_time_s_ = time.perf_counter() - t0
-        self.model_ = model
-        self.history_ = {k: [float(v) for v in vals] for k, vals in hist.history.items()}
-        self.n_features_in_ = x.shape[1]
-        self.feature_names_in_ = tuple(feature_set(self.features).names)
-        self.held_out_points_ = sorted(set(data["test_point"].astype(str)[held]))
-        self.epochs_run_ = len(self.history_.get("loss", []))
+        Notes
+        -----
+        A stack of one (:func:`sysid.identification.stacked.fit_stacked`): training alone
+        and in a stack run the same code. Initial weights (Glorot-uniform, zero biases)
+        and the shuffle of the training rows come from ``seed``; early stopping keeps the
+        best weights on the held-out manoeuvres (Keras' ``EarlyStopping`` rule).
+        """
+        from .stacked import fit_stacked
+
+        fit_stacked([self], data, progress=progress)
         return self
 
     def _check_fitted(self):

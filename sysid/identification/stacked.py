@@ -1,0 +1,376 @@
+"""Stacked training: several coefficient networks trained at once, as one computation.
+
+A stack of ``K`` towers is one Keras model whose every layer holds ``K`` independent
+weight matrices, shape ``(K, n_in, n_out)``, applied by one batched matrix product; the
+loss is the sum of the towers' mean squared errors. The towers share nothing but the
+computation:
+
+- each tower has its own inputs (feature set, zero-padded to the widest), target,
+  scalers, seed, initial weights and shuffle of its own training rows;
+- the gradient of the summed loss with respect to tower ``k`` is the gradient of tower
+  ``k``'s own loss, and Adam updates each weight from its own gradient, so every tower
+  follows the path it would follow alone (up to floating-point order);
+- each tower keeps its own early stopping (patience, best weights) on its own held-out
+  manoeuvres; a finished tower is dropped from the computation once at least half of
+  the stack has finished (its weights and Adam state are carried over, so the others
+  continue unchanged).
+
+:meth:`CoefficientRegressor.fit <sysid.identification.regressor.CoefficientRegressor.fit>`
+is a stack of one, so training a model alone and in a stack run the same code. Why it
+pays: a 10 x 128 network at batch 1024 is too small a computation per step for the
+machine's matrix units; ``K`` towers per step multiply the work per operation by ``K``
+(``python benchmarks/bench_training.py`` prints both rates against the FLOP limit).
+
+Requirements, checked by :func:`fit_stacked`: the towers share the network shape,
+activation, learning rate, batch size and epoch limit, and train on the same number of
+rows (e.g. models of different coefficients or feature sets on the same manoeuvres, or
+seeds of one model); :func:`stack_groups` sorts a list of models into such stacks.
+"""
+
+import time
+
+import numpy as np
+
+from ..backend import load_keras
+from .features import feature_set
+
+__all__ = ["fit_stacked", "stack_groups", "STACK_SHARED_PARAMS"]
+
+#: Constructor arguments every tower of a stack must share.
+STACK_SHARED_PARAMS = ("hidden_layers", "units", "activation", "learning_rate",
+                       "batch_size", "epochs", "steps_per_execution")
+
+
+def _model_error(msg):
+    from .regressor import ModelError
+    return ModelError(msg)
+
+
+def _glorot_weights(n_in, hidden_layers, units, rng):
+    """Initial ``(W, b)`` per layer: Glorot-uniform kernels, zero biases (Keras' default)."""
+    sizes = [n_in] + [units] * hidden_layers + [1]
+    out = []
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        lim = np.sqrt(6.0 / (a + b))
+        out.append((rng.uniform(-lim, lim, (a, b)).astype("float32"),
+                    np.zeros(b, "float32")))
+    return out
+
+
+_LAYER_CLASS = {}
+
+
+def _tower_dense_class():
+    """The Keras layer of ``K`` dense maps on inputs ``(K, batch, n_in)`` (built once)."""
+    if "cls" in _LAYER_CLASS:
+        return _LAYER_CLASS["cls"]
+    keras = load_keras()
+    ops = keras.ops
+
+    class TowerDense(keras.layers.Layer):
+        def __init__(self, towers, n_in, n_out, activation=None, **kw):
+            super().__init__(**kw)
+            self.towers, self.n_in, self.n_out = towers, n_in, n_out
+            self.activation = keras.activations.get(activation)
+
+        def build(self, input_shape):
+            self.kernel = self.add_weight(shape=(self.towers, self.n_in, self.n_out),
+                                          initializer="zeros", name="kernel")
+            self.bias = self.add_weight(shape=(self.towers, 1, self.n_out),
+                                        initializer="zeros", name="bias")
+
+        def call(self, x):
+            return self.activation(ops.matmul(x, self.kernel) + self.bias)
+
+    _LAYER_CLASS["cls"] = TowerDense
+    return TowerDense
+
+
+def _stacked_model(towers, n_in, hidden_layers, units, activation):
+    """Input ``(batch, K, n_in)``, output ``(batch, K)``."""
+    keras = load_keras()
+    ops = keras.ops
+    dense = _tower_dense_class()
+    inp = keras.Input(shape=(towers, n_in))
+    z = ops.transpose(inp, (1, 0, 2))                                       # (K, B, n_in)
+    widths = [n_in] + [units] * hidden_layers
+    for k in range(hidden_layers):
+        z = dense(towers, widths[k], units, activation)(z)
+    z = dense(towers, widths[-1], 1, None)(z)                               # (K, B, 1)
+    out = ops.transpose(z[..., 0], (1, 0))
+    return keras.Model(inp, out)
+
+
+def _summed_mse(y_true, y_pred):
+    # Summed over towers, averaged over the batch by Keras: each tower's gradient is
+    # that of its own mean squared error.
+    keras = load_keras()
+    return keras.ops.sum(keras.ops.square(y_true - y_pred), axis=-1)
+
+
+def _tower_metric(k):
+    keras = load_keras()
+
+    def metric(y_true, y_pred):
+        return keras.ops.square(y_true[:, k] - y_pred[:, k])
+
+    metric.__name__ = f"tower_{k}"
+    return metric
+
+
+class _Tower:
+    """One estimator's data and training state inside a stack."""
+
+    def __init__(self, est, data):
+        from .regressor import Normaliser, _split_by_manoeuvre
+
+        if "test_point" not in data.columns:
+            raise _model_error("fit needs a 'test_point' column to hold out whole "
+                               "manoeuvres.")
+        x, y = est._xy(data)
+        if x.shape[0] < 2:
+            raise _model_error("fit needs at least two samples.")
+        held = _split_by_manoeuvre(data["test_point"].astype(str).to_numpy(),
+                                   est.validation_fraction,
+                                   np.random.default_rng(est.seed))
+        fit_rows = ~held
+        self.est = est
+        self.x_scaler = Normaliser().fit(x[fit_rows])
+        self.y_scaler = Normaliser().fit(y[fit_rows, None])
+        xs = self.x_scaler.transform(x).astype("float32")
+        ys = self.y_scaler.transform(y[:, None])[:, 0].astype("float32")
+        self.x_fit, self.y_fit = xs[fit_rows], ys[fit_rows]
+        self.x_val, self.y_val = xs[held], ys[held]
+        self.n_in = x.shape[1]
+        self.held_points = sorted(set(data["test_point"].astype(str)[held]))
+        self.shuffle_rng = np.random.default_rng([int(est.seed), 2])
+        self.init = _glorot_weights(self.n_in, est.hidden_layers, est.units,
+                                    np.random.default_rng([int(est.seed), 1]))
+        self.loss, self.val_loss = [], []
+        self.best, self.best_weights, self.wait, self.stopped = np.inf, None, 0, None
+        self.weights = None               # the tower's latest weights, once it leaves
+
+
+def _check_compatible(estimators, towers):
+    first = estimators[0]
+    for est in estimators[1:]:
+        for p in STACK_SHARED_PARAMS:
+            if getattr(est, p) != getattr(first, p):
+                raise _model_error(
+                    f"models in one stack must share {p}: {getattr(first, p)!r} against "
+                    f"{getattr(est, p)!r}; train them in separate stacks (stack_groups).")
+    sizes = {t.x_fit.shape[0] for t in towers}
+    if len(sizes) > 1:
+        raise _model_error(f"models in one stack must train on the same number of rows; "
+                           f"got {sorted(sizes)}. Use stack_groups to sort them.")
+
+
+def _compile(model, est, n_towers, optimizer=None):
+    keras = load_keras()
+    model.compile(optimizer=optimizer or keras.optimizers.Adam(est.learning_rate),
+                  loss=_summed_mse, metrics=[_tower_metric(k) for k in range(n_towers)],
+                  steps_per_execution=est.steps_per_execution)
+
+
+def _set_weights(model, per_tower, n_in):
+    """Stack the towers' ``(W, b)`` lists into the model (first kernels zero-padded)."""
+    arrays = []
+    for layer_k, _ in enumerate(per_tower[0]):
+        ws = []
+        for tw in per_tower:
+            w = tw[layer_k][0]
+            if layer_k == 0 and w.shape[0] < n_in:
+                w = np.vstack([w, np.zeros((n_in - w.shape[0], w.shape[1]), w.dtype)])
+            ws.append(w)
+        arrays.append(np.stack(ws))
+        arrays.append(np.stack([tw[layer_k][1] for tw in per_tower])[:, None, :])
+    model.set_weights(arrays)
+
+
+def _get_weights(model):
+    """Per tower, a list of ``(W, b)`` (padded first kernel) from the stacked model."""
+    arrays = model.get_weights()
+    k = arrays[0].shape[0]
+    return [[(arrays[i][t], arrays[i + 1][t, 0]) for i in range(0, len(arrays), 2)]
+            for t in range(k)]
+
+
+def _carry_over(old_model, new_model, keep):
+    """Move the kept towers' weights and Adam state into a smaller model."""
+    old_opt, new_opt = old_model.optimizer, new_model.optimizer
+    new_model.set_weights([w[keep] for w in old_model.get_weights()])
+    new_opt.build(new_model.trainable_variables)
+    new_opt.iterations.assign(old_opt.iterations)
+    for src, dst in ((old_opt._momentums, new_opt._momentums),
+                     (old_opt._velocities, new_opt._velocities)):
+        for a, b in zip(src, dst):
+            b.assign(np.asarray(a)[keep])
+
+
+def _predict_towers(model, towers, n_in):
+    """Each tower's prediction on its own held-out rows (normalised units)."""
+    keras = load_keras()
+    m = max(t.x_val.shape[0] for t in towers)
+    if m == 0:
+        return [t.y_val for t in towers]
+    x = np.zeros((m, len(towers), n_in), "float32")
+    for k, t in enumerate(towers):
+        x[:t.x_val.shape[0], k, :t.n_in] = t.x_val
+    z = np.concatenate([keras.ops.convert_to_numpy(model(x[i:i + 65536], training=False))
+                        for i in range(0, m, 65536)], axis=0)
+    return [z[:t.x_val.shape[0], k] for k, t in enumerate(towers)]
+
+
+def fit_stacked(estimators, data, progress=None, compact=True):
+    """Train several :class:`~sysid.identification.regressor.CoefficientRegressor` at once.
+
+    Parameters
+    ----------
+    estimators : sequence of CoefficientRegressor
+        Unfitted models sharing :data:`STACK_SHARED_PARAMS`; features, target, seed,
+        patience and validation fraction may differ.
+    data : pandas.DataFrame or sequence of DataFrame
+        The modelling data set (rows of whole manoeuvres, ``test_point`` column), one
+        for all or one per model; every model must train on the same number of rows
+        (after its early-stopping hold-out).
+    progress : sysid.progress.Progress, optional
+        Advanced once per epoch of the stack.
+    compact : bool
+        Drop finished towers from the computation once half of the stack has finished
+        (speed only: the result is the same).
+
+    Returns
+    -------
+    list of CoefficientRegressor
+        The same objects, fitted: each as if trained alone (``fit_time_s_`` is the
+        stack's wall time, ``stack_size_`` its number of towers).
+    """
+    keras = load_keras()
+
+    estimators = list(estimators)
+    if not estimators:
+        raise _model_error("fit_stacked needs at least one model.")
+    datas = list(data) if isinstance(data, (list, tuple)) else [data] * len(estimators)
+    if len(datas) != len(estimators):
+        raise _model_error(f"fit_stacked got {len(estimators)} models and {len(datas)} "
+                           "data sets; give one data set, or one per model.")
+    towers = [_Tower(est, d) for est, d in zip(estimators, datas)]
+    _check_compatible(estimators, towers)
+    first = estimators[0]
+    n_in = max(t.n_in for t in towers)
+    n = towers[0].x_fit.shape[0]
+
+    t0 = time.perf_counter()
+    keras.utils.set_random_seed(int(first.seed))      # nothing random is left to Keras
+    active = list(range(len(towers)))
+    model = _stacked_model(len(active), n_in, first.hidden_layers, first.units,
+                           first.activation)
+    _set_weights(model, [t.init for t in towers], n_in)
+    _compile(model, first, len(active))
+    x_ep = np.zeros((n, len(active), n_in), "float32")
+    y_ep = np.zeros((n, len(active)), "float32")
+    for epoch in range(int(first.epochs)):
+        for j, k in enumerate(active):
+            t = towers[k]
+            perm = t.shuffle_rng.permutation(n)
+            x_ep[:, j, :t.n_in] = t.x_fit[perm]
+            y_ep[:, j] = t.y_fit[perm]
+        hist = model.fit(x_ep, y_ep, batch_size=first.batch_size, epochs=1, shuffle=False,
+                         verbose=0).history
+        val = _predict_towers(model, [towers[k] for k in active], n_in)
+        current = None
+        for j, k in enumerate(active):
+            t = towers[k]
+            if t.stopped is not None:
+                continue
+            t.loss.append(float(hist[f"tower_{j}"][-1]))
+            if t.x_val.shape[0] == 0:
+                continue
+            vl = float(np.mean((val[j].astype(float) - t.y_val) ** 2))
+            t.val_loss.append(vl)
+            if current is None:
+                current = _get_weights(model)
+            # Keras' EarlyStopping, per tower: patience epochs without improvement.
+            t.wait += 1
+            if vl < t.best:
+                t.best, t.wait = vl, 0
+                t.best_weights = current[j]
+            elif t.wait >= t.est.patience and epoch > 0:
+                t.stopped = epoch
+        if progress is not None:
+            shown = {"loss": towers[active[0]].loss[-1]} if len(active) == 1 else {}
+            if len(active) == 1 and towers[active[0]].val_loss:
+                shown["val_loss"] = towers[active[0]].val_loss[-1]
+            progress.set_postfix(", ".join(f"{k} {v:.3g}" for k, v in shown.items()))
+            progress.update(1)
+        running = [k for k in active if towers[k].stopped is None]
+        if not running:
+            break
+        if compact and len(running) <= len(active) / 2:
+            current = _get_weights(model)
+            for j, k in enumerate(active):
+                if towers[k].stopped is not None:
+                    towers[k].weights = current[j]
+            keep = [j for j, k in enumerate(active) if towers[k].stopped is None]
+            small = _stacked_model(len(running), n_in, first.hidden_layers, first.units,
+                                   first.activation)
+            _compile(small, first, len(running))
+            _carry_over(model, small, np.asarray(keep))
+            model, active = small, running
+            x_ep = np.zeros((n, len(active), n_in), "float32")
+            y_ep = np.zeros((n, len(active)), "float32")
+    final = _get_weights(model)
+    for j, k in enumerate(active):
+        towers[k].weights = final[j]
+    elapsed = time.perf_counter() - t0
+
+    for t in towers:
+        _finish(t, t.best_weights if t.best_weights is not None else t.weights, elapsed,
+                len(towers))
+    return estimators
+
+
+def _finish(tower, weights, elapsed, stack_size):
+    """Give the estimator its tower as a plain Sequential network and its history."""
+    from .regressor import build_network
+
+    est = tower.est
+    model = build_network(tower.n_in, est.hidden_layers, est.units, est.activation)
+    flat = []
+    for i, (w, b) in enumerate(weights):
+        flat += [w[:tower.n_in] if i == 0 else w, b]
+    model.set_weights(flat)
+    est.model_ = model
+    est.x_scaler_, est.y_scaler_ = tower.x_scaler, tower.y_scaler
+    est.history_ = {"loss": list(tower.loss)}
+    if tower.val_loss:
+        est.history_["val_loss"] = list(tower.val_loss)
+    est.fit_time_s_ = elapsed
+    est.stack_size_ = stack_size
+    est.n_features_in_ = tower.n_in
+    est.feature_names_in_ = tuple(feature_set(est.features).names)
+    est.held_out_points_ = tower.held_points
+    est.epochs_run_ = len(tower.loss)
+
+
+def stack_groups(estimators, data, max_towers=None):
+    """Sort models into stacks :func:`fit_stacked` accepts; returns lists of indices.
+
+    Models go together when they share :data:`STACK_SHARED_PARAMS` and their number of
+    training rows after the hold-out (``data``: one DataFrame, or one per model). The
+    order within a stack is the input order; ``max_towers`` caps a stack's size.
+    """
+    from .regressor import _split_by_manoeuvre
+
+    datas = list(data) if isinstance(data, (list, tuple)) else [data] * len(estimators)
+    groups = {}
+    for i, (est, d) in enumerate(zip(estimators, datas)):
+        held = _split_by_manoeuvre(d["test_point"].astype(str).to_numpy(),
+                                   est.validation_fraction, np.random.default_rng(est.seed))
+        key = (tuple(getattr(est, p) for p in STACK_SHARED_PARAMS), int((~held).sum()))
+        groups.setdefault(key, []).append(i)
+    out = []
+    for members in groups.values():
+        step = max_towers or len(members)
+        out += [members[i:i + step] for i in range(0, len(members), step)]
+    return out

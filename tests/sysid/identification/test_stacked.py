@@ -1,0 +1,62 @@
+"""Stacked training equals separate training (same seeds), and its preconditions."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+pytest.importorskip("keras")
+
+from sysid.identification.features import custom  # noqa: E402
+from sysid.identification.regressor import CoefficientRegressor, ModelError  # noqa: E402
+from sysid.identification.stacked import fit_stacked, stack_groups  # noqa: E402
+
+from .test_regressor import _synthetic  # noqa: E402
+
+FS3 = custom("three", ("alpha", "elevator", "mach"))
+FS2 = custom("two", ("alpha", "elevator"))
+SMALL = dict(hidden_layers=3, units=32, batch_size=128, epochs=12)
+
+
+def _towers(data):
+    data = data.assign(y2=np.sin(3 * data["alpha_rad"]) + 0.01 * data["elevator_deg"])
+    # Different feature sets (3 and 2 inputs), targets, seeds and patiences. All hold out
+    # 2 of 6 equally long manoeuvres, so they train on the same number of rows.
+    return data, [CoefficientRegressor(FS3, "y", seed=0, patience=2, **SMALL),
+                  CoefficientRegressor(FS2, "y2", seed=1, patience=1, **SMALL),
+                  CoefficientRegressor(FS2, "y", seed=2, patience=100, **SMALL)]
+
+
+def test_stacked_equals_separate_training():
+    data, stacked = _towers(_synthetic(6, 256))
+    _, alone = _towers(_synthetic(6, 256))
+    fit_stacked(stacked, data)
+    for s, a in zip(stacked, alone):
+        a.fit(data)
+        assert s.stack_size_ == 3 and a.stack_size_ == 1
+        assert s.held_out_points_ == a.held_out_points_
+        assert s.epochs_run_ == a.epochs_run_
+        # Measured bit-identical on TensorFlow's CPU kernels; the tolerances allow for
+        # another backend's order of floating-point operations.
+        assert_allclose(s.history_["val_loss"], a.history_["val_loss"], rtol=2e-4)
+        assert_allclose(s.history_["loss"], a.history_["loss"], rtol=2e-4)
+        assert_allclose(s.predict(data), a.predict(data), rtol=0, atol=2e-4)
+    # Early stopping is per tower (measured: 6, 9 and 12 epochs); after the second stop
+    # the stack compacted and trained the patient tower alone, carrying its Adam state.
+    epochs = [s.epochs_run_ for s in stacked]
+    assert epochs[0] < epochs[1] < epochs[2] == SMALL["epochs"], epochs
+
+
+def test_stack_needs_shared_settings_and_equal_rows():
+    data = _synthetic(6, 100)
+    a = CoefficientRegressor(FS3, "y", **SMALL)
+    b = CoefficientRegressor(FS3, "y", **{**SMALL, "units": 16})
+    with pytest.raises(ModelError, match="share units"):
+        fit_stacked([a, b], data)
+    c = CoefficientRegressor(FS3, "y", **SMALL)
+    d = CoefficientRegressor(FS3, "y", validation_fraction=0.0, **SMALL)
+    with pytest.raises(ModelError, match="same number of rows"):
+        fit_stacked([c, d], data)
+    assert stack_groups([a, b, c, d], data) == [[0, 2], [1], [3]]
+    assert stack_groups([a, c], data, max_towers=1) == [[0], [1]]
+    with pytest.raises(ModelError, match="one per model"):
+        fit_stacked([a, c], [data])
