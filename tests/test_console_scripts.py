@@ -20,11 +20,12 @@ def _entry_points():
 
 
 ENTRY_POINTS = _entry_points()
-MODULES = ["sysid.compare", "sysid.fly", "sysid.wb_estimate", "f16_model.demo"]
+MODULES = ["sysid.compare", "sysid.fly", "sysid.wb_estimate", "sysid.tune", "f16_model.demo"]
 
 
 def test_the_commands_are_declared():
-    assert set(ENTRY_POINTS) == {"f16-demo", "f16-fly", "f16-compare", "f16-wb-estimate"}
+    assert set(ENTRY_POINTS) == {"f16-demo", "f16-fly", "f16-compare", "f16-wb-estimate",
+                                 "f16-tune"}
 
 
 @pytest.mark.parametrize("name", sorted(ENTRY_POINTS))

@@ -22,8 +22,6 @@ import json
 import shutil
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 import pandas as pd
@@ -42,10 +40,12 @@ from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2
 from ..identification.metrics import score
 from ..progress import Progress, say
 from ..report import versions
+from .engine import ENGINES, make_engine
 from .report import plot_envelope, plot_features, plot_simulation, write_report
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
-__all__ = ["PRESETS", "CompareError", "run", "main"]
+__all__ = ["PRESETS", "NETWORK_KEYS", "CompareError", "run", "main", "modelling_data",
+           "load_network", "network_label"]
 
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
 #: 10 x 128 ReLU). ``quick`` follows a reduced protocol (campaign ``reduced``: 8 training
@@ -62,9 +62,56 @@ PRESETS = {
 }
 #: Presets of ``python -m sysid.compare weight-balance`` (see sysid.weight_balance.report).
 WB_PRESET_NAMES = ("quick", "paper")
-_NETWORK = "10 x 128 ReLU"
 _FS_BY_GROUP = {"longitudinal": ("long_fs1", "long_fs2"), "lateral": ("lat_fs1", "lat_fs2")}
 _ENVELOPE_FS = LONGITUDINAL_FS2
+
+
+#: Network and optimiser settings a ``--network`` file may set (``sysid.tune`` writes one).
+NETWORK_KEYS = {"hidden_layers": int, "units": int, "activation": str,
+                "learning_rate": float, "batch_size": int}
+
+
+def load_network(network):
+    """Network settings from a ``--network`` file (JSON with a ``network`` table) or dict.
+
+    Returns ``(settings, source)``; raises :class:`CompareError` naming a bad key or value.
+    """
+    source = None
+    if not isinstance(network, dict):
+        source = str(network)
+        try:
+            doc = json.loads(Path(network).read_text())
+        except (OSError, ValueError) as err:
+            raise CompareError(f"cannot read the network file {network}: {err}. Give the "
+                               "best.json that python -m sysid.tune writes.") from None
+        network = doc.get("network", doc) if isinstance(doc, dict) else doc
+    if not isinstance(network, dict):
+        raise CompareError(f"the network settings must be a table of "
+                           f"{', '.join(NETWORK_KEYS)}; got {type(network).__name__}.")
+    unknown = set(network) - set(NETWORK_KEYS)
+    if unknown:
+        raise CompareError(f"unknown network settings {sorted(unknown)}; valid: "
+                           f"{', '.join(NETWORK_KEYS)}.")
+    out = {}
+    for k, v in network.items():
+        typ = NETWORK_KEYS[k]
+        if typ is str:
+            if v not in ("relu", "tanh", "sigmoid", "elu", "linear"):
+                raise CompareError(f"network activation {v!r} is not one of relu, tanh, "
+                                   "sigmoid, elu, linear.")
+        elif isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 or (
+                typ is int and int(v) != v):
+            raise CompareError(f"network setting {k} must be a positive "
+                               f"{'integer' if typ is int else 'number'}, got {v!r}.")
+        out[k] = typ(v)
+    return out, source
+
+
+def network_label(cfg):
+    """``'10 x 128 ReLU'`` for training settings ``cfg`` (defaults: the thesis')."""
+    act = cfg.get("activation", "relu")
+    return (f"{cfg.get('hidden_layers', 10)} x {cfg.get('units', 128)} "
+            f"{'ReLU' if act == 'relu' else act}")
 
 
 def _config_hash(doc, n):
@@ -165,7 +212,7 @@ def _load(spec, cache_dir):
         raise CompareError(f"corrupt cache entry {folder}: {err}") from None
 
 
-def _train_all(specs, data_path, cache_dir, train_cfg, jobs, show):
+def _train_all(specs, data_path, cache_dir, train_cfg, engine, show):
     """Train what the cache lacks, in stacks; returns ``({key: model}, n_cached)``."""
     cache_dir = Path(cache_dir)
     todo = []
@@ -185,16 +232,7 @@ def _train_all(specs, data_path, cache_dir, train_cfg, jobs, show):
                                    f"stack of {len(stack)}: "
                                    + ", ".join(_label(s) for s in stack)))
 
-    if jobs > 1 and n > 1:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-            futs = [pool.submit(_train_stack, st, data_path, cache_dir, train_cfg)
-                    for st in stacks]
-            for k, (st, f) in enumerate(zip(stacks, futs), start=1):
-                f.result()
-                say(label(k, st) + " trained", show)
-    else:
-        for k, st in enumerate(stacks, start=1):
-            _train_stack(st, data_path, cache_dir, train_cfg, label(k, st) if show else None)
+    engine.train(stacks, data_path, cache_dir, train_cfg, _train_stack, label, show)
     return {s["key"]: _load(s, cache_dir) for s in specs}, cached
 
 
@@ -225,61 +263,18 @@ def _evaluate(specs, models, data):
     return results, predictions
 
 
-def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
-        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None, checks=True,
-        compat=False):
-    """Run the pipeline and write the report folder; returns the summary dict.
+def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_test",
+                   compat=False, show=True, timings=None):
+    """Fly ``campaign`` and preprocess it, cached in the folder ``cache``.
 
-    Parameters
-    ----------
-    comparison : {'features', 'envelope', 'all'}
-    preset : {'quick', 'thesis'}
-        ``quick``: the reduced protocol (about a minute); ``thesis``: the thesis'.
-    out : str or path-like
-        Report folder; its ``cache/`` keeps the campaign, data and models.
-    seed : int
-        Seeds the sensor noise and the training.
-    fidelity : {'hifi', 'lofi'}
-    sensors : str
-        Sensor preset (:data:`sysid.flighttest.sensors.SENSOR_PRESETS`).
-    jobs : int
-        Parallel training processes.
-    epochs : int, optional
-        Overrides the preset's epoch limit.
-    quiet : bool
-        No progress output.
-    command : str, optional
-        The command line recorded in the report.
-    checks : bool
-        With the features comparison: the classical baselines and the proof-of-match
-        simulation (:mod:`sysid.compare.checks`).
-    compat : bool
-        Correct the logs by the data compatibility check of their flights
-        (:func:`sysid.compat.correct_logs`) before preprocessing; the report scores the
-        estimates against the drawn sensor errors (:mod:`sysid.compare.compat`).
+    Returns a dict: ``logs`` (corrected when ``compat``), ``data`` (the modelling data
+    set), ``data_key`` (what the data depend on, part of every model's cache key),
+    ``data_path`` (the cached parquet file) and ``compat`` (the compatibility results or
+    None). ``timings``, a dict, receives the stages' wall times (s).
     """
-    if comparison not in ("features", "envelope", "all"):
-        raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
-    if preset not in PRESETS:
-        hint = (" ('paper' is a preset of the weight-balance comparison: "
-                "python -m sysid.compare weight-balance --preset paper)"
-                if preset in WB_PRESET_NAMES else "")
-        raise CompareError(f"unknown preset {preset!r} for the {comparison} comparison; "
-                           f"valid: {', '.join(sorted(PRESETS))}{hint}.")
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise CompareError(f"jobs must be a positive integer, got {jobs!r}.")
-    show = not quiet
-    out = Path(out)
-    cache = out / "cache"
+    timings = {} if timings is None else timings
+    cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
-    cfg_p = PRESETS[preset]
-    train_cfg = {"epochs": int(epochs or cfg_p["epochs"]), "patience": cfg_p["patience"],
-                 "batch_size": cfg_p["batch_size"], "seed": int(seed)}
-    if "validation_fraction" in cfg_p:
-        train_cfg["validation_fraction"] = cfg_p["validation_fraction"]
-    campaign = campaign_preset(cfg_p["campaign"])
-    comparisons = ("features", "envelope") if comparison == "all" else (comparison,)
-    timings = {}
 
     t0 = time.perf_counter()
     say(f"campaign {campaign.name}: {len(campaign.points)} manoeuvres ({fidelity}, "
@@ -319,6 +314,83 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         data.to_parquet(tmp, index=False)
         tmp.replace(data_path)
     timings["preprocessing"] = time.perf_counter() - t0
+    return {"logs": logs, "data": data, "data_key": data_key, "data_path": data_path,
+            "compat": compat_found}
+
+
+def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
+        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None, checks=True,
+        compat=False, engine="local", address=None, network=None):
+    """Run the pipeline and write the report folder; returns the summary dict.
+
+    Parameters
+    ----------
+    comparison : {'features', 'envelope', 'all'}
+    preset : {'quick', 'thesis'}
+        ``quick``: the reduced protocol (about a minute); ``thesis``: the thesis'.
+    out : str or path-like
+        Report folder; its ``cache/`` keeps the campaign, data and models.
+    seed : int
+        Seeds the sensor noise and the training.
+    fidelity : {'hifi', 'lofi'}
+    sensors : str
+        Sensor preset (:data:`sysid.flighttest.sensors.SENSOR_PRESETS`).
+    jobs : int
+        Parallel training processes (the local engine), or the CPUs of a Ray instance
+        started here (``engine='ray'`` without ``address``).
+    epochs : int, optional
+        Overrides the preset's epoch limit.
+    quiet : bool
+        No progress output.
+    command : str, optional
+        The command line recorded in the report.
+    checks : bool
+        With the features comparison: the classical baselines and the proof-of-match
+        simulation (:mod:`sysid.compare.checks`).
+    compat : bool
+        Correct the logs by the data compatibility check of their flights
+        (:func:`sysid.compat.correct_logs`) before preprocessing; the report scores the
+        estimates against the drawn sensor errors (:mod:`sysid.compare.compat`).
+    engine : {'local', 'ray'}
+        Where the training jobs run (:mod:`sysid.compare.engine`); the models are the
+        same either way.
+    address : str, optional
+        The Ray cluster to use (``engine='ray'``); default: start Ray here.
+    network : str, path-like or dict, optional
+        Network and optimiser settings replacing the thesis' 10 x 128 ReLU, Adam 1e-3,
+        batch 1024 (:data:`NETWORK_KEYS`), e.g. the ``best.json`` of ``python -m
+        sysid.tune``. They enter every model's cache key.
+    """
+    if comparison not in ("features", "envelope", "all"):
+        raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
+    if preset not in PRESETS:
+        hint = (" ('paper' is a preset of the weight-balance comparison: "
+                "python -m sysid.compare weight-balance --preset paper)"
+                if preset in WB_PRESET_NAMES else "")
+        raise CompareError(f"unknown preset {preset!r} for the {comparison} comparison; "
+                           f"valid: {', '.join(sorted(PRESETS))}{hint}.")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise CompareError(f"jobs must be a positive integer, got {jobs!r}.")
+    runner = make_engine(engine, jobs, address)
+    show = not quiet
+    out = Path(out)
+    cache = out / "cache"
+    cache.mkdir(parents=True, exist_ok=True)
+    cfg_p = PRESETS[preset]
+    train_cfg = {"epochs": int(epochs or cfg_p["epochs"]), "patience": cfg_p["patience"],
+                 "batch_size": cfg_p["batch_size"], "seed": int(seed)}
+    if "validation_fraction" in cfg_p:
+        train_cfg["validation_fraction"] = cfg_p["validation_fraction"]
+    net_source = None
+    if network is not None:
+        net, net_source = load_network(network)
+        train_cfg.update(net)
+    campaign = campaign_preset(cfg_p["campaign"])
+    comparisons = ("features", "envelope") if comparison == "all" else (comparison,)
+    timings = {}
+    md = modelling_data(campaign, cache, seed, fidelity, sensors, compat, show, timings)
+    logs, data, data_key, data_path = md["logs"], md["data"], md["data_key"], md["data_path"]
+    compat_found = md["compat"]
 
     t0 = time.perf_counter()
     specs = _model_specs(campaign, comparisons, data_key, train_cfg)
@@ -327,10 +399,16 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         if all(u["key"] != s["key"] for u in unique):
             unique.append(s)
     shared = len(specs) - len(unique)
-    say(f"training {len(unique)} models ({jobs} job(s))"
+    where = (f"{jobs} job(s)" if engine == "local" else
+             f"Ray at {address}" if address else f"Ray, {jobs} CPU(s)")
+    say(f"training {len(unique)} models ({where})"
         + (f", {shared} shared by two comparisons" if shared else "")
         + f"; cache {cache / 'models'}", show)
-    models, cached = _train_all(unique, data_path, cache / "models", train_cfg, jobs, show)
+    try:
+        models, cached = _train_all(unique, data_path, cache / "models", train_cfg, runner,
+                                    show)
+    finally:
+        runner.close()
     timings["training"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -342,8 +420,9 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     figdir.mkdir(exist_ok=True)
     counts = campaign.counts()
     cfg = {"comparison": comparison, "preset": preset, "protocol": cfg_p["protocol"],
-           "fidelity": fidelity, "sensors": sensors, "seed": int(seed), "jobs": jobs,
-           "training": train_cfg, "network": _NETWORK, "campaign": campaign.name,
+           "fidelity": fidelity, "sensors": sensors, "seed": int(seed), "jobs": jobs, "engine": engine,
+           "training": train_cfg, "network": network_label(train_cfg),
+           "network_file": net_source, "campaign": campaign.name,
            "campaign_counts": "; ".join(f"{m.replace('_', ' ')} {c['train']} training + "
                                         f"{c['validation']} validation"
                                         for m, c in counts.items()),
@@ -416,6 +495,17 @@ def main(argv=None):
                     help="sensor preset (default: flight_test)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="parallel training processes (default: 1; this machine has 2 cores)")
+    ap.add_argument("--engine", default="local", choices=ENGINES,
+                    help="where the training jobs run: local (this machine, --jobs "
+                         "processes) or ray (a Ray cluster, see --address; docs/cluster.md)"
+                         " (default: local)")
+    ap.add_argument("--address", default=None,
+                    help="with --engine ray: the cluster's address (ray start --head "
+                         "prints it; 'auto' finds a local one); default: start Ray here "
+                         "with --jobs CPUs")
+    ap.add_argument("--network", default=None, metavar="FILE",
+                    help="network and optimiser settings (JSON, e.g. the best.json of "
+                         "python -m sysid.tune) instead of the thesis' 10 x 128 ReLU")
     ap.add_argument("--epochs", type=int, default=None,
                     help="override the preset's epoch limit (e.g. for a smoke test)")
     ap.add_argument("--no-checks", action="store_true",
@@ -445,7 +535,8 @@ def main(argv=None):
         out = args.out or f"reports/{args.preset}"
         run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
             args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks,
-            compat=args.compat)
+            compat=args.compat, engine=args.engine, address=args.address,
+            network=args.network)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

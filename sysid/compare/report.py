@@ -309,8 +309,11 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
     rep.p(_protocol_note(cfg))
     rep.p(f"Configuration: comparison {cfg['comparison']}, fidelity {cfg['fidelity']}, "
           f"sensors {cfg['sensors']}, seed {cfg['seed']}, differentiator "
-          f"{cfg['differentiator']}, network {net}, Adam, MSE, {_stopping(cfg['training'])}, "
-          f"batch {cfg['training']['batch_size']}. "
+          f"{cfg['differentiator']}, network {net}"
+          + (f" (from {cfg['network_file']})" if cfg.get("network_file") else "")
+          + f", Adam {cfg['training'].get('learning_rate', 1e-3):g}, MSE, "
+          f"{_stopping(cfg['training'])}, batch {cfg['training']['batch_size']}, "
+          f"training engine {cfg.get('engine', 'local')}. "
           f"{len(specs)} models, {cached} from the cache. Regenerate with: {cfg['command']}")
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
     if results.get("compat"):

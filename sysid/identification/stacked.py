@@ -34,7 +34,7 @@ import numpy as np
 from ..backend import load_keras
 from .features import feature_set
 
-__all__ = ["fit_stacked", "stack_groups", "STACK_SHARED_PARAMS"]
+__all__ = ["fit_stacked", "iter_stacked", "stack_groups", "EpochResult", "STACK_SHARED_PARAMS"]
 
 #: Constructor arguments every tower of a stack must share.
 STACK_SHARED_PARAMS = ("hidden_layers", "units", "activation", "learning_rate",
@@ -121,7 +121,7 @@ def _tower_metric(k):
 class _Tower:
     """One estimator's data and training state inside a stack."""
 
-    def __init__(self, est, data):
+    def __init__(self, est, data, holdout=None):
         from .regressor import Normaliser, _split_by_manoeuvre
 
         if "test_point" not in data.columns:
@@ -130,10 +130,19 @@ class _Tower:
         x, y = est._xy(data)
         if x.shape[0] < 2:
             raise _model_error("fit needs at least two samples.")
-        held = _split_by_manoeuvre(data["test_point"].astype(str).to_numpy(),
-                                   est.validation_fraction,
-                                   np.random.default_rng(est.seed))
+        points = data["test_point"].astype(str).to_numpy()
+        if holdout is None:
+            held = _split_by_manoeuvre(points, est.validation_fraction,
+                                       np.random.default_rng(est.seed))
+        else:
+            unknown = set(map(str, holdout)) - set(points)
+            if unknown:
+                raise _model_error(f"hold-out manoeuvres {sorted(unknown)} are not in the "
+                                   "model's data.")
+            held = np.isin(points, [str(h) for h in holdout])
         fit_rows = ~held
+        if not fit_rows.any():
+            raise _model_error("the hold-out leaves no training rows.")
         self.est = est
         self.x_scaler = Normaliser().fit(x[fit_rows])
         self.y_scaler = Normaliser().fit(y[fit_rows, None])
@@ -146,7 +155,7 @@ class _Tower:
         self.shuffle_rng = np.random.default_rng([int(est.seed), 2])
         self.init = _glorot_weights(self.n_in, est.hidden_layers, est.units,
                                     np.random.default_rng([int(est.seed), 1]))
-        self.loss, self.val_loss = [], []
+        self.loss, self.val_loss, self.val_mse = [], [], []
         self.best, self.best_weights, self.wait, self.stopped = np.inf, None, 0, None
         self.weights = None               # the tower's latest weights, once it leaves
 
@@ -221,7 +230,7 @@ def _predict_towers(model, towers, n_in):
     return [z[:t.x_val.shape[0], k] for k, t in enumerate(towers)]
 
 
-def fit_stacked(estimators, data, progress=None, compact=True):
+def fit_stacked(estimators, data, progress=None, compact=True, holdout=None):
     """Train several :class:`~sysid.identification.regressor.CoefficientRegressor` at once.
 
     Parameters
@@ -238,12 +247,55 @@ def fit_stacked(estimators, data, progress=None, compact=True):
     compact : bool
         Drop finished towers from the computation once half of the stack has finished
         (speed only: the result is the same).
+    holdout : sequence of collections of str, optional
+        Per model, the test points held out for early stopping (instead of the
+        ``validation_fraction`` draw), e.g. a cross-validation fold.
 
     Returns
     -------
     list of CoefficientRegressor
         The same objects, fitted: each as if trained alone (``fit_time_s_`` is the
         stack's wall time, ``stack_size_`` its number of towers).
+    """
+    for epoch in iter_stacked(estimators, data, compact=compact, holdout=holdout):
+        if progress is not None:
+            if len(epoch) == 1:
+                shown = {"loss": epoch[0].loss, "val_loss": epoch[0].val_loss}
+                progress.set_postfix(", ".join(f"{k} {v:.3g}" for k, v in shown.items()
+                                               if v is not None))
+            progress.update(1)
+    return list(estimators)
+
+
+class EpochResult:
+    """One tower's figures after one epoch of :func:`iter_stacked`.
+
+    Attributes
+    ----------
+    epoch : int
+        0-based epoch of the stack.
+    loss, val_loss : float or None
+        Training and held-out mean squared error in normalised target units (Keras'
+        ``loss``/``val_loss``); None once the tower has stopped, ``val_loss`` None
+        without held-out rows.
+    val_mse : float or None
+        The held-out mean squared error in the target's own units.
+    stopped : bool
+        Early stopping has ended this tower (at this epoch or before).
+    """
+
+    __slots__ = ("epoch", "loss", "val_loss", "val_mse", "stopped")
+
+    def __init__(self, epoch, loss, val_loss, val_mse, stopped):
+        self.epoch, self.loss, self.val_loss = epoch, loss, val_loss
+        self.val_mse, self.stopped = val_mse, stopped
+
+
+def iter_stacked(estimators, data, compact=True, holdout=None):
+    """:func:`fit_stacked` one epoch at a time: yields a list of :class:`EpochResult`.
+
+    The estimators are fitted when the generator is exhausted (the loop ends at the epoch
+    limit or when every tower has stopped). Closing it early leaves them unfitted.
     """
     keras = load_keras()
 
@@ -254,7 +306,10 @@ def fit_stacked(estimators, data, progress=None, compact=True):
     if len(datas) != len(estimators):
         raise _model_error(f"fit_stacked got {len(estimators)} models and {len(datas)} "
                            "data sets; give one data set, or one per model.")
-    towers = [_Tower(est, d) for est, d in zip(estimators, datas)]
+    holds = [None] * len(estimators) if holdout is None else list(holdout)
+    if len(holds) != len(estimators):
+        raise _model_error(f"holdout needs one entry per model ({len(estimators)}).")
+    towers = [_Tower(est, d, h) for est, d, h in zip(estimators, datas, holds)]
     _check_compatible(estimators, towers)
     first = estimators[0]
     n_in = max(t.n_in for t in towers)
@@ -288,6 +343,7 @@ def fit_stacked(estimators, data, progress=None, compact=True):
                 continue
             vl = float(np.mean((val[j].astype(float) - t.y_val) ** 2))
             t.val_loss.append(vl)
+            t.val_mse.append(vl * float(t.y_scaler.scale_[0]) ** 2)
             if current is None:
                 current = _get_weights(model)
             # Keras' EarlyStopping, per tower: patience epochs without improvement.
@@ -297,12 +353,10 @@ def fit_stacked(estimators, data, progress=None, compact=True):
                 t.best_weights = current[j]
             elif t.wait >= t.est.patience and epoch > 0:
                 t.stopped = epoch
-        if progress is not None:
-            shown = {"loss": towers[active[0]].loss[-1]} if len(active) == 1 else {}
-            if len(active) == 1 and towers[active[0]].val_loss:
-                shown["val_loss"] = towers[active[0]].val_loss[-1]
-            progress.set_postfix(", ".join(f"{k} {v:.3g}" for k, v in shown.items()))
-            progress.update(1)
+        yield [EpochResult(epoch, t.loss[-1] if len(t.loss) == epoch + 1 else None,
+                           t.val_loss[-1] if len(t.val_loss) == epoch + 1 else None,
+                           t.val_mse[-1] if len(t.val_mse) == epoch + 1 else None,
+                           t.stopped is not None) for t in towers]
         running = [k for k in active if towers[k].stopped is None]
         if not running:
             break
@@ -327,7 +381,6 @@ def fit_stacked(estimators, data, progress=None, compact=True):
     for t in towers:
         _finish(t, t.best_weights if t.best_weights is not None else t.weights, elapsed,
                 len(towers))
-    return estimators
 
 
 def _finish(tower, weights, elapsed, stack_size):
@@ -353,20 +406,24 @@ def _finish(tower, weights, elapsed, stack_size):
     est.epochs_run_ = len(tower.loss)
 
 
-def stack_groups(estimators, data, max_towers=None):
+def stack_groups(estimators, data, max_towers=None, holdout=None):
     """Sort models into stacks :func:`fit_stacked` accepts; returns lists of indices.
 
     Models go together when they share :data:`STACK_SHARED_PARAMS` and their number of
-    training rows after the hold-out (``data``: one DataFrame, or one per model). The
-    order within a stack is the input order; ``max_towers`` caps a stack's size.
+    training rows after the hold-out (``data``: one DataFrame, or one per model;
+    ``holdout`` as in :func:`fit_stacked`). The order within a stack is the input order;
+    ``max_towers`` caps a stack's size.
     """
     from .regressor import _split_by_manoeuvre
 
     datas = list(data) if isinstance(data, (list, tuple)) else [data] * len(estimators)
+    holds = [None] * len(estimators) if holdout is None else list(holdout)
     groups = {}
-    for i, (est, d) in enumerate(zip(estimators, datas)):
-        held = _split_by_manoeuvre(d["test_point"].astype(str).to_numpy(),
-                                   est.validation_fraction, np.random.default_rng(est.seed))
+    for i, (est, d, h) in enumerate(zip(estimators, datas, holds)):
+        points = d["test_point"].astype(str).to_numpy()
+        held = (_split_by_manoeuvre(points, est.validation_fraction,
+                                    np.random.default_rng(est.seed)) if h is None
+                else np.isin(points, [str(p) for p in h]))
         key = (tuple(getattr(est, p) for p in STACK_SHARED_PARAMS), int((~held).sum()))
         groups.setdefault(key, []).append(i)
     out = []

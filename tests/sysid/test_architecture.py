@@ -32,7 +32,7 @@ ALLOWED = {
                  "weight_balance", "compare"},
 }
 #: top-level modules of ``sysid`` that are command shims (``python -m sysid.fly``).
-COMMAND_SHIMS = {"fly", "wb_estimate"}
+COMMAND_SHIMS = {"fly", "wb_estimate", "tune"}
 #: modules holding numerical kernels: no printing, no files, no plotting.
 KERNELS = ["sysid/kinematics.py", "sysid/differentiate.py",
            "sysid/identification/metrics.py", "sysid/weight_balance/physics.py"]

@@ -141,6 +141,32 @@ def test_parallel_jobs_give_the_same_models(quick_run, tmp_path):
     assert par["results"]["envelope"] == summary["results"]["envelope"]
 
 
+def test_ray_engine_gives_the_same_models_and_fills_the_cache(quick_run, tmp_path):
+    pytest.importorskip("ray")
+    out, summary = quick_run
+    # The quick run's campaign and data, none of its models: Ray trains all of them.
+    shutil.copytree(out / "cache", tmp_path / "ray" / "cache",
+                    ignore=shutil.ignore_patterns("models", "checks"))
+    ray_run = run("all", "quick", tmp_path / "ray", seed=0, fidelity="hifi", epochs=2,
+                  quiet=True, checks=False, engine="ray", jobs=2)
+    assert ray_run["config"]["engine"] == "ray"
+    assert ray_run["models"]["from_cache"] == 0
+    for part in ("features", "envelope"):
+        assert ray_run["results"][part] == summary["results"][part]
+    # The workers' models, written by the driver, are complete cache entries.
+    again = run("all", "quick", tmp_path / "ray", seed=0, fidelity="hifi", epochs=2,
+                quiet=True, checks=False)
+    assert again["models"]["from_cache"] == again["models"]["total"]
+    assert again["results"]["features"] == summary["results"]["features"]
+
+
+def test_engine_options_are_checked(capsys):
+    with pytest.raises(CompareError, match="unknown engine"):
+        run("all", "quick", engine="spark")
+    assert main(["all", "--address", "10.0.0.1:6379", "--quiet"]) == 2
+    assert "--address belongs to --engine ray" in capsys.readouterr().err
+
+
 def test_paper_preset_belongs_to_weight_balance(capsys):
     assert main(["all", "--preset", "paper", "--quiet"]) == 2
     err = capsys.readouterr().err
