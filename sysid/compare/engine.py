@@ -26,10 +26,59 @@ from pathlib import Path
 
 from ..errors import CompareError
 
-__all__ = ["ENGINES", "LocalEngine", "RayEngine", "make_engine"]
+__all__ = ["ENGINES", "LocalEngine", "RayEngine", "make_engine", "train_stack",
+           "estimators_for", "save_model"]
 
 #: Engine names accepted by ``--engine``.
 ENGINES = ("local", "ray")
+
+
+def save_model(est, folder):
+    """Save a fitted model into the cache entry ``folder`` (through a temporary folder)."""
+    tmp = folder.with_name(folder.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    est.save(tmp)
+    tmp.rename(folder)          # atomic: a cache entry is complete or absent
+
+
+def estimators_for(specs, data, train_cfg):
+    """The unfitted regressors of ``specs`` and their training frames."""
+    from ..identification.datasets import coefficient_data
+    from ..identification.features import FEATURE_SETS
+    from ..identification.regressor import CoefficientRegressor
+
+    ests, frames = [], []
+    for spec in specs:
+        cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
+        ests.append(CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target,
+                                         **train_cfg))
+        frames.append(cd.train)
+    return ests, frames
+
+
+def train_stack(specs, data_path, cache_dir, train_cfg, progress_desc=None):
+    """Train a stack of models into the cache (those not there); returns the count trained.
+
+    Runs in worker processes too (``--jobs``), so it returns nothing heavier than a count.
+    ``progress_desc``: show the epochs under this label (single process only).
+    """
+    import pandas as pd
+
+    from ..identification.stacked import fit_stacked
+    from ..progress import Progress
+
+    todo = [s for s in specs if not (Path(cache_dir) / s["key"] / "model.json").exists()]
+    if not todo:
+        return 0
+    data = pd.read_parquet(data_path)
+    ests, frames = estimators_for(todo, data, train_cfg)
+    with Progress(train_cfg["epochs"], progress_desc or "", unit="epoch",
+                  enabled=progress_desc is not None) as bar:
+        fit_stacked(ests, frames, progress=bar)
+    for spec, est in zip(todo, ests):
+        save_model(est, Path(cache_dir) / spec["key"])
+    return len(todo)
 
 
 class LocalEngine:
@@ -40,8 +89,8 @@ class LocalEngine:
     def __init__(self, jobs=1):
         self.jobs = jobs
 
-    def train(self, stacks, data_path, cache_dir, train_cfg, train_stack, label, show):
-        """Run ``train_stack(stack, data_path, cache_dir, train_cfg[, desc])`` per stack."""
+    def train(self, stacks, data_path, cache_dir, train_cfg, label, show):
+        """Train each stack (:func:`train_stack`) into ``cache_dir``."""
         from ..progress import say
 
         if self.jobs > 1 and len(stacks) > 1:
@@ -73,14 +122,12 @@ def _remote_train(stack, data, train_cfg):
     """Ray task: train one stack in a scratch folder; return ``{key: {file: bytes}}``."""
     import pandas as pd
 
-    from .pipeline import _train_stack
-
     with tempfile.TemporaryDirectory(prefix="sysid_ray_") as tmp:
         tmp = Path(tmp)
         data_path = tmp / "data.parquet"
         (data if isinstance(data, pd.DataFrame) else pd.DataFrame(data)).to_parquet(
             data_path, index=False)
-        _train_stack(stack, data_path, tmp / "models", train_cfg)
+        train_stack(stack, data_path, tmp / "models", train_cfg)
         return {s["key"]: {f.name: f.read_bytes()
                            for f in sorted((tmp / "models" / s["key"]).iterdir())}
                 for s in stack}
@@ -137,7 +184,7 @@ class RayEngine:
         self._started = True
         return ray
 
-    def train(self, stacks, data_path, cache_dir, train_cfg, train_stack, label, show):
+    def train(self, stacks, data_path, cache_dir, train_cfg, label, show):
         """Send each stack as a task; write the returned models into ``cache_dir``."""
         import pandas as pd
 

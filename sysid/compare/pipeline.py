@@ -19,7 +19,6 @@ settings), so a re-run or a run after an interruption trains only what is missin
 import argparse
 import hashlib
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -38,9 +37,9 @@ from ..flighttest.sensors import SENSOR_PRESETS, sensor_settings
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2
 from ..identification.metrics import score
-from ..progress import Progress, say
+from ..progress import say
 from ..report import versions
-from .engine import ENGINES, make_engine
+from .engine import ENGINES, estimators_for, make_engine
 from .report import plot_envelope, plot_features, plot_simulation, write_report
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
@@ -152,54 +151,12 @@ def _label(spec):
     return f"{spec['kind']} {spec['coefficient']} {spec.get('case', spec['feature_set'])}"
 
 
-def _save_atomic(est, folder):
-    tmp = folder.with_name(folder.name + ".partial")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    est.save(tmp)
-    tmp.rename(folder)          # atomic: a cache entry is complete or absent
-
-
-def _estimators(specs, data, train_cfg):
-    """The unfitted regressors of ``specs`` and their training frames."""
-    from ..identification.regressor import CoefficientRegressor
-
-    ests, frames = [], []
-    for spec in specs:
-        cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
-        ests.append(CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target,
-                                         **train_cfg))
-        frames.append(cd.train)
-    return ests, frames
-
-
 def _stacks(specs, data, train_cfg):
     """``specs`` sorted into stacks trained as one computation (lists of specs)."""
     from ..identification.stacked import stack_groups
 
-    ests, frames = _estimators(specs, data, train_cfg)
+    ests, frames = estimators_for(specs, data, train_cfg)
     return [[specs[i] for i in g] for g in stack_groups(ests, frames)]
-
-
-def _train_stack(specs, data_path, cache_dir, train_cfg, progress_desc=None):
-    """Train a stack of models into the cache (those not there); returns the count trained.
-
-    Runs in worker processes too (``--jobs``), so it returns nothing heavier than a count.
-    ``progress_desc``: show the epochs under this label (single process only).
-    """
-    from ..identification.stacked import fit_stacked
-
-    todo = [s for s in specs if not (Path(cache_dir) / s["key"] / "model.json").exists()]
-    if not todo:
-        return 0
-    data = pd.read_parquet(data_path)
-    ests, frames = _estimators(todo, data, train_cfg)
-    with Progress(train_cfg["epochs"], progress_desc or "", unit="epoch",
-                  enabled=progress_desc is not None) as bar:
-        fit_stacked(ests, frames, progress=bar)
-    for spec, est in zip(todo, ests):
-        _save_atomic(est, Path(cache_dir) / spec["key"])
-    return len(todo)
 
 
 def _load(spec, cache_dir):
@@ -232,7 +189,7 @@ def _train_all(specs, data_path, cache_dir, train_cfg, engine, show):
                                    f"stack of {len(stack)}: "
                                    + ", ".join(_label(s) for s in stack)))
 
-    engine.train(stacks, data_path, cache_dir, train_cfg, _train_stack, label, show)
+    engine.train(stacks, data_path, cache_dir, train_cfg, label, show)
     return {s["key"]: _load(s, cache_dir) for s in specs}, cached
 
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..backend import load_keras
 from .features import feature_set
+from .networks import ModelError, Normaliser, build_network, split_by_manoeuvre
 
 __all__ = ["fit_stacked", "iter_stacked", "stack_groups", "EpochResult", "STACK_SHARED_PARAMS"]
 
@@ -42,7 +43,6 @@ STACK_SHARED_PARAMS = ("hidden_layers", "units", "activation", "learning_rate",
 
 
 def _model_error(msg):
-    from .regressor import ModelError
     return ModelError(msg)
 
 
@@ -122,7 +122,6 @@ class _Tower:
     """One estimator's data and training state inside a stack."""
 
     def __init__(self, est, data, holdout=None):
-        from .regressor import Normaliser, _split_by_manoeuvre
 
         if "test_point" not in data.columns:
             raise _model_error("fit needs a 'test_point' column to hold out whole "
@@ -132,7 +131,7 @@ class _Tower:
             raise _model_error("fit needs at least two samples.")
         points = data["test_point"].astype(str).to_numpy()
         if holdout is None:
-            held = _split_by_manoeuvre(points, est.validation_fraction,
+            held = split_by_manoeuvre(points, est.validation_fraction,
                                        np.random.default_rng(est.seed))
         else:
             unknown = set(map(str, holdout)) - set(points)
@@ -385,8 +384,6 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
 
 def _finish(tower, weights, elapsed, stack_size):
     """Give the estimator its tower as a plain Sequential network and its history."""
-    from .regressor import build_network
-
     est = tower.est
     model = build_network(tower.n_in, est.hidden_layers, est.units, est.activation)
     flat = []
@@ -414,14 +411,12 @@ def stack_groups(estimators, data, max_towers=None, holdout=None):
     ``holdout`` as in :func:`fit_stacked`). The order within a stack is the input order;
     ``max_towers`` caps a stack's size.
     """
-    from .regressor import _split_by_manoeuvre
-
     datas = list(data) if isinstance(data, (list, tuple)) else [data] * len(estimators)
     holds = [None] * len(estimators) if holdout is None else list(holdout)
     groups = {}
     for i, (est, d, h) in enumerate(zip(estimators, datas, holds)):
         points = d["test_point"].astype(str).to_numpy()
-        held = (_split_by_manoeuvre(points, est.validation_fraction,
+        held = (split_by_manoeuvre(points, est.validation_fraction,
                                     np.random.default_rng(est.seed)) if h is None
                 else np.isin(points, [str(p) for p in h]))
         key = (tuple(getattr(est, p) for p in STACK_SHARED_PARAMS), int((~held).sum()))

@@ -19,3 +19,15 @@ def ideal_logs(quick):
 @pytest.fixture(scope="session")
 def noisy_logs(quick):
     return fly_points(quick.points, quick, sensors="flight_test", seed=7)
+
+
+@pytest.fixture(scope="session")
+def ray_local():
+    """One local Ray instance with 2 CPUs for every test that uses Ray (its workers, with
+    TensorFlow imported, are reused across tests); the engines leave it running."""
+    ray = pytest.importorskip("ray")
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+                 configure_logging=False)
+    yield ray
+    ray.shutdown()

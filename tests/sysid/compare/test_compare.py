@@ -3,6 +3,7 @@
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 pytest.importorskip("keras")
@@ -98,14 +99,6 @@ def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
     assert again["results"] == summary["results"]
 
 
-def test_same_seed_in_a_fresh_folder_gives_the_same_metrics(quick_run, tmp_path):
-    _, summary = quick_run
-    fresh = run("features", "quick", tmp_path / "fresh", seed=0, fidelity="hifi", epochs=2,
-                quiet=True, checks=False)
-    assert "baselines" not in fresh["results"] and fresh["config"]["checks"] is False
-    assert fresh["results"]["features"] == summary["results"]["features"]
-
-
 def test_lofi_quick_run(tmp_path):
     s = run("all", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2, checks=False,
             quiet=True)
@@ -118,9 +111,13 @@ def test_corrupt_cache_entry_is_a_clear_error(quick_run, capsys):
     out, summary = quick_run
     key = summary["results"]["features"]["CD"]["long_fs1"]["model_key"]
     entry = out / "cache" / "models" / key
+    good = (entry / "model.json").read_text()
     (entry / "model.json").write_text("{broken")
-    assert main(["features", "--preset", "quick", "--out", str(out), "--epochs", "2",
-                 "--quiet"]) == 2
+    try:
+        assert main(["features", "--preset", "quick", "--out", str(out), "--epochs", "2",
+                     "--quiet"]) == 2
+    finally:
+        (entry / "model.json").write_text(good)        # the module's later tests read it
     err = capsys.readouterr().err
     assert "corrupt cache entry" in err and "Delete the folder" in err
 
@@ -141,23 +138,28 @@ def test_parallel_jobs_give_the_same_models(quick_run, tmp_path):
     assert par["results"]["envelope"] == summary["results"]["envelope"]
 
 
-def test_ray_engine_gives_the_same_models_and_fills_the_cache(quick_run, tmp_path):
-    pytest.importorskip("ray")
+def test_ray_engine_gives_the_same_models_and_fills_the_cache(quick_run, tmp_path, ray_local):
+    from sysid.identification.regressor import CoefficientRegressor
+
     out, summary = quick_run
-    # The quick run's campaign and data, none of its models: Ray trains all of them.
-    shutil.copytree(out / "cache", tmp_path / "ray" / "cache",
-                    ignore=shutil.ignore_patterns("models", "checks"))
+    # Same seed in a fresh folder: the campaign is flown again and Ray trains every model;
+    # the metrics equal the local run's.
     ray_run = run("all", "quick", tmp_path / "ray", seed=0, fidelity="hifi", epochs=2,
                   quiet=True, checks=False, engine="ray", jobs=2)
-    assert ray_run["config"]["engine"] == "ray"
+    assert ray_run["config"]["engine"] == "ray" and ray_run["config"]["checks"] is False
+    assert "baselines" not in ray_run["results"]
     assert ray_run["models"]["from_cache"] == 0
     for part in ("features", "envelope"):
         assert ray_run["results"][part] == summary["results"][part]
-    # The workers' models, written by the driver, are complete cache entries.
-    again = run("all", "quick", tmp_path / "ray", seed=0, fidelity="hifi", epochs=2,
-                quiet=True, checks=False)
-    assert again["models"]["from_cache"] == again["models"]["total"]
-    assert again["results"]["features"] == summary["results"]["features"]
+    # The workers' models, written by the driver, are complete cache entries that equal
+    # the local engine's weight for weight.
+    for coef, by_fs in summary["results"]["features"].items():
+        for fs, entry in by_fs.items():
+            key = entry["model_key"]
+            a = CoefficientRegressor.load(tmp_path / "ray" / "cache" / "models" / key)
+            b = CoefficientRegressor.load(out / "cache" / "models" / key)
+            assert all(np.array_equal(x, y) for x, y in
+                       zip(a.model_.get_weights(), b.model_.get_weights())), (coef, fs)
 
 
 def test_engine_options_are_checked(capsys):

@@ -8,11 +8,11 @@ from numpy.testing import assert_allclose
 pytest.importorskip("keras")
 
 from sysid.identification.features import LONGITUDINAL_FS1, custom  # noqa: E402
+from sysid.identification.networks import split_by_manoeuvre as _split_by_manoeuvre  # noqa: E402
 from sysid.identification.regressor import (  # noqa: E402
     CoefficientRegressor,
     ModelError,
     Normaliser,
-    _split_by_manoeuvre,
 )
 
 
