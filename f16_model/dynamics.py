@@ -5,13 +5,23 @@ batches as leading axes. A container's fields are arrays of one common batch sha
 (scalars broadcast); its :meth:`to_array` stacks them on a last axis.
 """
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .aero import hifi_coefficients, lofi_coefficients
+from .aero import (
+    LOFI_WORK_ROWS,
+    _get_hifi,
+    _get_lofi,
+    _hifi_point,
+    _lofi_kernel,
+    _lofi_point,
+    hifi_coefficients,
+    lofi_coefficients,
+)
 from .aero_model import evaluate_aero_model
-from .atmosphere import _atmos
+from .atmosphere import TROPOPAUSE_FT
 from .errors import AeroModelError, InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
 from .units import G_DYNAMICS_FPS2, G_LOAD_FACTOR_FPS2, RAD2DEG
@@ -198,41 +208,360 @@ def _coefficients_flat(alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
     return tuple(out)
 
 
+def _air_data(alt, vt, mach, qbar, ps, work):
+    """:func:`~f16_model.atmosphere._atmos` on flat arrays, into ``mach``, ``qbar``, ``ps``.
+
+    The same operations in the same order (bit-identical); ``work``: 3 scratch rows.
+    """
+    tfac = np.multiply(alt, 0.703e-5, out=work[0])
+    np.subtract(1.0, tfac, out=tfac)
+    temp = np.multiply(tfac, 519.0, out=work[1])
+    np.copyto(temp, 390.0, where=np.greater_equal(alt, TROPOPAUSE_FT))
+    rho = np.power(tfac, 4.14, out=tfac)
+    rho *= 2.377e-3
+    s = np.multiply(temp, 1.4 * 1716.3, out=work[2])
+    np.sqrt(s, out=s)
+    np.divide(vt, s, out=mach)
+    np.multiply(rho, 0.5, out=qbar)
+    qbar *= vt
+    qbar *= vt
+    np.multiply(rho, 1715.0, out=ps)
+    ps *= temp
+    if not ps.all():
+        np.copyto(ps, 1715.0, where=ps == 0.0)
+
+
+# Scratch rows of _evaluate: 0 V, then 1-5 the aerodynamic inputs and the lo-fi
+# kernel's rows; once the coefficients are known, 1-31 the equations of motion.
+_EVAL_ROWS_EOM = 32
+_EVAL_ROWS_LOFI = max(6 + LOFI_WORK_ROWS, _EVAL_ROWS_EOM)
+
+
 def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
-              aero_model=None):
+              aero_model=None, res=None, extras=True):
     """The plant on flat arrays.
 
     x : 12 arrays (n,), u : 5 arrays (n,), hifi : bool or (n,) mask,
     p : dict from :meth:`AircraftParams.broadcast_flat`; aero_model : None (tables) or
-    a callable (see :mod:`f16_model.aero_model`).
-    Returns a dict of flat arrays (derivatives as ``xdot``, shape (12, n)).
+    a callable (see :mod:`f16_model.aero_model`); res : optional (18, n) array for the
+    results (rows as :func:`nlplant`'s outputs); extras : False leaves the body
+    accelerations, specific forces and coefficients out of the result (``full``).
+    Inputs are never written to.
+    Returns a dict of flat arrays (derivatives as ``xdot``, shape (12, n): rows of
+    ``res``).
+
+    The arithmetic is :func:`_evaluate_point`'s (the reference model's expressions),
+    evaluated in place: every product and sum is the same, in the same order. The
+    temporaries are rows of one scratch block (one allocation, reused rows: fewer
+    cache misses, and no heap growth and trimming, hence no page faults, per call).
     """
     _, _, alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr = x
     thrust, el, ail, rud, lef = u
-    vt = np.maximum(vt_raw, 0.01)
-    mach, qbar, ps, _, _ = _atmos(alt, vt)
+    mul, sub, div = np.multiply, np.subtract, np.divide
+    shape = np.broadcast(alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr,
+                         thrust).shape
+    if res is None:
+        res = np.empty((18,) + shape)
+    lofi = hifi is False and aero_model is None
+    rows = _EVAL_ROWS_LOFI if lofi else _EVAL_ROWS_EOM
+    # ext: body accelerations, specific forces, cm, cn and the six table coefficients;
+    # a block of their own when returned (full and extras), else scratch rows.
+    keep = full and extras
+    work = np.empty((rows + (0 if keep else 14),) + shape)
+    ext = np.empty((14,) + shape) if keep else work[rows:]
+    # V = max(V_raw, 0.01); where no row needs the floor V is V_raw itself, and the
+    # products V*sin(alpha), V*cos(alpha) double as V_raw*sin(alpha), V_raw*cos(alpha).
+    floored = not vt_raw.min() >= 0.01
+    vt = np.maximum(vt_raw, 0.01, out=work[0]) if floored else vt_raw
+    mach, qbar, ps = res[15], res[16], res[17]
+    _air_data(alt, vt, mach, qbar, ps, work[1:4])
 
     b_ft, cbar = p["b_ft"], p["cbar_ft"]
     if aero_model is None:
-        half_v = 0.5 / vt
-        cx, cy, cz, cl, cm_ref, cn_ref = _coefficients_flat(
-            alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, lef,
-            pr * (b_ft * half_v), qr * (cbar * half_v), rr * (b_ft * half_v),
-            hifi, out_of_range, data_dir)
+        half_v = div(0.5, vt, out=work[1])
+        hb = mul(half_v, b_ft, out=work[2])
+        hc = mul(half_v, cbar, out=half_v)
+        phat = mul(pr, hb, out=work[3])
+        rhat = mul(rr, hb, out=hb)
+        qhat = mul(qr, hc, out=hc)
+        alpha_deg = mul(alpha, RAD2DEG, out=work[4])
+        beta_deg = mul(beta, RAD2DEG, out=work[5])
+        if lofi:
+            cx, cy, cz, cl, cm_ref, cn_ref = _lofi_kernel(
+                alpha_deg, beta_deg, el, ail, rud, phat, qhat, rhat, out_of_range,
+                data_dir, ext[8:14], work[6:_EVAL_ROWS_LOFI])
+        else:
+            cx, cy, cz, cl, cm_ref, cn_ref = _coefficients_flat(
+                alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
+                hifi, out_of_range, data_dir)
     else:
         cx, cy, cz, cl, cm_ref, cn_ref = evaluate_aero_model(
             aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar)
+    (sa, ca, sb, cb, sphi, cphi, sth, cth, spsi, cpsi,
+     ub, vb, wb, t, uc, sc, ss, cs, cc, ct,
+     qS, qS_m, qu, pv, d, roll, pitch, pq, qr_, vc, vs) = work[1:_EVAL_ROWS_EOM]
+    udot, vdot, wdot, ax, ay, az, cm, cn = ext[:8]
+    dx = p["xcg_ref"] - p["xcg"]
+    mul(cz, dx, out=cm)
+    cm += cm_ref
+    mul(cy, dx, out=cn)
+    cn *= cbar / b_ft
+    sub(cn_ref, cn, out=cn)
+
+    g = G_DYNAMICS_FPS2
+    m = p["mass_slug"]
+    np.sin(alpha, out=sa)
+    np.cos(alpha, out=ca)
+    np.sin(beta, out=sb)
+    np.cos(beta, out=cb)
+    np.sin(phi, out=sphi)
+    np.cos(phi, out=cphi)
+    np.sin(theta, out=sth)
+    np.cos(theta, out=cth)
+    np.sin(psi, out=spsi)
+    np.cos(psi, out=cpsi)
+    mul(vt, ca, out=vc)
+    mul(vc, cb, out=ub)                           # vt*ca*cb
+    mul(vt, sb, out=vb)
+    mul(vt, sa, out=vs)
+    mul(vs, cb, out=wb)                           # vt*sa*cb
+
+    # Navigation: shared products of the direction cosines.
+    mul(ub, cth, out=uc)
+    mul(sphi, cpsi, out=sc)
+    mul(sphi, spsi, out=ss)
+    mul(cphi, spsi, out=cs)
+    mul(cphi, cpsi, out=cc)
+    mul(cphi, sth, out=ct)
+    npos_dot = mul(uc, cpsi, out=res[0])          # ub*cth*cpsi
+    mul(sc, sth, out=t)
+    t -= cs
+    t *= vb                                       # + vb*(sphi*cpsi*sth - cphi*spsi)
+    npos_dot += t
+    mul(ct, cpsi, out=t)
+    t += ss
+    t *= wb                                       # + wb*(cphi*sth*cpsi + sphi*spsi)
+    npos_dot += t
+    epos_dot = mul(uc, spsi, out=res[1])          # ub*cth*spsi
+    mul(ss, sth, out=t)
+    t += cc
+    t *= vb                                       # + vb*(sphi*spsi*sth + cphi*cpsi)
+    epos_dot += t
+    mul(ct, spsi, out=t)
+    t -= sc
+    t *= wb                                       # + wb*(cphi*sth*spsi - sphi*cpsi)
+    epos_dot += t
+    alt_dot = mul(ub, sth, out=res[2])            # ub*sth - vb*sphi*cth - wb*cphi*cth
+    mul(vb, sphi, out=t)
+    t *= cth
+    alt_dot -= t
+    mul(wb, cphi, out=t)
+    t *= cth
+    alt_dot -= t
+    qs_r = mul(qr, sphi, out=uc)                  # qr*sphi + rr*cphi
+    mul(rr, cphi, out=t)
+    qs_r += t
+    phi_dot = div(sth, cth, out=res[3])           # pr + (sth/cth)*qs_r
+    phi_dot *= qs_r
+    phi_dot += pr
+    theta_dot = mul(qr, cphi, out=res[4])         # qr*cphi - rr*sphi
+    mul(rr, sphi, out=t)
+    theta_dot -= t
+    div(qs_r, cth, out=res[5])                    # psi_dot = qs_r/cth
+
+    # Forces. Products shared with the load factors: qr*wb, rr*vb, pr*wb, rr*ub, ...
+    mul(qbar, p["s_ft2"], out=qS)
+    div(qS, m, out=qS_m)
+    mul(qS_m, cx, out=ax)                         # qS_m*cx + thrust/m
+    div(thrust, m, out=t)
+    ax += t
+    mul(qS_m, cy, out=ay)
+    mul(qS_m, cz, out=az)
+    gcth = mul(cth, g, out=sc)
+    qw, rv = mul(qr, wb, out=ss), mul(rr, vb, out=cs)
+    pw, ru = mul(pr, wb, out=cc), mul(rr, ub, out=ct)
+    mul(qr, ub, out=qu)
+    mul(pr, vb, out=pv)
+    sub(rv, qw, out=udot)                         # rr*vb - qr*wb - g*sth + ax
+    mul(sth, g, out=t)
+    udot -= t
+    udot += ax
+    sub(pw, ru, out=vdot)                         # pr*wb - rr*ub + gcth*sphi + ay
+    mul(gcth, sphi, out=t)
+    vdot += t
+    vdot += ay
+    sub(qu, pv, out=wdot)                         # qr*ub - pr*vb + gcth*cphi + az
+    mul(gcth, cphi, out=t)
+    wdot += t
+    wdot += az
+    vt_dot = mul(ub, udot, out=res[6])            # (ub*udot + vb*vdot + wb*wdot)/vt
+    mul(vb, vdot, out=t)
+    vt_dot += t
+    mul(wb, wdot, out=t)
+    vt_dot += t
+    vt_dot /= vt
+    alpha_dot = mul(ub, wdot, out=res[7])         # (ub*wdot - wb*udot)/(ub*ub + wb*wb)
+    mul(wb, udot, out=t)
+    alpha_dot -= t
+    mul(ub, ub, out=d)
+    mul(wb, wb, out=t)
+    d += t
+    alpha_dot /= d
+    beta_dot = mul(vdot, vt, out=res[8])          # (vdot*vt - vb*vt_dot)/(vt*vt*cb)
+    mul(vb, vt_dot, out=t)
+    beta_dot -= t
+    mul(vt, vt, out=t)
+    t *= cb
+    beta_dot /= t
+
+    # Moments.
+    jx, jy, jz, jxz = p["jx_slugft2"], p["jy_slugft2"], p["jz_slugft2"], p["jxz_slugft2"]
+    heng = p["heng_slugft2ps"]
+    mul(cl, qS, out=roll)
+    roll *= b_ft
+    mul(cm, qS, out=pitch)
+    pitch *= cbar
+    yaw = mul(cn, qS, out=qS)
+    yaw *= b_ft
+    den = jx * jz - jxz * jxz
+    k_qr = jz * (jz - jy) + jxz * jxz
+    k_pq = jxz * (jx - jy + jz)
+    k_pq_r = jx * (jx - jy) + jxz * jxz
+    mul(pr, qr, out=pq)
+    mul(qr, rr, out=qr_)
+    pr_ = mul(pr, rr, out=d)
+    # p_dot = (jz*roll + jxz*yaw - k_qr*qr_ + k_pq*pq + jxz*qr*heng)/den
+    p_dot = mul(roll, jz, out=res[9])
+    mul(yaw, jxz, out=t)
+    p_dot += t
+    mul(qr_, k_qr, out=t)
+    p_dot -= t
+    mul(pq, k_pq, out=t)
+    p_dot += t
+    mul(qr, jxz, out=t)
+    t *= heng
+    p_dot += t
+    p_dot /= den
+    # q_dot = (pitch + (jz - jx)*pr_ - jxz*(pr*pr - rr*rr) - rr*heng)/jy
+    q_dot = mul(pr_, jz - jx, out=res[10])
+    q_dot += pitch
+    mul(pr, pr, out=t)
+    t -= mul(rr, rr, out=pitch)
+    t *= jxz
+    q_dot -= t
+    mul(rr, heng, out=t)
+    q_dot -= t
+    q_dot /= jy
+    # r_dot = (jx*yaw + jxz*roll + k_pq_r*pq - k_pq*qr_ + jx*qr*heng)/den
+    r_dot = mul(yaw, jx, out=res[11])
+    mul(roll, jxz, out=t)
+    r_dot += t
+    mul(pq, k_pq_r, out=t)
+    r_dot += t
+    mul(qr_, k_pq, out=t)
+    r_dot -= t
+    mul(qr, jx, out=t)
+    t *= heng
+    r_dot += t
+    r_dot /= den
+
+    out = {"xdot": res[:12]}
+    if not full:
+        return out
+    # Load factors: body accelerations rebuilt from the wind-axis rates with the raw V.
+    if floored:
+        mul(vt_raw, sa, out=vs)
+        mul(vt_raw, ca, out=vc)
+        vs_cb, vc_cb = mul(vs, cb, out=roll), mul(vc, cb, out=pq)
+    else:
+        vs_cb, vc_cb = wb, ub                     # vt_raw is vt: the same products
+    # udot_r = vt_dot*ca*cb - vt_raw*sa*cb*alpha_dot - vt_raw*ca*sb*beta_dot
+    udot_r = mul(vt_dot, ca, out=qr_)
+    udot_r *= cb
+    mul(vs_cb, alpha_dot, out=t)
+    udot_r -= t
+    mul(vc, sb, out=t)
+    t *= beta_dot
+    udot_r -= t
+    # vdot_r = vt_dot*sb + vt_raw*cb*beta_dot
+    vdot_r = mul(vt_dot, sb, out=yaw)
+    mul(vt_raw, cb, out=t)
+    t *= beta_dot
+    vdot_r += t
+    # wdot_r = vt_dot*sa*cb + vt_raw*ca*cb*alpha_dot - vt_raw*sa*sb*beta_dot
+    wdot_r = mul(vt_dot, sa, out=pitch)
+    wdot_r *= cb
+    mul(vc_cb, alpha_dot, out=t)
+    wdot_r += t
+    mul(vs, sb, out=t)
+    t *= beta_dot
+    wdot_r -= t
+    grav = G_LOAD_FACTOR_FPS2
+    udot_r += qw                                  # nx = (udot_r + qr*wb - rr*vb)/grav + sth
+    udot_r -= rv
+    nx = div(udot_r, grav, out=res[12])
+    nx += sth
+    vdot_r += ru                                  # ny = (vdot_r + rr*ub - pr*wb)/grav - cth*sphi
+    vdot_r -= pw
+    ny = div(vdot_r, grav, out=res[13])
+    ny -= mul(cth, sphi, out=t)
+    wdot_r += pv                                  # nz = -(wdot_r + pr*vb - qr*ub)/grav + cth*cphi
+    wdot_r -= qu
+    np.negative(wdot_r, out=wdot_r)
+    nz = div(wdot_r, grav, out=res[14])
+    nz += mul(cth, cphi, out=t)
+    out.update(nx_g=nx, ny_g=ny, nz_g=nz, mach=mach, qbar_psf=qbar, ps_psf=ps)
+    if extras:
+        out.update(udot_fps2=udot, vdot_fps2=vdot, wdot_fps2=wdot,
+                   ax_fps2=ax, ay_fps2=ay, az_fps2=az,
+                   coefficients=(cx, cy, cz, cl, cm, cn, cm_ref, cn_ref))
+    return out
+
+
+def _evaluate_point(v, p, hifi, data_dir):
+    """One nlplant row in Python floats; None where the batched kernel must decide.
+
+    ``v``: the 18 inputs as floats; ``p``: :meth:`AircraftParams._scalars`. The
+    expressions are the reference model's, as :func:`_evaluate` evaluates them in
+    place: the results are bit-identical (sin, cos, sqrt and + - * / are the same
+    IEEE operations on floats; the power law of the atmosphere is numpy's own).
+    """
+    _, _, alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr = v[:12]
+    thrust, el, ail, rud, lef = v[12:17]
+    vt = max(vt_raw, 0.01)
+    # Atmosphere (_atmos).
+    tfac = 1.0 - 0.703e-5 * alt
+    temp = 390.0 if alt >= TROPOPAUSE_FT else 519.0 * tfac
+    rho = 2.377e-3 * float(np.power(tfac, 4.14))
+    mach = vt / math.sqrt(1.4 * 1716.3 * temp)
+    qbar = 0.5 * rho * vt * vt
+    ps = 1715.0 * rho * temp
+    if ps == 0.0:
+        ps = 1715.0
+
+    b_ft, cbar = p["b_ft"], p["cbar_ft"]
+    half_v = 0.5 / vt
+    rates = (pr * (b_ft * half_v), qr * (cbar * half_v), rr * (b_ft * half_v))
+    if hifi:
+        coef = _hifi_point(alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, lef, *rates,
+                           _get_hifi(data_dir))
+    else:
+        coef = _lofi_point(alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, *rates,
+                           _get_lofi(data_dir))
+    if coef is None:
+        return None
+    cx, cy, cz, cl, cm_ref, cn_ref = coef
     dx = p["xcg_ref"] - p["xcg"]
     cm = cm_ref + cz * dx
     cn = cn_ref - cy * dx * (cbar / b_ft)
 
     g = G_DYNAMICS_FPS2
     m = p["mass_slug"]
-    sa, ca = np.sin(alpha), np.cos(alpha)
-    sb, cb = np.sin(beta), np.cos(beta)
-    sphi, cphi = np.sin(phi), np.cos(phi)
-    sth, cth = np.sin(theta), np.cos(theta)
-    spsi, cpsi = np.sin(psi), np.cos(psi)
+    sa, ca = math.sin(alpha), math.cos(alpha)
+    sb, cb = math.sin(beta), math.cos(beta)
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    spsi, cpsi = math.sin(psi), math.cos(psi)
     ub = vt * ca * cb
     vb = vt * sb
     wb = vt * sa * cb
@@ -273,26 +602,16 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     r_dot = (jx * yaw + jxz * roll + (jx * (jx - jy) + jxz * jxz) * pq
              - jxz * (jx - jy + jz) * qr_ + jx * qr * heng) / den
 
-    xdot = (npos_dot, epos_dot, alt_dot, phi_dot, theta_dot, psi_dot,
-            vt_dot, alpha_dot, beta_dot, p_dot, q_dot, r_dot)
-    out = {"xdot": xdot}
-    if not full:
-        return out
-    # Load factors: body accelerations rebuilt from the wind-axis rates with the raw V.
     udot_r = vt_dot * ca * cb - vt_raw * sa * cb * alpha_dot - vt_raw * ca * sb * beta_dot
     vdot_r = vt_dot * sb + vt_raw * cb * beta_dot
     wdot_r = vt_dot * sa * cb + vt_raw * ca * cb * alpha_dot - vt_raw * sa * sb * beta_dot
     grav = G_LOAD_FACTOR_FPS2
-    out.update(
-        nx_g=(udot_r + qr * wb - rr * vb) / grav + sth,
-        ny_g=(vdot_r + rr * ub - pr * wb) / grav - cth * sphi,
-        nz_g=-(wdot_r + pr * vb - qr * ub) / grav + cth * cphi,
-        mach=mach, qbar_psf=qbar, ps_psf=ps,
-        udot_fps2=udot, vdot_fps2=vdot, wdot_fps2=wdot,
-        ax_fps2=ax, ay_fps2=ay, az_fps2=az,
-        coefficients=(cx, cy, cz, cl, cm, cn, cm_ref, cn_ref),
-    )
-    return out
+    return [npos_dot, epos_dot, alt_dot, phi_dot, theta_dot, psi_dot,
+            vt_dot, alpha_dot, beta_dot, p_dot, q_dot, r_dot,
+            (udot_r + qr * wb - rr * vb) / grav + sth,
+            (vdot_r + rr * ub - pr * wb) / grav - cth * sphi,
+            -(wdot_r + pr * vb - qr * ub) / grav + cth * cphi,
+            mach, qbar, ps]
 
 
 def _flatten(state, controls, params, fidelity):
@@ -390,24 +709,58 @@ def nlplant(xu, params=None, out_of_range="raise", data_dir=None, aero_model=Non
         raise InputError(f"nlplant needs an array whose last axis has 18 entries, got "
                          f"shape {xu.shape}.")
     shape = xu.shape[:-1]
-    # One transposing copy makes every column contiguous for the kernel.
-    # One transposing copy makes every column contiguous: faster than strided columns.
+    if xu.size == 18 and aero_model is None:
+        # One evaluation: in Python floats, bit-identical to the batched kernel (see
+        # _evaluate_point) and free of numpy's per-call overhead.
+        row = _nlplant_point(xu.ravel().tolist(), params, data_dir)
+        if row is not None:
+            return np.array(row).reshape(shape + (18,))
+    return _nlplant_batch(xu, params, out_of_range, data_dir, aero_model)
+
+
+def _nlplant_point(v, params, data_dir):
+    """One :func:`nlplant` row (list of 18 floats), or None for the batched kernel.
+
+    The batched kernel takes every case this path does not reproduce exactly: flags
+    other than exactly 0 or 1, non-finite inputs, per-row parameters, points outside
+    the tables (errors and clamping) and floating-point exceptions.
+    """
+    flag = v[17]
+    if flag != 1.0 and flag != 0.0:
+        return None
+    total = sum(v)
+    if total - total != 0.0:          # a NaN or an infinity somewhere
+        return None
+    scalars = getattr(DEFAULT_PARAMS if params is None else params, "_scalars", None)
+    p = None if scalars is None else scalars()
+    if p is None:
+        return None
+    try:
+        return _evaluate_point(v, p, flag == 1.0, data_dir)
+    except (ArithmeticError, ValueError):
+        return None
+
+
+def _nlplant_batch(xu, params=None, out_of_range="raise", data_dir=None, aero_model=None):
+    """:func:`nlplant` for any batch, with numpy (``xu`` an array of shape (..., 18))."""
+    shape = xu.shape[:-1]
+    # One transposing copy makes every column contiguous: a strided read of one column
+    # streams the whole input through the cache, the copy does so once.
     cols = np.ascontiguousarray(xu.reshape(-1, 18).T)
     flags = cols[17]
-    if np.all(flags == 1.0):
+    fmin, fmax = flags.min(), flags.max()
+    if fmin == 1.0 and fmax == 1.0:
         hifi = True
-    elif np.all(flags == 0.0):
+    elif fmin == 0.0 and fmax == 0.0:
         hifi = False
     else:
         hifi = fidelity_mask(flags, flags.shape)
     p = (DEFAULT_PARAMS if params is None else params).broadcast_flat(shape)
+    x, u = tuple(cols[:12]), tuple(cols[12:17])
+    res = np.empty((18, cols.shape[1]))
     try:
-        o = _evaluate(tuple(cols[:12]), tuple(cols[12:17]), hifi, p, out_of_range, data_dir,
-                      aero_model=aero_model)
+        _evaluate(x, u, hifi, p, out_of_range, data_dir,
+                  aero_model=aero_model, res=res, extras=False)
     except (OutOfTableRangeError, AeroModelError) as err:
         raise _reraise(err, shape) from None
-    res = np.empty((18, cols.shape[1]))
-    res[:12] = o["xdot"]
-    for i, k in enumerate(("nx_g", "ny_g", "nz_g", "mach", "qbar_psf", "ps_psf")):
-        res[12 + i] = o[k]
     return res.T.reshape(shape + (18,))

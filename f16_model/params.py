@@ -89,6 +89,15 @@ class AircraftParams:
         """Copy with some fields changed (:func:`dataclasses.replace`)."""
         return replace(self, **changes)
 
+    def _scalars(self):
+        """Every field as a Python float (cached), or None when some field is an array."""
+        cached = self.__dict__.get("_scalar_cache", False)
+        if cached is False:
+            cached = None if self._batched else {
+                f.name: float(getattr(self, f.name)) for f in fields(self)}
+            object.__setattr__(self, "_scalar_cache", cached)
+        return cached
+
     def broadcast_flat(self, batch_shape):
         """Dict of every field, array-valued ones broadcast to ``batch_shape`` and raveled."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
