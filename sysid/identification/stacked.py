@@ -11,9 +11,9 @@ computation:
   ``k``'s own loss, and Adam updates each weight from its own gradient, so every tower
   follows the path it would follow alone (up to floating-point order);
 - each tower keeps its own early stopping (patience, best weights) on its own held-out
-  manoeuvres; a finished tower is dropped from the computation once at least half of
-  the stack has finished (its weights and Adam state are carried over, so the others
-  continue unchanged).
+  manoeuvres; finished towers are dropped from the computation once they are half of
+  it (:data:`COMPACT_FRACTION`; the others' weights and Adam state are carried into a
+  smaller stack, so they continue unchanged).
 
 :meth:`CoefficientRegressor.fit <sysid.identification.regressor.CoefficientRegressor.fit>`
 is a stack of one, so training a model alone and in a stack run the same code. Why it
@@ -35,7 +35,12 @@ from ..backend import load_keras
 from .features import feature_set
 from .networks import ModelError, Normaliser, build_network, split_by_manoeuvre
 
-__all__ = ["fit_stacked", "iter_stacked", "stack_groups", "EpochResult", "STACK_SHARED_PARAMS"]
+__all__ = ["fit_stacked", "iter_stacked", "stack_groups", "EpochResult", "STACK_SHARED_PARAMS",
+           "COMPACT_FRACTION"]
+
+#: Finished towers are dropped once they are this share of the stack: each rebuild costs
+#: a graph trace (about a second), a finished tower its share of every epoch.
+COMPACT_FRACTION = 0.5
 
 #: Constructor arguments every tower of a stack must share.
 STACK_SHARED_PARAMS = ("hidden_layers", "units", "activation", "learning_rate",
@@ -244,8 +249,8 @@ def fit_stacked(estimators, data, progress=None, compact=True, holdout=None):
     progress : sysid.progress.Progress, optional
         Advanced once per epoch of the stack.
     compact : bool
-        Drop finished towers from the computation once half of the stack has finished
-        (speed only: the result is the same).
+        Drop finished towers from the computation once they are half of it (speed
+        only: the result is the same).
     holdout : sequence of collections of str, optional
         Per model, the test points held out for early stopping (instead of the
         ``validation_fraction`` draw), e.g. a cross-validation fold.
@@ -359,7 +364,7 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
         running = [k for k in active if towers[k].stopped is None]
         if not running:
             break
-        if compact and len(running) <= len(active) / 2:
+        if compact and len(active) - len(running) >= COMPACT_FRACTION * len(active):
             current = _get_weights(model)
             for j, k in enumerate(active):
                 if towers[k].stopped is not None:
