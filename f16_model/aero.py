@@ -338,6 +338,56 @@ def interp_hifi_table(alpha_deg, beta_deg, out_of_range="raise", data_dir=None):
     return _bilinear(pk.quad, ia * pk.nb_cells + ib, fa, fb, pk.nchan)
 
 
+def _hifi_totals(rest, b, aileron_deg, rudder_deg, lef_deg, phat, qhat, rhat,
+                 cx, cz, cm, cn, cl, eta, cx0, cz0, cm0, cn0, cl0):
+    """The hi-fi build-up of the totals from the interpolated tables.
+
+    Shared by :func:`hifi_coefficients` (arrays) and :func:`_hifi_point` (floats): the
+    same expressions in the same order. ``rest``: the channels after the elevator
+    tables, in the packed order.
+    """
+    (cy, cy_r30, cn_r30, cl_r30, cy_a20, cn_a20, cl_a20,
+     cx_lef, cz_lef, cm_lef, cy_lef, cn_lef, cl_lef,
+     cy_a20_lef, cn_a20_lef, cl_a20_lef,
+     cxq, czq, cmq, cyp, cyr, cnp, cnr, clp, clr, dcnbeta, dclbeta, dcm,
+     dcxq_lef, dcmq_lef, dcyp_lef, dcyr_lef, dcnp_lef, dcnr_lef,
+     dclp_lef, dclr_lef) = rest
+
+    da_n = aileron_deg / 21.5
+    dr_n = rudder_deg / 30.0
+    d_lef = 1.0 - lef_deg / 25.0
+
+    dcx_lef = cx_lef - cx0
+    dcz_lef = cz_lef - cz0
+    dcm_lef = cm_lef - cm0
+    dcy_lef = cy_lef - cy
+    dcn_lef = cn_lef - cn0
+    dcl_lef = cl_lef - cl0
+    dcy_a20 = cy_a20 - cy
+    dcn_a20 = cn_a20 - cn0
+    dcl_a20 = cl_a20 - cl0
+    dcy_a20_lef = cy_a20_lef - cy_lef - dcy_a20
+    dcn_a20_lef = cn_a20_lef - cn_lef - dcn_a20
+    dcl_a20_lef = cl_a20_lef - cl_lef - dcl_a20
+
+    cx_t = cx + dcx_lef * d_lef + qhat * (cxq + dcxq_lef * d_lef)
+    # Quirk Q1: the q-term carries the static increment dCz_lef, not dCzq_lef.
+    cz_t = cz + dcz_lef * d_lef + qhat * (czq + dcz_lef * d_lef)
+    cm_ref = (cm * eta + dcm_lef * d_lef + qhat * (cmq + dcmq_lef * d_lef) + dcm)
+    cy_t = (cy + dcy_lef * d_lef + (dcy_a20 + dcy_a20_lef * d_lef) * da_n
+            + (cy_r30 - cy) * dr_n
+            + rhat * (cyr + dcyr_lef * d_lef) + phat * (cyp + dcyp_lef * d_lef))
+    cn_ref = (cn + dcn_lef * d_lef + (dcn_a20 + dcn_a20_lef * d_lef) * da_n
+              + (cn_r30 - cn0) * dr_n
+              + rhat * (cnr + dcnr_lef * d_lef) + phat * (cnp + dcnp_lef * d_lef)
+              + dcnbeta * b)
+    cl_t = (cl + dcl_lef * d_lef + (dcl_a20 + dcl_a20_lef * d_lef) * da_n
+            + (cl_r30 - cl0) * dr_n
+            + rhat * (clr + dclr_lef * d_lef) + phat * (clp + dclp_lef * d_lef)
+            + dclbeta * b)
+    return cx_t, cy_t, cz_t, cl_t, cm_ref, cn_ref
+
+
 def hifi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg, lef_deg,
                       phat, qhat, rhat, out_of_range="raise", data_dir=None):
     """Hi-fi (NASA TP-1538) total coefficients about the reference point.
@@ -376,46 +426,8 @@ def hifi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg
     eta = w1 @ pk.eta
     cx0, cz0, cm0 = s1[:, 0, pk.k0_1], s1[:, 1, pk.k0_1], s1[:, 2, pk.k0_1]
     cn0, cl0 = s2[:, 0, pk.k0_2], s2[:, 1, pk.k0_2]
-    (cy, cy_r30, cn_r30, cl_r30, cy_a20, cn_a20, cl_a20,
-     cx_lef, cz_lef, cm_lef, cy_lef, cn_lef, cl_lef,
-     cy_a20_lef, cn_a20_lef, cl_a20_lef,
-     cxq, czq, cmq, cyp, cyr, cnp, cnr, clp, clr, dcnbeta, dclbeta, dcm,
-     dcxq_lef, dcmq_lef, dcyp_lef, dcyr_lef, dcnp_lef, dcnr_lef,
-     dclp_lef, dclr_lef) = v[:, pk.i2:].T
-
-    da_n = aileron_deg / 21.5
-    dr_n = rudder_deg / 30.0
-    d_lef = 1.0 - lef_deg / 25.0
-
-    dcx_lef = cx_lef - cx0
-    dcz_lef = cz_lef - cz0
-    dcm_lef = cm_lef - cm0
-    dcy_lef = cy_lef - cy
-    dcn_lef = cn_lef - cn0
-    dcl_lef = cl_lef - cl0
-    dcy_a20 = cy_a20 - cy
-    dcn_a20 = cn_a20 - cn0
-    dcl_a20 = cl_a20 - cl0
-    dcy_a20_lef = cy_a20_lef - cy_lef - dcy_a20
-    dcn_a20_lef = cn_a20_lef - cn_lef - dcn_a20
-    dcl_a20_lef = cl_a20_lef - cl_lef - dcl_a20
-
-    cx_t = cx + dcx_lef * d_lef + qhat * (cxq + dcxq_lef * d_lef)
-    # Quirk Q1: the q-term carries the static increment dCz_lef, not dCzq_lef.
-    cz_t = cz + dcz_lef * d_lef + qhat * (czq + dcz_lef * d_lef)
-    cm_ref = (cm * eta + dcm_lef * d_lef + qhat * (cmq + dcmq_lef * d_lef) + dcm)
-    cy_t = (cy + dcy_lef * d_lef + (dcy_a20 + dcy_a20_lef * d_lef) * da_n
-            + (cy_r30 - cy) * dr_n
-            + rhat * (cyr + dcyr_lef * d_lef) + phat * (cyp + dcyp_lef * d_lef))
-    cn_ref = (cn + dcn_lef * d_lef + (dcn_a20 + dcn_a20_lef * d_lef) * da_n
-              + (cn_r30 - cn0) * dr_n
-              + rhat * (cnr + dcnr_lef * d_lef) + phat * (cnp + dcnp_lef * d_lef)
-              + dcnbeta * b)
-    cl_t = (cl + dcl_lef * d_lef + (dcl_a20 + dcl_a20_lef * d_lef) * da_n
-            + (cl_r30 - cl0) * dr_n
-            + rhat * (clr + dclr_lef * d_lef) + phat * (clp + dclp_lef * d_lef)
-            + dclbeta * b)
-    return cx_t, cy_t, cz_t, cl_t, cm_ref, cn_ref
+    return _hifi_totals(v[:, pk.i2:].T, b, aileron_deg, rudder_deg, lef_deg, phat, qhat, rhat,
+                        cx, cz, cm, cn, cl, eta, cx0, cz0, cm0, cn0, cl0)
 
 
 def lofi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
@@ -593,43 +605,5 @@ def _hifi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg, lef_
     eta = float(np.maximum(0.0, 1.0 - np.abs(x1 - pk.ar1)) @ pk.eta)
     cx0, cz0, cm0 = v[k1], v[n1 + k1], v[2 * n1 + k1]
     cn0, cl0 = v[i1 + k2], v[i1 + n2 + k2]
-    (cy, cy_r30, cn_r30, cl_r30, cy_a20, cn_a20, cl_a20,
-     cx_lef, cz_lef, cm_lef, cy_lef, cn_lef, cl_lef,
-     cy_a20_lef, cn_a20_lef, cl_a20_lef,
-     cxq, czq, cmq, cyp, cyr, cnp, cnr, clp, clr, dcnbeta, dclbeta, dcm,
-     dcxq_lef, dcmq_lef, dcyp_lef, dcyr_lef, dcnp_lef, dcnr_lef,
-     dclp_lef, dclr_lef) = v[pk.i2:]
-
-    da_n = aileron_deg / 21.5
-    dr_n = rudder_deg / 30.0
-    d_lef = 1.0 - lef_deg / 25.0
-
-    dcx_lef = cx_lef - cx0
-    dcz_lef = cz_lef - cz0
-    dcm_lef = cm_lef - cm0
-    dcy_lef = cy_lef - cy
-    dcn_lef = cn_lef - cn0
-    dcl_lef = cl_lef - cl0
-    dcy_a20 = cy_a20 - cy
-    dcn_a20 = cn_a20 - cn0
-    dcl_a20 = cl_a20 - cl0
-    dcy_a20_lef = cy_a20_lef - cy_lef - dcy_a20
-    dcn_a20_lef = cn_a20_lef - cn_lef - dcn_a20
-    dcl_a20_lef = cl_a20_lef - cl_lef - dcl_a20
-
-    cx_t = cx + dcx_lef * d_lef + qhat * (cxq + dcxq_lef * d_lef)
-    # Quirk Q1: the q-term carries the static increment dCz_lef, not dCzq_lef.
-    cz_t = cz + dcz_lef * d_lef + qhat * (czq + dcz_lef * d_lef)
-    cm_ref = (cm * eta + dcm_lef * d_lef + qhat * (cmq + dcmq_lef * d_lef) + dcm)
-    cy_t = (cy + dcy_lef * d_lef + (dcy_a20 + dcy_a20_lef * d_lef) * da_n
-            + (cy_r30 - cy) * dr_n
-            + rhat * (cyr + dcyr_lef * d_lef) + phat * (cyp + dcyp_lef * d_lef))
-    cn_ref = (cn + dcn_lef * d_lef + (dcn_a20 + dcn_a20_lef * d_lef) * da_n
-              + (cn_r30 - cn0) * dr_n
-              + rhat * (cnr + dcnr_lef * d_lef) + phat * (cnp + dcnp_lef * d_lef)
-              + dcnbeta * b)
-    cl_t = (cl + dcl_lef * d_lef + (dcl_a20 + dcl_a20_lef * d_lef) * da_n
-            + (cl_r30 - cl0) * dr_n
-            + rhat * (clr + dclr_lef * d_lef) + phat * (clp + dclp_lef * d_lef)
-            + dclbeta * b)
-    return cx_t, cy_t, cz_t, cl_t, cm_ref, cn_ref
+    return _hifi_totals(v[pk.i2:], b, aileron_deg, rudder_deg, lef_deg, phat, qhat, rhat,
+                        cx, cz, cm, cn, cl, eta, cx0, cz0, cm0, cn0, cl0)
