@@ -17,9 +17,10 @@ With ``--accuracy``, also trains the thesis preset's Cm model (feature set long_
 execution), and prints both validation losses and wall times.
 
 Run: ``python benchmarks/bench_training.py [--json] [--accuracy]``; ``--json`` prints one
-JSON line (``samples_per_s_single``, ``samples_per_s_stacked`` (K = 6),
+JSON line (``samples_per_s_single``, ``samples_per_s_stacked`` (K = 18, the largest
+stack the thesis preset trains over three seeds; ``stacked_towers``),
 ``limit_samples_per_s``, ``fraction_of_limit_single``, ``fraction_of_limit_stacked`` and
-the figures per K).
+the figures per K in ``by_towers``).
 """
 
 import json
@@ -128,9 +129,10 @@ def main(n_samples=44000, n_inputs=15, as_json=False):
                   f"{100 * r / limit:5.1f} % of the limit ({r / out['by_towers'][1]:.2f}x "
                   "one network)")
     out["samples_per_s_single"] = out["by_towers"][1]
-    out["samples_per_s_stacked"] = out["by_towers"][6]
+    out["stacked_towers"] = 18
+    out["samples_per_s_stacked"] = out["by_towers"][18]
     out["fraction_of_limit_single"] = out["by_towers"][1] / limit
-    out["fraction_of_limit_stacked"] = out["by_towers"][6] / limit
+    out["fraction_of_limit_stacked"] = out["by_towers"][18] / limit
     if as_json:
         print(json.dumps(out))
 
