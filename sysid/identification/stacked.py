@@ -123,6 +123,20 @@ def _tower_metric(k):
     return metric
 
 
+def _held_rows(est, data, holdout=None):
+    """Boolean mask of ``data``'s rows held out for early stopping: the test points in
+    ``holdout``, or the model's own ``validation_fraction`` draw from its seed."""
+    points = data["test_point"].astype(str).to_numpy()
+    if holdout is None:
+        return split_by_manoeuvre(points, est.validation_fraction,
+                                  np.random.default_rng(est.seed))
+    unknown = set(map(str, holdout)) - set(points)
+    if unknown:
+        raise _model_error(f"hold-out manoeuvres {sorted(unknown)} are not in the "
+                           "model's data.")
+    return np.isin(points, [str(h) for h in holdout])
+
+
 class _Tower:
     """One estimator's data and training state inside a stack."""
 
@@ -134,16 +148,7 @@ class _Tower:
         x, y = est._xy(data)
         if x.shape[0] < 2:
             raise _model_error("fit needs at least two samples.")
-        points = data["test_point"].astype(str).to_numpy()
-        if holdout is None:
-            held = split_by_manoeuvre(points, est.validation_fraction,
-                                       np.random.default_rng(est.seed))
-        else:
-            unknown = set(map(str, holdout)) - set(points)
-            if unknown:
-                raise _model_error(f"hold-out manoeuvres {sorted(unknown)} are not in the "
-                                   "model's data.")
-            held = np.isin(points, [str(h) for h in holdout])
+        held = _held_rows(est, data, holdout)
         fit_rows = ~held
         if not fit_rows.any():
             raise _model_error("the hold-out leaves no training rows.")
@@ -420,10 +425,7 @@ def stack_groups(estimators, data, max_towers=None, holdout=None):
     holds = [None] * len(estimators) if holdout is None else list(holdout)
     groups = {}
     for i, (est, d, h) in enumerate(zip(estimators, datas, holds)):
-        points = d["test_point"].astype(str).to_numpy()
-        held = (split_by_manoeuvre(points, est.validation_fraction,
-                                    np.random.default_rng(est.seed)) if h is None
-                else np.isin(points, [str(p) for p in h]))
+        held = _held_rows(est, d, h)
         key = (tuple(getattr(est, p) for p in STACK_SHARED_PARAMS), int((~held).sum()))
         groups.setdefault(key, []).append(i)
     out = []
