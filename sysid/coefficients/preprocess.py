@@ -37,20 +37,28 @@ Conventions (stated once; ``docs/preprocessing.md`` derives them):
       Cn_ref = Cn_cg - (x_r CY - y_r CX) / b
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 import pandas as pd
+
+from f16_model.aero_model import nondimensional_rates
 
 from ..differentiate import DEFAULT_METHOD, differentiate
 from ..errors import PreprocessingError
 from ..flighttest.flightlog import TRUTH_PREFIX, FlightLog, checked_columns
 from ..kinematics import accel_to_cg, cross
 
-__all__ = ["preprocess", "preprocess_logs", "STATE_COLUMNS", "COEFFICIENT_COLUMNS"]
+__all__ = ["preprocess", "preprocess_logs", "STATE_COLUMNS", "RATE_COLUMNS",
+           "COEFFICIENT_COLUMNS"]
 
 #: States and controls carried into the modelling data set.
 STATE_COLUMNS = ("t_s", "alpha_rad", "beta_rad", "vt_fps", "mach", "alt_ft", "qbar_psf",
                  "phi_rad", "theta_rad", "psi_rad", "p_rps", "q_rps", "r_rps",
                  "elevator_deg", "aileron_deg", "rudder_deg", "lef_deg", "thrust_lbf")
+#: Nondimensional body rates ``p*b/(2V)``, ``q*cbar/(2V)``, ``r*b/(2V)`` of the measured
+#: rates and airspeed, formed as the plant forms them (the aerodynamic models' inputs).
+RATE_COLUMNS = ("phat", "qhat", "rhat")
 #: Reconstructed coefficients: body forces, lift/drag, moments at the c.g. and at the
 #: reference point (``cl`` is the rolling moment, ``clift`` the lift coefficient).
 COEFFICIENT_COLUMNS = ("cx", "cy", "cz", "cd", "clift", "cl_cg", "cm_cg", "cn_cg",
@@ -139,6 +147,9 @@ def _preprocess_batch(logs, method, angular_accel_rps2, diff_options):
 
     names = list(STATE_COLUMNS)
     chans = list(STATE_COLUMNS)       # copied straight from the logs below
+    rates = SimpleNamespace(p_rps=p, q_rps=q, r_rps=r, vt_fps=get("vt_fps"))
+    names += list(RATE_COLUMNS)
+    chans += list(nondimensional_rates(rates, {"b_ft": b, "cbar_ft": c}))
     names += ["p_smooth_rps", "q_smooth_rps", "r_smooth_rps",
               "pdot_rps2", "qdot_rps2", "rdot_rps2", "ax_cg_fps2", "ay_cg_fps2", "az_cg_fps2"]
     chans += list(np.moveaxis(omega_smooth, -1, 0)) + list(np.moveaxis(omega_dot, -1, 0))
@@ -199,7 +210,7 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False
     Returns
     -------
     pandas.DataFrame
-        :data:`STATE_COLUMNS`, the smoothed rates ``p_smooth_rps``..., the angular
+        :data:`STATE_COLUMNS`, the nondimensional rates :data:`RATE_COLUMNS`, the smoothed rates ``p_smooth_rps``..., the angular
         accelerations ``pdot_rps2``..., the c.g. accelerations ``ax_cg_fps2``..., the
         :data:`COEFFICIENT_COLUMNS`, and, when the log carries truth, the true
         coefficients as ``true_<name>`` (same names) and the true accelerations.

@@ -41,6 +41,9 @@ alias         column            unit
 ``psi``       ``psi_rad``       rad
 ``thrust``    ``thrust_lbf``    lbf
 ``mach``      ``mach``          --
+``phat``      ``phat``          --  (p*b/2V)
+``qhat``      ``qhat``          --  (q*cbar/2V)
+``rhat``      ``rhat``          --  (r*b/2V)
 ============  ================  =====
 
 The feature sets of the MSc thesis (Tables 5.1 and 5.2) are module constants and are
@@ -50,6 +53,10 @@ registered in :data:`FEATURE_SETS`:
   (``"long_fs2"``, 15 features) for ``CX, CZ, Cm``;
 * :data:`LATERAL_FS1` (``"lat_fs1"``, 5 features) and :data:`LATERAL_FS2`
   (``"lat_fs2"``, 15 features) for ``CY, Cl, Cn``.
+
+Beyond the thesis, physics-informed sets built from the variables the aircraft's
+aerodynamics depend on, with nondimensional rates and no Mach:
+:data:`LONGITUDINAL_PHYS` (``"long_phys"``) and :data:`LATERAL_PHYS` (``"lat_phys"``).
 
 No I/O; every error is a :class:`FeatureError` naming the problem.
 """
@@ -68,6 +75,7 @@ from ..errors import SysidError
 __all__ = [
     "FeatureError", "FeatureSet", "ALIASES", "FUNCTIONS", "FEATURE_SETS",
     "LONGITUDINAL_FS1", "LONGITUDINAL_FS2", "LATERAL_FS1", "LATERAL_FS2",
+    "LONGITUDINAL_PHYS", "LATERAL_PHYS",
     "feature_set", "custom", "resolve_name",
 ]
 
@@ -85,6 +93,7 @@ ALIASES = MappingProxyType({
     "vt": "vt_fps", "qbar": "qbar_psf", "alt": "alt_ft",
     "phi": "phi_rad", "theta": "theta_rad", "psi": "psi_rad",
     "thrust": "thrust_lbf", "mach": "mach",
+    "phat": "phat", "qhat": "qhat", "rhat": "rhat",
 })
 
 #: Whitelisted functions callable in an expression (NumPy ufuncs, one argument).
@@ -428,10 +437,28 @@ LATERAL_FS2 = FeatureSet("lat_fs2", _LAT_BASE
                          + tuple(f"{v}*alpha" for v in _LAT_BASE)
                          + tuple(f"{v}*mach" for v in _LAT_BASE))
 
+#: Physics-informed longitudinal set (``"long_phys"``, 11 features): the variables the
+#: F-16's longitudinal tables depend on (alpha, elevator, leading-edge flap, sideslip
+#: through beta**2) with alpha-dependent terms, and the pitch rate in its
+#: nondimensional form ``qhat = q*cbar/(2V)`` with its alpha-dependent derivative. No
+#: Mach or altitude: this aircraft's aerodynamics do not depend on them, and a network
+#: given them uses them as a proxy for the trim condition.
+LONGITUDINAL_PHYS = FeatureSet("long_phys", (
+    "alpha", "alpha**2", "alpha**3", "elevator", "elevator*alpha", "elevator**2", "lef",
+    "lef*alpha", "qhat", "qhat*alpha", "beta**2"))
+#: Physics-informed lateral-directional set (``"lat_phys"``, 13 features): sideslip,
+#: aileron, rudder and the nondimensional rates ``phat = p*b/(2V)``, ``rhat = r*b/(2V)``,
+#: each with its alpha-dependent term, and the flap and elevator through their sideslip
+#: interactions. No Mach or altitude.
+LATERAL_PHYS = FeatureSet("lat_phys", (
+    "beta", "beta*alpha", "beta*alpha**2", "aileron", "aileron*alpha", "rudder",
+    "rudder*alpha", "phat", "phat*alpha", "rhat", "rhat*alpha", "lef*beta",
+    "elevator*beta"))
+
 #: Registered feature sets by name (read-only mapping).
 FEATURE_SETS = MappingProxyType({fs.name: fs for fs in
                                  (LONGITUDINAL_FS1, LONGITUDINAL_FS2, LATERAL_FS1,
-                                  LATERAL_FS2)})
+                                  LATERAL_FS2, LONGITUDINAL_PHYS, LATERAL_PHYS)})
 
 
 def feature_set(name_or_obj):

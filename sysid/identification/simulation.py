@@ -31,10 +31,12 @@ import pandas as pd
 
 from f16_model import AircraftParams
 from f16_model.aero import HIFI_RANGE_DEG
+from f16_model.aero_model import nondimensional_rates
 from f16_model.errors import F16Error
 from f16_model.simulate import simulate
 from f16_model.units import RAD2DEG
 
+from ..coefficients.preprocess import RATE_COLUMNS
 from ..errors import SysidError
 from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
 from .metrics import rmse, theil_u
@@ -179,6 +181,7 @@ class IdentifiedAeroModel:
                 "theta_rad": state.theta_rad, "psi_rad": state.psi_rad,
                 "p_rps": state.p_rps, "q_rps": state.q_rps, "r_rps": state.r_rps,
                 "mach": ctx.mach, "qbar_psf": ctx.qbar_psf}
+        cols.update(zip(RATE_COLUMNS, nondimensional_rates(state, ctx.params)))
         cols.update({k: getattr(controls, k) for k in _INPUTS})
         return cols
 

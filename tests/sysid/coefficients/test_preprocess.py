@@ -120,3 +120,14 @@ def test_record_shorter_than_the_window(ideal_logs):
         preprocess(short)
     with pytest.raises(PreprocessingError, match="method"):
         preprocess(ideal_logs[0], method="spline")
+
+
+def test_nondimensional_rates_are_formed_from_the_measured_rates(ideal_logs):
+    """phat = p b/(2V), qhat = q cbar/(2V), rhat = r b/(2V), with the log's geometry."""
+    for log in ideal_logs[:2]:
+        d = preprocess(log)
+        b, c = log.meta["b_ft"], log.meta["cbar_ft"]
+        v = log.data["vt_fps"].to_numpy()
+        assert_allclose(d["phat"], log.data["p_rps"] * b / (2 * v), rtol=1e-14, atol=0)
+        assert_allclose(d["qhat"], log.data["q_rps"] * c / (2 * v), rtol=1e-14, atol=0)
+        assert_allclose(d["rhat"], log.data["r_rps"] * b / (2 * v), rtol=1e-14, atol=0)

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from sysid.coefficients.preprocess import STATE_COLUMNS
+from sysid.coefficients.preprocess import RATE_COLUMNS, STATE_COLUMNS
 from sysid.errors import SysidError
 from sysid.identification.features import (
     ALIASES,
@@ -31,7 +31,7 @@ LAT_BASE = ["beta", "aileron", "rudder", "p", "r"]
 def frame():
     """Three samples of every state column with distinct, exactly representable values."""
     rng = np.random.default_rng(3)
-    data = {c: rng.integers(-8, 9, 3) / 4.0 for c in STATE_COLUMNS}
+    data = {c: rng.integers(-8, 9, 3) / 4.0 for c in STATE_COLUMNS + RATE_COLUMNS}
     data["alpha_rad"] = np.array([0.25, -0.5, 1.0])
     data["mach"] = np.array([0.5, 0.75, 0.25])
     data["elevator_deg"] = np.array([-2.0, 4.0, 8.0])
@@ -54,7 +54,15 @@ def test_thesis_sets_counts_and_expressions():
         "beta*alpha", "aileron*alpha", "rudder*alpha", "p*alpha", "r*alpha",
         "beta*mach", "aileron*mach", "rudder*mach", "p*mach", "r*mach")
     counts = {fs.name: len(fs.names) for fs in FEATURE_SETS.values()}
-    assert counts == {"long_fs1": 8, "long_fs2": 15, "lat_fs1": 5, "lat_fs2": 15}
+    assert counts == {"long_fs1": 8, "long_fs2": 15, "lat_fs1": 5, "lat_fs2": 15,
+                      "long_phys": 11, "lat_phys": 13}
+
+
+def test_physics_sets_use_no_mach_or_altitude_and_nondimensional_rates():
+    for name, rates in (("long_phys", {"qhat"}), ("lat_phys", {"phat", "rhat"})):
+        cols = FEATURE_SETS[name].required_columns()
+        assert not cols & {"mach", "alt_ft", "p_rps", "q_rps", "r_rps"}, cols
+        assert rates <= cols
 
 
 def test_registry_lookup():
@@ -74,7 +82,7 @@ def test_errors_are_sysid_value_errors():
 
 
 def test_aliases_point_at_modelling_columns():
-    assert set(ALIASES.values()) <= set(STATE_COLUMNS)
+    assert set(ALIASES.values()) <= set(STATE_COLUMNS) | set(RATE_COLUMNS)
     assert ALIASES["alpha"] == "alpha_rad" and ALIASES["q"] == "q_rps"
     assert ALIASES["mach"] == "mach" and ALIASES["thrust"] == "thrust_lbf"
 
