@@ -42,22 +42,32 @@ def save_model(est, folder):
     tmp.rename(folder)          # atomic: a cache entry is complete or absent
 
 
-def estimators_for(specs, data, train_cfg):
-    """The unfitted regressors of ``specs`` and their training frames."""
+def estimators_for(specs, data, train_cfg=None):
+    """The unfitted regressors of ``specs`` and their training frames.
+
+    A spec's own ``train`` settings win over ``train_cfg``; when ``data`` has a ``seed``
+    column (the data of several seeds, one after the other), a spec trains on the rows of
+    its ``seed``.
+    """
     from ..identification.datasets import coefficient_data
-    from ..identification.features import FEATURE_SETS
+    from ..identification.features import FEATURE_SETS, FeatureSet
     from ..identification.regressor import CoefficientRegressor
 
+    by_seed = ({k: g for k, g in data.groupby("seed", sort=False)}
+               if "seed" in data.columns else None)
     ests, frames = [], []
     for spec in specs:
-        cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
-        ests.append(CoefficientRegressor(FEATURE_SETS[spec["feature_set"]], cd.target,
-                                         **train_cfg))
+        cfg = spec.get("train", train_cfg)
+        fs = (FeatureSet.from_dict(spec["features"]) if "features" in spec
+              else FEATURE_SETS[spec["feature_set"]])
+        rows = data if by_seed is None else by_seed[spec.get("seed", cfg["seed"])]
+        cd = coefficient_data(rows, spec["coefficient"], spec["train_points"])
+        ests.append(CoefficientRegressor(fs, cd.target, **cfg))
         frames.append(cd.train)
     return ests, frames
 
 
-def train_stack(specs, data_path, cache_dir, train_cfg, progress_desc=None):
+def train_stack(specs, data_path, cache_dir, train_cfg=None, progress_desc=None):
     """Train a stack of models into the cache (those not there); returns the count trained.
 
     Runs in worker processes too (``--jobs``), so it returns nothing heavier than a count.
@@ -73,7 +83,7 @@ def train_stack(specs, data_path, cache_dir, train_cfg, progress_desc=None):
         return 0
     data = pd.read_parquet(data_path)
     ests, frames = estimators_for(todo, data, train_cfg)
-    with Progress(train_cfg["epochs"], progress_desc or "", unit="epoch",
+    with Progress(max(e.epochs for e in ests), progress_desc or "", unit="epoch",
                   enabled=progress_desc is not None) as bar:
         fit_stacked(ests, frames, progress=bar)
     for spec, est in zip(todo, ests):

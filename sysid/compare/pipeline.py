@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from f16_model.errors import F16Error
@@ -33,35 +34,58 @@ from ..errors import CompareError
 from ..flighttest.campaign import campaign_to_toml
 from ..flighttest.campaign import preset as campaign_preset
 from ..flighttest.flight import fly_campaign
+from ..flighttest.flightlog import TRUTH_PREFIX
 from ..flighttest.sensors import SENSOR_PRESETS, sensor_settings
 from ..identification.datasets import COEFFICIENTS, coefficient_data
-from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2
+from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
 from ..identification.metrics import score
 from ..progress import say
 from ..report import versions
+from .diagnosis import coverage_distances, explain_point, plot_coverage
 from .engine import ENGINES, estimators_for, make_engine
-from .report import plot_envelope, plot_features, plot_simulation, write_report
+from .report import (
+    plot_cv_curves,
+    plot_envelope,
+    plot_features,
+    plot_simulation,
+    write_report,
+)
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["PRESETS", "NETWORK_KEYS", "CompareError", "run", "main", "modelling_data",
-           "load_network", "network_label"]
+           "load_network", "network_label", "aggregate_seeds"]
 
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
-#: 10 x 128 ReLU). ``quick`` follows a reduced protocol (campaign ``reduced``: 8 training
-#: and 3 validation manoeuvres per type), so its report quotes no thesis figure; it trains
-#: on all 8 training manoeuvres for a fixed 20 epochs, because holding 2 of 8 out for
-#: early stopping removes a quarter of the envelope (docs/modelling.md gives the numbers).
-#: Its proof of match flies free flight only; the thesis preset adds the decoupled flights
-#: and the one-coefficient-at-a-time diagnosis (``sysid.compare.checks``).
+#: 10 x 128 ReLU). Both presets train on every training manoeuvre (``validation_fraction``
+#: 0, no early stopping), so that model selection takes no coverage away from training.
+#:
+#: ``quick`` follows a reduced protocol (campaign ``reduced``: 8 training and 3 validation
+#: manoeuvres per type), so its report quotes no thesis figure; it trains a fixed 20
+#: epochs, and its proof of match flies free flight only.
+#:
+#: ``thesis`` follows the thesis: its campaign, ideal sensors (the thesis models none),
+#: and the epoch count of each coefficient (and envelope case) chosen by grouped
+#: cross-validation over its training manoeuvres (``cv``: folds, the longest curve,
+#: patience), then a refit on all of them. It adds the decoupled flights and the
+#: one-coefficient-at-a-time diagnosis (``sysid.compare.checks``).
+#:
+#: ``feature_sets`` lists the sets per coefficient: the thesis' two, the physics-informed
+#: one and ``sel`` (the stepwise selection, :mod:`sysid.identification.selection`).
 PRESETS = {
-    "quick": {"campaign": "reduced", "protocol": "reduced", "epochs": 20, "patience": 8,
-              "batch_size": 1024, "validation_fraction": 0.0, "decoupled": False},
-    "thesis": {"campaign": "thesis", "protocol": "thesis", "epochs": 200, "patience": 15,
-               "batch_size": 1024, "diagnose": True},
+    "quick": {"campaign": "reduced", "protocol": "reduced", "sensors": "flight_test",
+              "epochs": 20, "patience": 8, "batch_size": 1024, "validation_fraction": 0.0,
+              "decoupled": False, "feature_sets": ("fs1", "fs2", "phys", "sel")},
+    "thesis": {"campaign": "thesis", "protocol": "thesis", "sensors": "ideal",
+               "epochs": "cv", "cv": {"folds": 3, "max_epochs": 100, "patience": 8},
+               "patience": 15, "batch_size": 1024, "validation_fraction": 0.0,
+               "diagnose": True, "feature_sets": ("fs1", "fs2", "phys", "sel")},
 }
 #: Presets of ``python -m sysid.compare weight-balance`` (see sysid.weight_balance.report).
 WB_PRESET_NAMES = ("quick", "paper")
-_FS_BY_GROUP = {"longitudinal": ("long_fs1", "long_fs2"), "lateral": ("lat_fs1", "lat_fs2")}
+_FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys"},
+                "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys"}}
+#: The feature set whose cross-validation curve sets a coefficient's epoch count.
+_CV_FS = "phys"
 _ENVELOPE_FS = LONGITUDINAL_FS2
 
 
@@ -118,37 +142,74 @@ def _config_hash(doc, n):
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:n]
 
 
-def _model_specs(campaign, comparisons, data_key, train_cfg):
+def _feature_sets(coef, choices, selected):
+    """``(choice, FeatureSet)`` of coefficient ``coef`` for the preset's ``choices``."""
+    group = COEFFICIENTS[coef][2]
+    out = []
+    for c in choices:
+        if c == "sel":
+            if coef in selected:
+                out.append((c, selected[coef]))
+        else:
+            out.append((c, FEATURE_SETS[_FS_BY_GROUP[group][c]]))
+    return out
+
+
+def _envelope_cases(campaign):
+    """``{case: training points or None (every training manoeuvre)}`` of the campaign."""
+    if not campaign.cases:
+        raise CompareError(f"campaign {campaign.name!r} defines no cases for the "
+                           "envelope comparison; add [cases] to its definition.")
+    every = {p.name for p in campaign.points
+             if p.role == "train" and p.manoeuvre in COEFFICIENTS["Cm"][1]}
+    # A case of every training manoeuvre is the feature-set model itself: the same key,
+    # so it is trained once.
+    return {case: None if set(members) == every else sorted(members)
+            for case, members in campaign.cases.items()}
+
+
+def _model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2"),
+                 selected=None, epochs_of=None):
+    """The models of one seed's run: dicts with the model's settings and cache ``key``.
+
+    ``epochs_of`` maps ``("features", coefficient)`` / ``("envelope", case)`` to the
+    epoch count chosen for it (default: ``train_cfg['epochs']``).
+    """
+    selected = selected or {}
+    epochs_of = epochs_of or {}
     specs = []
     if "features" in comparisons:
-        for coef, (_, _, group) in COEFFICIENTS.items():
-            for i, fs in enumerate(_FS_BY_GROUP[group], start=1):
-                specs.append({"kind": "features", "coefficient": coef, "feature_set": fs,
-                              "fs_index": i, "train_points": None})
+        for coef in COEFFICIENTS:
+            for choice, fs in _feature_sets(coef, choices, selected):
+                specs.append({"kind": "features", "coefficient": coef,
+                              "feature_set": fs.name, "choice": choice, "features": fs,
+                              "train_points": None,
+                              "epochs": epochs_of.get(("features", coef))})
     if "envelope" in comparisons:
-        if not campaign.cases:
-            raise CompareError(f"campaign {campaign.name!r} defines no cases for the "
-                               "envelope comparison; add [cases] to its definition.")
-        every = {p.name for p in campaign.points
-                 if p.role == "train" and p.manoeuvre in COEFFICIENTS["Cm"][1]}
-        for case, members in campaign.cases.items():
-            # A case of every training manoeuvre is the feature-set model itself: the
-            # same key, so it is trained once.
+        for case, points in _envelope_cases(campaign).items():
             specs.append({"kind": "envelope", "coefficient": "Cm",
-                          "feature_set": _ENVELOPE_FS.name, "case": case,
-                          "train_points": None if set(members) == every
-                          else sorted(members)})
+                          "feature_set": _ENVELOPE_FS.name, "choice": "fs2",
+                          "features": _ENVELOPE_FS, "case": case, "train_points": points,
+                          "epochs": (epochs_of.get(("envelope", case)) if points else
+                                     epochs_of.get(("features", "Cm")))})
     for s in specs:
-        fs = FEATURE_SETS[s["feature_set"]]
+        cfg = dict(train_cfg)
+        chosen = s.pop("epochs")
+        if chosen is not None:
+            cfg["epochs"] = int(chosen)
+        fs = s["features"]
+        s["features"] = fs.to_dict()              # plain data: specs travel to workers
+        s["train"] = cfg
         key_doc = {"data": data_key, "coefficient": s["coefficient"],
-                   "target": COEFFICIENTS[s["coefficient"]][0], "features": fs.to_dict(),
-                   "train_points": s["train_points"], "training": train_cfg}
+                   "target": COEFFICIENTS[s["coefficient"]][0], "features": s["features"],
+                   "train_points": s["train_points"], "training": cfg}
         s["key"] = _config_hash(key_doc, 16)
     return specs
 
 
 def _label(spec):
-    return f"{spec['kind']} {spec['coefficient']} {spec.get('case', spec['feature_set'])}"
+    seed = f" s{spec['seed']}" if "seed" in spec else ""
+    return f"{spec['kind']} {spec['coefficient']} {spec.get('case', spec['feature_set'])}{seed}"
 
 
 def _stacks(specs, data, train_cfg):
@@ -197,7 +258,21 @@ def _metrics_table(frame, target, pred_col):
     return score(frame[target].to_numpy(), frame[pred_col].to_numpy())
 
 
+def _scores(frame, target, pred):
+    """``(vs reconstructed, vs truth or None)`` metrics of predictions on ``frame``."""
+    truth = TRUTH_PREFIX + target
+    got = score(frame[target].to_numpy(), pred)
+    return got, (score(frame[truth].to_numpy(), pred) if truth in frame.columns else None)
+
+
 def _evaluate(specs, models, data):
+    """One seed's results: each model scored on its validation manoeuvres.
+
+    Every metric is computed against the reconstructed coefficient (``overall``...) and,
+    when the data carry the simulator's truth, against the true coefficient
+    (``vs_truth``...); ``target_vs_truth`` scores the reconstructed coefficient itself
+    against the truth: the loss of a model that learnt the truth exactly.
+    """
     results = {"features": {}, "envelope": {}}
     predictions = {}
     for s in specs:
@@ -205,19 +280,147 @@ def _evaluate(specs, models, data):
         val = cd.validation.copy()
         val["prediction"] = models[s["key"]].predict(val)
         predictions[s["key"]] = val
-        per_point = {str(tp): score(g[cd.target].to_numpy(), g["prediction"].to_numpy())
-                     for tp, g in val.groupby("test_point", observed=True)}
-        per_region = {str(rg): score(g[cd.target].to_numpy(), g["prediction"].to_numpy())
-                      for rg, g in val.groupby("region", observed=True)}
-        entry = {"overall": _metrics_table(val, cd.target, "prediction"),
-                 "per_region": per_region, "per_manoeuvre": per_point,
-                 "n_train_samples": int(len(cd.train)), "n_validation_samples": int(len(val)),
-                 "epochs_run": int(models[s["key"]].epochs_run_), "model_key": s["key"]}
+        overall, vs_truth = _scores(val, cd.target, val["prediction"].to_numpy())
+        entry = {"overall": overall}
+        for name, col in (("per_region", "region"), ("per_manoeuvre", "test_point")):
+            entry[name], by_truth = {}, {}
+            for k, g in val.groupby(col, observed=True):
+                entry[name][str(k)], by_truth[str(k)] = _scores(g, cd.target,
+                                                                g["prediction"].to_numpy())
+            if vs_truth is not None:
+                entry[name + "_vs_truth"] = by_truth
+        if vs_truth is not None:
+            entry["vs_truth"] = vs_truth
+            entry["target_vs_truth"] = _scores(val, cd.target, val[cd.target].to_numpy())[1]
+            entry["target_vs_truth_per_manoeuvre"] = {
+                str(k): _scores(g, cd.target, g[cd.target].to_numpy())[1]
+                for k, g in val.groupby("test_point", observed=True)}
+        entry.update({"n_train_samples": int(len(cd.train)),
+                      "n_validation_samples": int(len(val)),
+                      "epochs_run": int(models[s["key"]].epochs_run_), "model_key": s["key"],
+                      "features": list(s["features"]["expressions"])})
         if s["kind"] == "features":
             results["features"].setdefault(s["coefficient"], {})[s["feature_set"]] = entry
         else:
             results["envelope"][s["case"]] = entry
     return results, predictions
+
+
+def _mean_sd(tables):
+    """Metric dicts of several seeds -> ``(mean dict, s.d. dict)`` (s.d. with ddof=1; 0
+    for one seed)."""
+    keys = tables[0].keys()
+    arr = {k: np.array([t[k] for t in tables], float) for k in keys}
+    mean = {k: float(v.mean()) for k, v in arr.items()}
+    sd = {k: float(v.std(ddof=1)) if v.size > 1 else 0.0 for k, v in arr.items()}
+    return mean, sd
+
+
+def aggregate_seeds(per_seed, seeds):
+    """Results of several seeds (as :func:`_evaluate` gives them) -> one results dict.
+
+    Each entry's metric tables become the mean over seeds (``overall``, ``vs_truth``,
+    ``per_region``..., ``target_vs_truth``), with the sample standard deviation beside
+    (``overall_sd``, ``vs_truth_sd``, ``per_manoeuvre_sd``...); ``per_seed`` keeps each
+    seed's ``overall`` and ``vs_truth``, ``seeds`` the seeds, ``epochs_run`` the first
+    seed's value and ``epochs_run_per_seed`` all of them. Raises :class:`CompareError`
+    when the seeds' results do not hold the same models.
+    """
+    seeds = [int(x) for x in seeds]
+    if len(per_seed) != len(seeds) or not per_seed:
+        raise CompareError(f"aggregate_seeds: {len(per_seed)} result sets for "
+                           f"{len(seeds)} seeds.")
+
+    def merge(entries):
+        first = entries[0]
+        out = {}
+        for k, v in first.items():
+            if k in ("overall", "vs_truth", "target_vs_truth"):
+                out[k], out[k + "_sd"] = _mean_sd([e[k] for e in entries])
+            elif k.startswith(("per_region", "per_manoeuvre", "target_vs_truth_per")):
+                out[k], out[k + "_sd"] = {}, {}
+                for sub in v:
+                    out[k][sub], out[k + "_sd"][sub] = _mean_sd([e[k][sub] for e in entries])
+            else:
+                out[k] = v
+        out["epochs_run_per_seed"] = [int(e["epochs_run"]) for e in entries]
+        out["model_keys"] = [e["model_key"] for e in entries]
+        out["per_seed"] = [{"seed": sd, "overall": e["overall"],
+                            **({"vs_truth": e["vs_truth"]} if "vs_truth" in e else {})}
+                           for sd, e in zip(seeds, entries)]
+        out["seeds"] = seeds
+        return out
+
+    out = {"features": {}, "envelope": {}}
+    for kind in ("features", "envelope"):
+        names = [sorted(r[kind]) for r in per_seed]
+        if any(n != names[0] for n in names):
+            raise CompareError(f"aggregate_seeds: the seeds' {kind} results differ in their "
+                               f"models ({names}).")
+        for name in names[0]:
+            if kind == "features":
+                subs = [sorted(r[kind][name]) for r in per_seed]
+                if any(x != subs[0] for x in subs):
+                    raise CompareError(f"aggregate_seeds: the seeds' {name} models differ "
+                                       f"({subs}).")
+                out[kind][name] = {fs: merge([r[kind][name][fs] for r in per_seed])
+                                   for fs in per_seed[0][kind][name]}
+            else:
+                out[kind][name] = merge([r[kind][name] for r in per_seed])
+    return out
+
+
+def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir, show,
+               selected=None):
+    """Epoch counts by grouped CV over training manoeuvres (cached); see :data:`PRESETS`.
+
+    One curve per coefficient (its ``phys`` set, the one set every run has that is not
+    chosen itself) and per envelope case of fewer than every training manoeuvre. Returns
+    ``({("features", coef) | ("envelope", case): epochs}, {label: cv record})``.
+    """
+    from ..identification.crossval import cv_epochs
+    from ..identification.regressor import CoefficientRegressor
+
+    jobs = []
+    if "features" in comparisons:
+        for coef in COEFFICIENTS:
+            fs = dict(_feature_sets(coef, (_CV_FS,), {}))[_CV_FS]
+            jobs.append((("features", coef), coef, fs, None))
+    if "envelope" in comparisons:
+        for case, points in _envelope_cases(campaign).items():
+            if points is not None:
+                jobs.append((("envelope", case), "Cm", _ENVELOPE_FS, points))
+    cfg = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
+    cache_dir = Path(cache_dir)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    found, todo = {}, []
+    for job in jobs:
+        key_doc = {"data": data_key, "coefficient": job[1], "features": job[2].to_dict(),
+                   "train_points": job[3], "training": cfg, "cv": cv_cfg}
+        path = cache_dir / f"{_config_hash(key_doc, 16)}.json"
+        if path.exists():
+            found[job[0]] = json.loads(path.read_text())
+        else:
+            todo.append((job, path))
+    if todo:
+        say(f"choosing the epoch counts: {cv_cfg['folds']}-fold grouped CV over the "
+            f"training manoeuvres, {len(todo)} curve(s) of up to {cv_cfg['max_epochs']} "
+            f"epochs (patience {cv_cfg['patience']})", show)
+        ests, frames = [], []
+        for (_, coef, fs, points), _ in todo:
+            cd = coefficient_data(data, coef, points)
+            ests.append(CoefficientRegressor(fs, cd.target, **cfg))
+            frames.append(cd.train)
+        recs = cv_epochs(ests, frames, int(cv_cfg["folds"]), int(train_cfg["seed"]),
+                         int(cv_cfg["patience"]))
+        for ((label, coef, fs, points), path), rec in zip(todo, recs):
+            rec = dict(rec, coefficient=coef, feature_set=fs.name, train_points=points)
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(rec, default=float))
+            tmp.replace(path)
+            found[label] = rec
+    return ({label: int(rec["epochs"]) for label, rec in found.items()},
+            {" ".join(label): found[label] for label, *_ in jobs})
 
 
 def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_test",
@@ -275,35 +478,101 @@ def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_tes
             "compat": compat_found}
 
 
+def _coverage(data, figdir):
+    return plot_coverage(data, figdir)
+
+
+def _diagnose(data, results, specs):
+    """Per coefficient: the coverage distances of the validation points in each feature
+    set's space, and the worst validation point explained (``sysid.compare.diagnosis``)."""
+    out = {}
+    for coef, by_fs in results["features"].items():
+        sets = {s["feature_set"]: FeatureSet.from_dict(s["features"]) for s in specs
+                if s["kind"] == "features" and s["coefficient"] == coef}
+        dist = coverage_distances(data, coef, list(sets.values()))
+        errors = {fs: {tp: m["mse"] for tp, m in e["per_manoeuvre"].items()}
+                  for fs, e in by_fs.items()}
+        best = min(by_fs, key=lambda fs: by_fs[fs]["overall"]["mse"])
+        worst = max(errors[best], key=errors[best].get)
+        out[coef] = {"distances": dist, "best_feature_set": best, "worst_point": worst,
+                     "explanation": explain_point(dist, errors, worst)}
+    return out
+
+
+def _seed_list(seeds, seed):
+    seeds = [seed] if seeds is None else list(seeds)
+    if not seeds or any(isinstance(x, bool) or not isinstance(x, (int, np.integer))
+                        or x < 0 for x in seeds):
+        raise CompareError(f"seeds must be non-negative integers, got {seeds!r}.")
+    if len(set(seeds)) != len(seeds):
+        raise CompareError(f"seeds must differ from each other, got {seeds!r}.")
+    return [int(x) for x in seeds]
+
+
+def _campaign_of(campaign, cfg_p):
+    """``(Campaign, source file or None)``: the preset's campaign, or a TOML file's."""
+    if campaign is None:
+        return campaign_preset(cfg_p["campaign"]), None
+    from ..flighttest.campaign import Campaign, load_campaign
+
+    if isinstance(campaign, Campaign):
+        return campaign, None
+    path = Path(campaign)
+    if not path.is_file():
+        raise CompareError(f"--campaign: no campaign file {path} (give a TOML file as "
+                           "written by sysid.flighttest.campaign.campaign_to_toml, e.g. "
+                           "campaigns/thesis_near_stall.toml).")
+    found = load_campaign(path)
+    for need, what in (("train", "training"), ("validation", "validation")):
+        if not any(p.role == need for p in found.points):
+            raise CompareError(f"campaign file {path} has no {what} manoeuvres; give some "
+                               f"[[points]] role = '{need}'.")
+    return found, str(path)
+
+
+def _selections(data, comparisons, choices, seed, show):
+    """Stepwise selection per coefficient on one seed's training manoeuvres."""
+    if "sel" not in choices or "features" not in comparisons:
+        return {}
+    from ..identification.selection import stepwise_select
+
+    say(f"stepwise feature selection (seed {seed}): grouped CV over the training "
+        "manoeuvres", show)
+    return {coef: stepwise_select(data, coef, seed=seed) for coef in COEFFICIENTS}
+
+
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
-        sensors="flight_test", jobs=1, epochs=None, quiet=False, command=None, checks=True,
-        compat=False, engine="local", address=None, network=None):
+        sensors=None, jobs=1, epochs=None, quiet=False, command=None, checks=True,
+        compat=False, engine="local", address=None, network=None, seeds=None,
+        campaign=None):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
     ----------
     comparison : {'features', 'envelope', 'all'}
     preset : {'quick', 'thesis'}
-        ``quick``: the reduced protocol (about a minute); ``thesis``: the thesis'.
+        ``quick``: the reduced protocol (about a minute); ``thesis``: the thesis'
+        (:data:`PRESETS`).
     out : str or path-like
-        Report folder; its ``cache/`` keeps the campaign, data and models.
+        Report folder; its ``cache/`` keeps the campaigns, data, CV curves and models.
     seed : int
-        Seeds the sensor noise and the training.
+        Seeds the sensor noise and the training (when ``seeds`` is not given).
     fidelity : {'hifi', 'lofi'}
-    sensors : str
-        Sensor preset (:data:`sysid.flighttest.sensors.SENSOR_PRESETS`).
+    sensors : str, optional
+        Sensor preset (:data:`sysid.flighttest.sensors.SENSOR_PRESETS`); default: the
+        preset's (``thesis``: ideal, as in the thesis; ``quick``: flight_test).
     jobs : int
         Parallel training processes (the local engine), or the CPUs of a Ray instance
         started here (``engine='ray'`` without ``address``).
     epochs : int, optional
-        Overrides the preset's epoch limit.
+        A fixed epoch count, overriding the preset's (and its cross-validated choice).
     quiet : bool
         No progress output.
     command : str, optional
         The command line recorded in the report.
     checks : bool
         With the features comparison: the classical baselines and the proof-of-match
-        simulation (:mod:`sysid.compare.checks`).
+        simulation (:mod:`sysid.compare.checks`), on the first seed.
     compat : bool
         Correct the logs by the data compatibility check of their flights
         (:func:`sysid.compat.correct_logs`) before preprocessing; the report scores the
@@ -317,6 +586,13 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         Network and optimiser settings replacing the thesis' 10 x 128 ReLU, Adam 1e-3,
         batch 1024 (:data:`NETWORK_KEYS`), e.g. the ``best.json`` of ``python -m
         sysid.tune``. They enter every model's cache key.
+    seeds : sequence of int, optional
+        Run every seed (sensor noise and training) and report the mean and standard
+        deviation over them (:func:`aggregate_seeds`); the checks, figures and the
+        epoch-count and feature choices of the CV use the first seed's data.
+    campaign : str or path-like, optional
+        A campaign TOML file (:func:`sysid.flighttest.campaign.load_campaign`) flown
+        instead of the preset's.
     """
     if comparison not in ("features", "envelope", "all"):
         raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
@@ -328,41 +604,83 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
                            f"valid: {', '.join(sorted(PRESETS))}{hint}.")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise CompareError(f"jobs must be a positive integer, got {jobs!r}.")
+    seeds = _seed_list(seeds, seed)
+    cfg_p = PRESETS[preset]
+    sensors = sensors or cfg_p["sensors"]
+    if sensors not in SENSOR_PRESETS:
+        raise CompareError(f"unknown sensor preset {sensors!r}; valid: "
+                           f"{', '.join(sorted(SENSOR_PRESETS))}.")
+    camp, camp_source = _campaign_of(campaign, cfg_p)
     runner = make_engine(engine, jobs, address)
     show = not quiet
     out = Path(out)
     cache = out / "cache"
     cache.mkdir(parents=True, exist_ok=True)
-    cfg_p = PRESETS[preset]
-    train_cfg = {"epochs": int(epochs or cfg_p["epochs"]), "patience": cfg_p["patience"],
-                 "batch_size": cfg_p["batch_size"], "seed": int(seed)}
-    if "validation_fraction" in cfg_p:
-        train_cfg["validation_fraction"] = cfg_p["validation_fraction"]
+    use_cv = cfg_p["epochs"] == "cv" and epochs is None
+    base_cfg = {"epochs": int(epochs or (cfg_p["cv"]["max_epochs"] if use_cv
+                                         else cfg_p["epochs"])),
+                "patience": cfg_p["patience"], "batch_size": cfg_p["batch_size"],
+                "validation_fraction": cfg_p["validation_fraction"]}
     net_source = None
     if network is not None:
         net, net_source = load_network(network)
-        train_cfg.update(net)
-    campaign = campaign_preset(cfg_p["campaign"])
+        base_cfg.update(net)
+    choices = cfg_p["feature_sets"]
     comparisons = ("features", "envelope") if comparison == "all" else (comparison,)
     timings = {}
-    md = modelling_data(campaign, cache, seed, fidelity, sensors, compat, show, timings)
-    logs, data, data_key, data_path = md["logs"], md["data"], md["data_key"], md["data_path"]
-    compat_found = md["compat"]
+    mds = {}
+    for sd in seeds:
+        t = {}
+        mds[sd] = modelling_data(camp, cache, sd, fidelity, sensors, compat, show, t)
+        for k, v in t.items():
+            timings[k] = timings.get(k, 0.0) + v
+    first = seeds[0]
+    md0 = mds[first]
 
     t0 = time.perf_counter()
-    specs = _model_specs(campaign, comparisons, data_key, train_cfg)
+    selections = {sd: _selections(mds[sd]["data"], comparisons, choices, sd, show)
+                  for sd in seeds}
+    timings["selection"] = time.perf_counter() - t0
+    epochs_of, cv_records = {}, {}
+    if use_cv:
+        t0 = time.perf_counter()
+        epochs_of, cv_records = _cv_epochs(camp, comparisons, md0["data"], md0["data_key"],
+                                           dict(base_cfg, seed=first), cfg_p["cv"],
+                                           cache / "cv", show)
+        timings["epoch choice (CV)"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    specs_of = {}
+    for sd in seeds:
+        specs_of[sd] = _model_specs(camp, comparisons, mds[sd]["data_key"],
+                                    dict(base_cfg, seed=sd), choices,
+                                    {c: r.feature_set for c, r in selections[sd].items()},
+                                    epochs_of)
+        for sp in specs_of[sd]:
+            sp["seed"] = sd
+    specs = [sp for sd in seeds for sp in specs_of[sd]]
     unique = []
     for s in specs:                       # the first spec of each key, in order
         if all(u["key"] != s["key"] for u in unique):
             unique.append(s)
     shared = len(specs) - len(unique)
+    if len(seeds) == 1:
+        data_path = md0["data_path"]
+    else:
+        # All seeds' data in one file (``seed`` column), so that stacks span seeds.
+        data_path = cache / f"data_seeds_{_config_hash([mds[x]['data_key'] for x in seeds], 12)}.parquet"
+        if not data_path.exists():
+            tmp = data_path.with_suffix(".tmp")
+            pd.concat([mds[x]["data"].assign(seed=x) for x in seeds],
+                      ignore_index=True).to_parquet(tmp, index=False)
+            tmp.replace(data_path)
     where = (f"{jobs} job(s)" if engine == "local" else
              f"Ray at {address}" if address else f"Ray, {jobs} CPU(s)")
-    say(f"training {len(unique)} models ({where})"
+    say(f"training {len(unique)} models ({len(seeds)} seed(s), {where})"
         + (f", {shared} shared by two comparisons" if shared else "")
         + f"; cache {cache / 'models'}", show)
     try:
-        models, cached = _train_all(unique, data_path, cache / "models", train_cfg, runner,
+        models, cached = _train_all(unique, data_path, cache / "models", base_cfg, runner,
                                     show)
     finally:
         runner.close()
@@ -370,39 +688,64 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
 
     t0 = time.perf_counter()
     say("evaluating on the validation manoeuvres and plotting", show)
-    results, predictions = _evaluate(specs, models, data)
-    if compat_found is not None:
-        results["compat"] = compat_found
+    per_seed, predictions = [], {}
+    for sd in seeds:
+        res_s, pred_s = _evaluate(specs_of[sd], models, mds[sd]["data"])
+        per_seed.append(res_s)
+        predictions.update(pred_s)
+    results = aggregate_seeds(per_seed, seeds)
+    if selections[first]:
+        results["selection"] = {c: {"per_seed": {str(sd): selections[sd][c].to_dict()
+                                                 for sd in seeds}}
+                                for c in COEFFICIENTS}
+    if cv_records:
+        results["epoch_choice"] = cv_records
+    if md0["compat"] is not None:
+        results["compat"] = md0["compat"]
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
-    counts = campaign.counts()
-    cfg = {"comparison": comparison, "preset": preset, "protocol": cfg_p["protocol"],
-           "fidelity": fidelity, "sensors": sensors, "seed": int(seed), "jobs": jobs, "engine": engine,
-           "training": train_cfg, "network": network_label(train_cfg),
-           "network_file": net_source, "campaign": campaign.name,
+    counts = camp.counts()
+    seed_opt = (f"--seeds {' '.join(map(str, seeds))}" if len(seeds) > 1 else f"--seed {first}")
+    cfg = {"comparison": comparison, "preset": preset, "protocol": cfg_p["protocol"]
+           if camp_source is None else "campaign file",
+           "fidelity": fidelity, "sensors": sensors, "seed": first, "seeds": seeds,
+           "jobs": jobs, "engine": engine,
+           "training": base_cfg, "epoch_choice": (f"{cfg_p['cv']['folds']}-fold grouped CV"
+                                                  if use_cv else "fixed"),
+           "cv": cfg_p["cv"] if use_cv else None,
+           "epochs_chosen": {" ".join(k): v for k, v in epochs_of.items()},
+           "feature_sets": list(choices),
+           "network": network_label(base_cfg), "network_file": net_source,
+           "campaign": camp.name, "campaign_file": camp_source,
            "campaign_counts": "; ".join(f"{m.replace('_', ' ')} {c['train']} training + "
                                         f"{c['validation']} validation"
                                         for m, c in counts.items()),
            "envelope_feature_set": _ENVELOPE_FS.name, "differentiator": DEFAULT_METHOD,
            "command": command or f"python -m sysid.compare {comparison} --preset {preset} "
-                                 f"--out {out} --seed {seed} --fidelity {fidelity} "
-                                 f"--sensors {sensors}" + (" --compat" if compat else ""),
+                                 f"--out {out} {seed_opt} --fidelity {fidelity} "
+                                 f"--sensors {sensors}" + (" --compat" if compat else "")
+                                 + (f" --campaign {camp_source}" if camp_source else ""),
            "compat": bool(compat)}
-    figures = {"features": plot_features(specs, predictions, figdir),
-               "envelope": plot_envelope(specs, results, predictions, figdir,
-                                         with_thesis=cfg["protocol"] == "thesis")}
+    specs0 = specs_of[first]
+    figures = {"features": plot_features(specs0, predictions, figdir),
+               "envelope": plot_envelope(specs0, results, predictions, figdir,
+                                         with_thesis=cfg["protocol"] == "thesis"),
+               "coverage": _coverage(md0["data"], figdir)}
+    if cv_records:
+        figures["epoch_choice"] = plot_cv_curves(cv_records, figdir)
+    results["diagnosis"] = _diagnose(md0["data"], results, specs0)
     timings["evaluation"] = time.perf_counter() - t0
     cfg["checks"] = bool(checks and "features" in comparisons)
     if cfg["checks"]:
         from .checks import SIMULATION_FEATURE_SETS, run_checks
 
         t0 = time.perf_counter()
-        net_keys = {s["coefficient"]: s["key"] for s in specs if s["kind"] == "features"
+        net_keys = {s["coefficient"]: s["key"] for s in specs0 if s["kind"] == "features"
                     and s["feature_set"] == SIMULATION_FEATURE_SETS[
                         COEFFICIENTS[s["coefficient"]][2]].name}
         found, traces = run_checks(
-            data, logs, {c: models[k] for c, k in net_keys.items()}, cache / "checks",
-            {"data": data_key, "networks": net_keys}, show,
+            md0["data"], md0["logs"], {c: models[k] for c, k in net_keys.items()},
+            cache / "checks", {"data": md0["data_key"], "networks": net_keys}, show,
             diagnose=cfg_p.get("diagnose", False), decoupled=cfg_p.get("decoupled", True))
         results.update(found)
         figures["simulation"] = plot_simulation(traces, results["simulation"], figdir)
@@ -445,11 +788,19 @@ def main(argv=None):
                     help="report folder (default: reports/<preset>, or "
                          "reports/weight_balance_<preset>)")
     ap.add_argument("--seed", type=int, default=0, help="seed of sensors and training (0)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
+                    help="several seeds (e.g. --seeds 0 1 2): the tables show the mean and "
+                         "standard deviation over them; overrides --seed")
+    ap.add_argument("--campaign", default=None, metavar="FILE.toml",
+                    help="fly this campaign file instead of the preset's campaign (the "
+                         "layout of sysid.flighttest.campaign.campaign_to_toml; "
+                         "campaigns/ has examples)")
     ap.add_argument("--fidelity", default="hifi", choices=("hifi", "lofi"),
                     help="aerodynamic model flown: hifi (NASA TP-1538 tables) or lofi "
                          "(Stevens & Lewis tables) (default: hifi)")
-    ap.add_argument("--sensors", default="flight_test", choices=sorted(SENSOR_PRESETS),
-                    help="sensor preset (default: flight_test)")
+    ap.add_argument("--sensors", default=None, choices=sorted(SENSOR_PRESETS),
+                    help="sensor preset (default: the preset's: ideal for thesis, as the "
+                         "thesis models no sensors; flight_test for quick)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="parallel training processes (default: 1; this machine has 2 cores)")
     ap.add_argument("--engine", default="local", choices=ENGINES,
@@ -481,6 +832,10 @@ def main(argv=None):
                                    "comparisons: the weight-balance report always shows the "
                                    "in-flight estimates from corrected logs beside the "
                                    "uncorrected ones.")
+            if args.seeds is not None or args.campaign is not None:
+                raise CompareError("--seeds and --campaign belong to the features/envelope/"
+                                   "all comparisons; weight-balance takes --seed and its "
+                                   "preset's campaign.")
             if args.preset not in WB_PRESET_NAMES:
                 raise CompareError(
                     f"preset {args.preset!r} belongs to the features/envelope/all "
@@ -493,7 +848,7 @@ def main(argv=None):
         run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
             args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks,
             compat=args.compat, engine=args.engine, address=args.address,
-            network=args.network)
+            network=args.network, seeds=args.seeds, campaign=args.campaign)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -15,6 +15,7 @@ from ..report import Report, fmt, subplots
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
+           "plot_cv_curves", "pm", "beyond_spread", "thesis_feature_index",
            "conclusion_features", "conclusion_envelope", "conclusion_baselines",
            "conclusion_simulation", "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
@@ -138,6 +139,28 @@ def plot_simulation(traces, simulation, figdir):
     return out
 
 
+def plot_cv_curves(records, figdir):
+    """The grouped-CV curves that chose the epoch counts (one line each, best marked).
+
+    Returns ``[(name, path, caption)]``.
+    """
+    fig, ax = subplots(1, 1, figsize=(8, 4.2))
+    for i, (label, rec) in enumerate(records.items()):
+        curve = np.asarray(rec["curve"], float)
+        rel = curve / curve[int(rec["epochs"]) - 1]
+        ax.plot(np.arange(1, curve.size + 1), rel, color=f"C{i % 10}", lw=1, label=label)
+        ax.plot([rec["epochs"]], [1.0], "o", color=f"C{i % 10}", ms=4)
+    ax.set_yscale("log")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("CV MSE / CV MSE at the chosen epoch")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    path = Path(figdir) / "epoch_choice_cv.png"
+    fig.savefig(path, dpi=90)
+    return [("cv", path, "Grouped-CV curves over the training manoeuvres (each relative "
+             "to its value at the chosen epoch, dots)")]
+
+
 def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     """Loss bars per case and region, and the validation time histories per case.
 
@@ -208,25 +231,46 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     return out
 
 
+def pm(mean, sd, n):
+    """``'mean ± sd'`` for a table (``fmt`` of the mean alone for one seed)."""
+    return fmt(mean) if n < 2 else f"{fmt(mean)} ± {fmt(sd)}"
+
+
+def beyond_spread(a, b):
+    """True when two ``(mean, sd)`` differ beyond their spread: the intervals
+    mean ± sd do not overlap (and both s.d. are known, i.e. two seeds or more)."""
+    (ma, sa), (mb, sb) = a, b
+    return sa > 0 and sb > 0 and abs(ma - mb) > sa + sb
+
+
 def conclusion_features(results):
-    """Per coefficient: which feature set has the lower validation loss, and by how much."""
+    """Per coefficient: the feature set with the lowest mean validation loss, and which
+    differences exceed the spread over seeds (:func:`beyond_spread`)."""
     lines = []
     for coef, by_fs in results["features"].items():
-        names = sorted(by_fs)
-        if len(names) != 2:
+        if len(by_fs) < 2:
             continue
-        a, b = (by_fs[n]["overall"]["mse"] for n in names)
-        better = names[1] if b < a else names[0]
-        ratio = max(a, b) / max(min(a, b), 1e-300)
-        regions = []
-        for rg in ("linear", "nonlinear"):
-            ra = by_fs[names[0]]["per_region"].get(rg, {}).get("mse")
-            rb = by_fs[names[1]]["per_region"].get(rg, {}).get("mse")
-            if ra is not None and rb is not None:
-                win = names[1] if rb < ra else names[0]
-                regions.append(f"{rg}: {win} ({max(ra, rb) / max(min(ra, rb), 1e-300):.2g}x)")
-        lines.append(f"{coef}: {better} has the lower validation loss, by {ratio:.2g}x"
-                     + (f"; per region, {'; '.join(regions)}" if regions else "") + ".")
+        stat = {fs: (e["overall"]["mse"], e.get("overall_sd", {}).get("mse", 0.0))
+                for fs, e in by_fs.items()}
+        n = len(next(iter(by_fs.values())).get("seeds", [0]))
+        best = min(stat, key=lambda fs: stat[fs][0])
+        if n < 2:
+            others = ", ".join(f"{fs} {stat[fs][0] / stat[best][0]:.2g}x" for fs in stat
+                               if fs != best)
+            lines.append(f"{coef}: {best} has the lowest validation loss ({others}); one "
+                         "seed, so the spread is unknown and no difference is called.")
+            continue
+        beyond = [fs for fs in stat if fs != best and beyond_spread(stat[best], stat[fs])]
+        within = [fs for fs in stat if fs != best and fs not in beyond]
+        line = f"{coef}: {best} has the lowest mean validation loss over {n} seeds"
+        if beyond:
+            line += ("; lower beyond the spread than " + ", ".join(
+                f"{fs} ({stat[fs][0] / stat[best][0]:.2g}x)" for fs in beyond))
+        if within:
+            line += ("; within the spread of " + ", ".join(
+                f"{fs} ({stat[fs][0] / stat[best][0]:.2g}x)" for fs in within)
+                + ", so that difference is not called")
+        lines.append(line + ".")
     return lines
 
 
@@ -282,7 +326,10 @@ def conclusion_envelope(results):
     return out
 
 
-def _stopping(train):
+def _stopping(train, cfg=None):
+    if cfg and cfg.get("cv"):
+        return ("on all training manoeuvres (no hold-out, no early stopping) for the epoch "
+                "count chosen by grouped cross-validation (below)")
     if train.get("validation_fraction", 0.2) <= 0:
         return (f"{train['epochs']} epochs on all training manoeuvres (no hold-out, no early "
                 "stopping)")
@@ -293,8 +340,13 @@ def _stopping(train):
 
 def _protocol_note(cfg):
     if cfg["protocol"] == "thesis":
-        return ("Protocol: the thesis' (its campaign and its validation manoeuvres); the "
+        return ("Protocol: the thesis' (its campaign and its validation manoeuvres, "
+                f"{cfg['sensors']} sensors, training on all training manoeuvres); the "
                 "thesis' printed figures are quoted beside this run's.")
+    if cfg["protocol"] == "campaign file":
+        return (f"Protocol: the campaign file {cfg.get('campaign_file')} (campaign "
+                f"{cfg['campaign']}: {cfg['campaign_counts']}). The thesis' figures are "
+                "not quoted: this is not its campaign.")
     return (f"Protocol: reduced ({cfg['campaign']} campaign: {cfg['campaign_counts']}). "
             "This is a short check of the pipeline, not the thesis' protocol, so the "
             "thesis' figures are not quoted: compare them only with "
@@ -307,12 +359,15 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
     net = cfg["network"]
     rep = Report(f"f16-sysid comparison report ({cfg['preset']} preset)")
     rep.p(_protocol_note(cfg))
-    rep.p(f"Configuration: comparison {cfg['comparison']}, fidelity {cfg['fidelity']}, "
-          f"sensors {cfg['sensors']}, seed {cfg['seed']}, differentiator "
+    seeds = cfg.get("seeds", [cfg["seed"]])
+    rep.p(f"Configuration: comparison {cfg['comparison']}, campaign {cfg.get('campaign')}"
+          + (f" (file {cfg['campaign_file']})" if cfg.get("campaign_file") else "")
+          + f", fidelity {cfg['fidelity']}, sensors {cfg['sensors']}, "
+          f"seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}, differentiator "
           f"{cfg['differentiator']}, network {net}"
           + (f" (from {cfg['network_file']})" if cfg.get("network_file") else "")
           + f", Adam {cfg['training'].get('learning_rate', 1e-3):g}, MSE, "
-          f"{_stopping(cfg['training'])}, batch {cfg['training']['batch_size']}, "
+          f"{_stopping(cfg['training'], cfg)}, batch {cfg['training']['batch_size']}, "
           f"training engine {cfg.get('engine', 'local')}. "
           f"{len(specs)} models, {cached} from the cache. Regenerate with: {cfg['command']}")
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
@@ -320,46 +375,7 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
         from .compat import write_compat
         write_compat(rep, results["compat"])
     if results["features"]:
-        rep.h(1, "Feature sets (thesis chapter 5)")
-        rows = []
-        for coef, by_fs in results["features"].items():
-            for fs_name, e in sorted(by_fs.items()):
-                o = e["overall"]
-                row = [coef, fs_name, o["mse"], o["mae"], o["rmse"], o["r2"], o["theil_u"]]
-                if thesis:
-                    idx = 1 if fs_name.endswith("1") else 2
-                    th = FEATURE_SET_RESULTS.get(coef, {}).get(idx, (None, None))
-                    flag = " (!)" if (coef, idx) in thesis_inconsistencies() else ""
-                    row += [th[0], fmt(th[1]) + flag]
-                rows.append(row)
-        header = ["coefficient", "feature set", "loss (MSE)", "MAE", "RMSE", "R2", "Theil U"]
-        if thesis:
-            rep.p("Loss (MSE) and MAE of each model on the validation manoeuvres of its "
-                  "coefficient, beside the thesis' figures (sections 5.3.1.1-5.3.2.3).")
-            header += ["thesis loss", "thesis MAE"]
-        else:
-            rep.p("Loss (MSE) and MAE of each model on the validation manoeuvres of its "
-                  "coefficient.")
-        rep.table(header, rows)
-        if thesis:
-            for (coef, idx), (loss, mae, rmse) in sorted(thesis_inconsistencies().items()):
-                rep.p(f"(!) The thesis prints {coef} feature-set-{idx} MAE {mae:.4g} beside "
-                      f"its loss {loss:.4g}: an MAE cannot exceed the RMSE, here "
-                      f"sqrt({loss:.4g}) = {rmse:.2g}, so the printed MAE is inconsistent "
-                      "(probably a typo; it is quoted as printed).")
-        rep.h(2, "Per validation manoeuvre")
-        rows = []
-        for coef, by_fs in results["features"].items():
-            for fs_name, e in sorted(by_fs.items()):
-                for tp, m in e["per_manoeuvre"].items():
-                    rows.append([coef, fs_name, tp, m["mse"], m["mae"], m["nrmse"]])
-        rep.table(["coefficient", "feature set", "manoeuvre", "loss", "MAE", "NRMSE"], rows)
-        rep.h(2, "Conclusion (computed from the numbers above)")
-        for line in conclusion_features(results):
-            rep.p(line)
-        for coef, path in figures.get("features", []):
-            rep.img(Path(path).relative_to(out), f"{coef}: reconstructed coefficient and "
-                                                 "each feature set's prediction")
+        _write_features(rep, out, cfg, results, figures)
     if results.get("baselines"):
         _write_checks(rep, out, cfg, results, figures)
     if results["envelope"]:
@@ -389,6 +405,174 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
         for _, path, caption in figures.get("envelope", []):
             rep.img(Path(path).relative_to(out), caption)
     return rep.write(out)
+
+
+def thesis_feature_index(fs_name):
+    """1 or 2 for the thesis' feature sets (``long_fs1``...), else None."""
+    for idx in (1, 2):
+        if fs_name.endswith(f"_fs{idx}"):
+            return idx
+    return None
+
+
+def _write_features(rep, out, cfg, results, figures):
+    """The feature-set section: mean ± s.d. over seeds, truth, thesis, selection, diagnosis."""
+    thesis = cfg["protocol"] == "thesis"
+    seeds = cfg.get("seeds", [cfg.get("seed", 0)])
+    n = len(seeds)
+    rep.h(1, "Feature sets (thesis chapter 5)")
+    rep.p("Each model scored on the validation manoeuvres of its coefficient: loss (MSE) "
+          "against the reconstructed coefficient (what the thesis scores) and against the "
+          "simulator's true coefficient, "
+          + (f"mean ± standard deviation over {n} seeds ({', '.join(map(str, seeds))}; each "
+             "seed draws the sensor noise and the networks' initial weights and shuffle)"
+             if n > 1 else f"one seed ({seeds[0]})")
+          + ". 'floor' is the loss of the reconstructed coefficient itself against the "
+          "truth: what a model that learnt the true coefficient exactly would score against "
+          "the reconstructed one. Feature sets: the thesis' fs1/fs2 (Tables 5.1/5.2), the "
+          "physics-informed `phys` sets and the stepwise-selected `sel_*` sets."
+          + (" Thesis: its printed loss and MAE (sections 5.3.1.1-5.3.2.3); 'ratio' is "
+             "the mean loss over the thesis' loss." if thesis else ""))
+    rows = []
+    for coef, by_fs in results["features"].items():
+        for fs_name, e in by_fs.items():
+            o, sd = e["overall"], e.get("overall_sd", {})
+            vt, vts = e.get("vs_truth"), e.get("vs_truth_sd", {})
+            floor = e.get("target_vs_truth")
+            row = [coef, fs_name, str(len(e["features"])), pm(o["mse"], sd.get("mse"), n),
+                   pm(o["mae"], sd.get("mae"), n),
+                   pm(vt["mse"], vts.get("mse"), n) if vt else "-",
+                   floor["mse"] if floor else None, str(e["epochs_run"])]
+            if thesis:
+                idx = thesis_feature_index(fs_name)
+                th = FEATURE_SET_RESULTS.get(coef, {}).get(idx, (None, None))
+                best = FEATURE_SET_RESULTS.get(coef, {})
+                th_best = min(v[0] for v in best.values()) if best else None
+                flag = " (!)" if (coef, idx) in thesis_inconsistencies() else ""
+                row += [th[0], fmt(th[1]) + flag,
+                        fmt(o["mse"] / th_best) + "x" if th_best else "-"]
+            rows.append(row)
+    header = ["coefficient", "feature set", "inputs", "loss (MSE)", "MAE",
+              "loss vs truth", "floor", "epochs"]
+    if thesis:
+        header += ["thesis loss", "thesis MAE", "ratio to the thesis' best"]
+    rep.table(header, rows)
+    if thesis:
+        for (coef, idx), (loss, mae, rmse) in sorted(thesis_inconsistencies().items()):
+            rep.p(f"(!) The thesis prints {coef} feature-set-{idx} MAE {mae:.4g} beside "
+                  f"its loss {loss:.4g}: an MAE cannot exceed the RMSE, here "
+                  f"sqrt({loss:.4g}) = {rmse:.2g}, so the printed MAE is inconsistent "
+                  "(probably a typo; it is quoted as printed).")
+        goal_lines = []
+        for coef, by_fs in results["features"].items():
+            best = min(by_fs, key=lambda f: by_fs[f]["overall"]["mse"])
+            th = FEATURE_SET_RESULTS.get(coef)
+            if not th:
+                continue
+            th_best = min(v[0] for v in th.values())
+            e = by_fs[best]
+            floor = (e.get("target_vs_truth") or {}).get("mse")
+            met = e["overall"]["mse"] <= th_best
+            goal_lines.append(
+                f"{coef}: best set {best}, mean loss {fmt(e['overall']['mse'])} against the "
+                f"thesis' best {fmt(th_best)}: {'met' if met else 'not met'} "
+                f"({e['overall']['mse'] / th_best:.2g}x)"
+                + (f"; the reconstruction floor is {fmt(floor)} "
+                   f"({floor / th_best:.2g}x the thesis' loss)" if floor else "") + ".")
+        rep.h(2, "Against the thesis' losses (computed from the table above)")
+        for line in goal_lines:
+            rep.p(line)
+    rep.h(2, "Conclusion (computed from the numbers above)")
+    for line in conclusion_features(results):
+        rep.p(line)
+    if results.get("epoch_choice"):
+        rep.h(2, "Epoch counts by grouped cross-validation")
+        rep.p(f"Every model trains on all of its training manoeuvres (no hold-out, no early "
+              f"stopping) for an epoch count chosen by {cfg.get('epoch_choice')} over the "
+              f"training manoeuvres of the first seed (whole manoeuvres per fold; up to "
+              f"{cfg['cv']['max_epochs']} epochs, a curve ends {cfg['cv']['patience']} epochs "
+              "after its best). A coefficient's count is chosen on its physics-informed set "
+              "and used by all its feature sets; each envelope case has its own curve. The "
+              "validation manoeuvres choose nothing.")
+        rows = []
+        for label, rec in results["epoch_choice"].items():
+            c = np.asarray(rec["curve"], float)
+            half = c[max(int(rec["epochs"]) // 2 - 1, 0)]
+            rows.append([label, rec["feature_set"], str(rec["epochs"]), str(c.size),
+                         rec["cv_mse"], half / rec["cv_mse"], c[-1] / rec["cv_mse"]])
+        rep.table(["model", "CV set", "epochs chosen", "curve length", "CV MSE",
+                   "CV MSE at half / at chosen", "at the end / at chosen"], rows)
+        for _, path, caption in figures.get("epoch_choice", []):
+            rep.img(Path(path).relative_to(out), caption)
+    if results.get("selection"):
+        _write_selection(rep, results["selection"])
+    rep.h(2, "Per validation manoeuvre")
+    rep.p("Loss of each model on each validation manoeuvre" + (" (mean over seeds)" if n > 1
+                                                              else "")
+          + ", against the reconstructed coefficient and against the truth.")
+    rows = []
+    for coef, by_fs in results["features"].items():
+        for fs_name, e in by_fs.items():
+            for tp, m in e["per_manoeuvre"].items():
+                vt = e.get("per_manoeuvre_vs_truth", {}).get(tp)
+                rows.append([coef, fs_name, tp, m["mse"], m["mae"], m["nrmse"],
+                             vt["mse"] if vt else None])
+    rep.table(["coefficient", "feature set", "manoeuvre", "loss", "MAE", "NRMSE",
+               "loss vs truth"], rows)
+    if results.get("diagnosis"):
+        _write_coverage(rep, out, results["diagnosis"], figures)
+    for coef, path in figures.get("features", []):
+        rep.img(Path(path).relative_to(out), f"{coef}: reconstructed coefficient and "
+                                             "each feature set's prediction (first seed)")
+
+
+def _write_selection(rep, selection):
+    rep.h(2, "Stepwise feature selection")
+    rep.p("Forward stepwise selection over a candidate library (which includes Mach, "
+          "altitude and the dimensional rates, on which this aircraft's aerodynamics do "
+          "not depend), scored by leave-manoeuvres-out cross-validation on the training "
+          "manoeuvres only, with least squares as the fast proxy for the network. A step "
+          "adds the candidate that lowers the CV MSE most; selection stops when the best "
+          "relative improvement is under 1 %. The selected terms are the `sel_*` "
+          "network's inputs. Steps of the first seed:")
+    for coef, by_seed in selection.items():
+        seeds = list(by_seed["per_seed"])
+        first = by_seed["per_seed"][seeds[0]]
+        rows = [[str(st["step"]), st["added"] or "(intercept)", str(st["n_terms"]),
+                 st["cv_mse"], st["improvement"]] for st in first["steps"]]
+        rep.p(f"**{coef}** (seed {seeds[0]}; stop: {first.get('stop_reason', '-')}):")
+        rep.table(["step", "added", "terms", "CV MSE", "relative improvement"], rows)
+        others = [sd for sd in seeds[1:] if by_seed["per_seed"][sd]["feature_set"]
+                  ["expressions"] != first["feature_set"]["expressions"]]
+        if len(seeds) > 1:
+            rep.p(f"{coef}: the other seeds' selections "
+                  + ("are the same." if not others else
+                     "differ for seed(s) " + ", ".join(others) + ": " + "; ".join(
+                         ", ".join(by_seed["per_seed"][sd]["feature_set"]["expressions"])
+                         for sd in others) + "."))
+
+
+def _write_coverage(rep, out, diag, figures):
+    rep.h(2, "Envelope coverage and the worst validation point")
+    rep.p("Training (grey) against validation manoeuvres in alpha-elevator, alpha-Mach and "
+          "Mach-altitude (first seed's data):")
+    for _, path, caption in figures.get("coverage", []):
+        rep.img(Path(path).relative_to(out), caption)
+    rep.p("Distance of each validation manoeuvre's samples to the nearest training sample "
+          "in each feature set's input space (standardised by the training rows), beside "
+          "the same distance of each training manoeuvre to the other training manoeuvres "
+          "(leave one manoeuvre out: the scale of 'inside the data'). A feature set that "
+          "places a validation point far outside its training data must extrapolate "
+          "there.")
+    from .diagnosis import distance_table
+    for coef, d in diag.items():
+        rows = distance_table(d["distances"])
+        rep.p(f"**{coef}**: worst validation point of the best set ({d['best_feature_set']})"
+              f": {d['worst_point']}.")
+        rep.table(["feature set", "validation point", "median distance", "90th percentile",
+                   "training reference (median)"], rows)
+        for line in d["explanation"]:
+            rep.p(line)
 
 
 def _write_checks(rep, out, cfg, results, figures):

@@ -12,7 +12,7 @@ import numpy as np
 from .regressor import CoefficientRegressor, ModelError
 from .stacked import iter_stacked, stack_groups
 
-__all__ = ["grouped_folds", "iter_cv", "cv_curve"]
+__all__ = ["grouped_folds", "iter_cv", "cv_curve", "cv_epochs"]
 
 
 def grouped_folds(points, n_folds, seed=0):
@@ -85,3 +85,85 @@ def cv_curve(features, target, data, n_folds=3, seed=0, **params):
     curve = np.array([r["cv_mse"] for r in iter_cv(features, target, data, n_folds, seed,
                                                    **params)])
     return curve, int(np.argmin(curve)) + 1
+
+
+def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10):
+    """The epoch count of each model by grouped cross-validation over its training rows.
+
+    Every model is trained once per fold (all folds of all models as stacks), one epoch
+    at a time; its score after each epoch is the mean over folds of the held-out MSE
+    (target units). A model's curve ends ``patience`` epochs after its best score, or at
+    its ``epochs``; the run ends when every curve has ended. The epoch count to refit
+    with, on all the rows, is the best epoch.
+
+    Parameters
+    ----------
+    estimators : sequence of CoefficientRegressor
+        Unfitted; their ``epochs`` is the longest curve (early stopping and
+        ``validation_fraction`` are ignored: every row of a fold trains).
+    data : pandas.DataFrame or sequence of DataFrame
+        Each model's training manoeuvres only (``test_point`` column).
+    n_folds : int
+    fold_seed : int
+        Seed of the fold assignment (:func:`grouped_folds`).
+    patience : int
+        Epochs without a better score before a curve ends.
+
+    Returns
+    -------
+    list of dict
+        Per model: ``epochs`` (best epoch, 1-based), ``cv_mse`` (its score), ``curve``
+        (score per epoch), ``folds`` (the held-out manoeuvre names per fold).
+    """
+    ests = list(estimators)
+    datas = list(data) if isinstance(data, (list, tuple)) else [data] * len(ests)
+    if len(datas) != len(ests):
+        raise ModelError(f"cv_epochs: {len(ests)} models but {len(datas)} data sets.")
+    if isinstance(patience, bool) or not isinstance(patience, (int, np.integer)) or patience < 1:
+        raise ModelError(f"patience must be a positive integer, got {patience!r}.")
+    towers, frames, holdout, owner, folds_of = [], [], [], [], []
+    for i, (est, frame) in enumerate(zip(ests, datas)):
+        folds = grouped_folds(frame["test_point"], n_folds, fold_seed)
+        folds_of.append(folds)
+        params = {k: v for k, v in est.get_params().items()
+                  if k not in ("features", "target", "patience", "validation_fraction")}
+        for fold in folds:
+            towers.append(CoefficientRegressor(est.features, est.target,
+                                               patience=int(est.epochs) + 1,
+                                               validation_fraction=0.0, **params))
+            frames.append(frame)
+            holdout.append(fold)
+            owner.append(i)
+    groups = stack_groups(towers, frames, holdout=holdout)
+    gens = [iter_stacked([towers[j] for j in g], [frames[j] for j in g],
+                         holdout=[holdout[j] for j in g]) for g in groups]
+    latest = [np.nan] * len(towers)
+    curves = [[] for _ in ests]
+    done = [False] * len(ests)
+    owner = np.asarray(owner)
+    while not all(done):
+        advanced = False
+        for g, gen in zip(groups, gens):
+            step = next(gen, None)
+            if step is None:
+                continue
+            advanced = True
+            for j, r in zip(g, step):
+                latest[j] = r.val_mse
+        if not advanced:
+            break
+        for i in range(len(ests)):
+            if done[i]:
+                continue
+            curves[i].append(float(np.mean([latest[j] for j in np.flatnonzero(owner == i)])))
+            best = int(np.argmin(curves[i]))
+            if len(curves[i]) - 1 - best >= patience or len(curves[i]) >= int(ests[i].epochs):
+                done[i] = True
+    for gen in gens:
+        gen.close()
+    out = []
+    for i in range(len(ests)):
+        best = int(np.argmin(curves[i]))
+        out.append({"epochs": best + 1, "cv_mse": curves[i][best], "curve": curves[i],
+                    "folds": folds_of[i]})
+    return out
