@@ -41,7 +41,7 @@ from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
 from ..identification.metrics import score
 from ..progress import say
 from ..report import versions
-from .diagnosis import coverage_distances, explain_point, plot_coverage
+from .diagnosis import DiagnosisError, coverage_distances, explain_point, plot_coverage
 from .engine import ENGINES, estimators_for, make_engine
 from .report import (
     plot_cv_curves,
@@ -84,6 +84,9 @@ PRESETS = {
 WB_PRESET_NAMES = ("quick", "paper")
 _FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys"},
                 "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys"}}
+#: Folds of the stepwise selection's CV (fewer when a coefficient has fewer training
+#: manoeuvres), and the fewest manoeuvres it runs on.
+_SEL_FOLDS, _SEL_MIN_MANOEUVRES = 5, 3
 #: The feature set whose cross-validation curve sets a coefficient's epoch count.
 _CV_FS = "phys"
 _ENVELOPE_FS = LONGITUDINAL_FS2
@@ -489,7 +492,11 @@ def _diagnose(data, results, specs):
     for coef, by_fs in results["features"].items():
         sets = {s["feature_set"]: FeatureSet.from_dict(s["features"]) for s in specs
                 if s["kind"] == "features" and s["coefficient"] == coef}
-        dist = coverage_distances(data, coef, list(sets.values()))
+        try:
+            dist = coverage_distances(data, coef, list(sets.values()))
+        except DiagnosisError as err:          # e.g. one training manoeuvre: no reference
+            out[coef] = {"skipped": str(err)}
+            continue
         errors = {fs: {tp: m["mse"] for tp, m in e["per_manoeuvre"].items()}
                   for fs, e in by_fs.items()}
         best = min(by_fs, key=lambda fs: by_fs[fs]["overall"]["mse"])
@@ -538,7 +545,16 @@ def _selections(data, comparisons, choices, seed, show):
 
     say(f"stepwise feature selection (seed {seed}): grouped CV over the training "
         "manoeuvres", show)
-    return {coef: stepwise_select(data, coef, seed=seed) for coef in COEFFICIENTS}
+    out = {}
+    for coef in COEFFICIENTS:
+        cd = coefficient_data(data, coef)
+        n_man = cd.train["test_point"].nunique()
+        if n_man < _SEL_MIN_MANOEUVRES:
+            say(f"  {coef}: {n_man} training manoeuvre(s), fewer than the "
+                f"{_SEL_MIN_MANOEUVRES} a grouped CV needs: no selected set", show)
+            continue
+        out[coef] = stepwise_select(data, coef, n_folds=min(_SEL_FOLDS, n_man), seed=seed)
+    return out
 
 
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
@@ -697,7 +713,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     if selections[first]:
         results["selection"] = {c: {"per_seed": {str(sd): selections[sd][c].to_dict()
                                                  for sd in seeds}}
-                                for c in COEFFICIENTS}
+                                for c in selections[first]}
     if cv_records:
         results["epoch_choice"] = cv_records
     if md0["compat"] is not None:

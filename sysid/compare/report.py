@@ -439,7 +439,7 @@ def _write_features(rep, out, cfg, results, figures):
             o, sd = e["overall"], e.get("overall_sd", {})
             vt, vts = e.get("vs_truth"), e.get("vs_truth_sd", {})
             floor = e.get("target_vs_truth")
-            row = [coef, fs_name, str(len(e["features"])), pm(o["mse"], sd.get("mse"), n),
+            row = [coef, fs_name, str(len(e["features"])) if "features" in e else "-", pm(o["mse"], sd.get("mse"), n),
                    pm(o["mae"], sd.get("mae"), n),
                    pm(vt["mse"], vts.get("mse"), n) if vt else "-",
                    floor["mse"] if floor else None, str(e["epochs_run"])]
@@ -566,6 +566,9 @@ def _write_coverage(rep, out, diag, figures):
           "there.")
     from .diagnosis import distance_table
     for coef, d in diag.items():
+        if "skipped" in d:
+            rep.p(f"**{coef}**: no coverage distances ({d['skipped']}).")
+            continue
         rows = distance_table(d["distances"])
         rep.p(f"**{coef}**: worst validation point of the best set ({d['best_feature_set']})"
               f": {d['worst_point']}.")

@@ -5,6 +5,7 @@ import shutil
 
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 
 pytest.importorskip("keras")
 
@@ -30,8 +31,17 @@ def test_quick_run_writes_a_complete_report(quick_run):
     for by_fs in saved["results"]["features"].values():
         for entry in by_fs.values():
             assert set(entry["overall"]) == {"mse", "mae", "rmse", "r2", "theil_u", "nrmse"}
-    # 6 x 2 feature sets + 3 envelope cases, of which 'full' is the long_fs2 Cm model
-    assert saved["models"]["total"] == 14 and saved["models"]["shared"] == 1
+    # 6 x 4 feature sets (fs1, fs2, phys, sel) + 3 envelope cases, of which 'full' is
+    # the long_fs2 Cm model
+    assert saved["models"]["total"] == 26 and saved["models"]["shared"] == 1
+    for coef, by_fs in saved["results"]["features"].items():
+        assert len(by_fs) == 4 and f"sel_{coef}" in by_fs
+        for entry in by_fs.values():
+            assert set(entry["vs_truth"]) == set(entry["overall"])
+            assert entry["overall_sd"]["mse"] == 0.0          # one seed
+    assert saved["config"]["seeds"] == [0] and saved["config"]["sensors"] == "flight_test"
+    assert "Stepwise feature selection" in (out / "report.md").read_text()
+    assert {"coverage_longitudinal.png", "coverage_lateral.png"} <= figs
     env_full = saved["results"]["envelope"]["full"]
     assert env_full == saved["results"]["features"]["Cm"]["long_fs2"]
     assert {"campaign", "preprocessing", "training", "evaluation"} <= set(saved["wall_times_s"])
@@ -97,6 +107,27 @@ def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
     again = run("all", "quick", out, seed=0, fidelity="hifi", epochs=2, quiet=True)
     assert again["models"]["from_cache"] == again["models"]["total"]
     assert again["results"] == summary["results"]
+
+
+def test_a_run_over_seeds_keeps_each_seed_and_reuses_the_cache(quick_run, tmp_path):
+    """--seeds 0 1 with the seed-0 run's cache: seed 0's models come from the cache and
+    its per-seed metrics are the single-seed run's; the mean lies between the seeds."""
+    src, summary = quick_run
+    out = tmp_path / "seeds"
+    shutil.copytree(src / "cache", out / "cache")
+    both = run("features", "quick", out, seeds=[0, 1], fidelity="hifi", epochs=2,
+               quiet=True, checks=False)
+    assert both["config"]["seeds"] == [0, 1]
+    assert both["models"]["from_cache"] >= 24
+    for coef, by_fs in both["results"]["features"].items():
+        for fs, e in by_fs.items():
+            one = summary["results"]["features"][coef][fs]
+            assert e["per_seed"][0]["overall"] == one["overall"]
+            a, b = (p["overall"]["mse"] for p in e["per_seed"])
+            assert min(a, b) <= e["overall"]["mse"] <= max(a, b)
+            assert_allclose(e["overall_sd"]["mse"], abs(a - b) / np.sqrt(2), rtol=1e-12)
+    md = (out / "report.md").read_text()
+    assert "over 2 seeds" in md and " ± " in md
 
 
 def test_lofi_quick_run(tmp_path):

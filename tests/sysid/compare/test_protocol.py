@@ -1,0 +1,271 @@
+"""The thesis protocol's pieces: epochs by grouped CV, truth metrics, seeds, campaign files."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from numpy.testing import assert_allclose
+
+from sysid.coefficients.preprocess import preprocess
+from sysid.compare.pipeline import (
+    PRESETS,
+    _cv_epochs,
+    _evaluate,
+    _model_specs,
+    aggregate_seeds,
+    main,
+    run,
+)
+from sysid.compare.report import beyond_spread, conclusion_features
+from sysid.errors import CampaignError, CompareError
+from sysid.flighttest.campaign import campaign_to_toml, quick_campaign
+from sysid.identification.crossval import cv_epochs, grouped_folds
+from sysid.identification.datasets import COEFFICIENTS
+from sysid.identification.features import LONGITUDINAL_PHYS
+from sysid.identification.regressor import CoefficientRegressor
+
+TINY = {"hidden_layers": 1, "units": 8, "batch_size": 256, "learning_rate": 3e-3}
+
+
+def _synthetic(n_train=6, n_val=2, n=120, seed=0):
+    """Whole manoeuvres of every type with a smooth target per coefficient."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for man in ("short_period", "bank_to_bank", "dutch_roll"):
+        for k in range(n_train + n_val):
+            role = "train" if k < n_train else "validation"
+            t = np.linspace(0, 1, n)
+            d = {"test_point": f"{man}_{k}", "manoeuvre": man, "role": role,
+                 "region": "linear", "t_s": t,
+                 "alpha_rad": 0.05 + 0.1 * k / (n_train + n_val) + 0.02 * np.sin(6 * t),
+                 "beta_rad": 0.02 * np.sin(5 * t + k), "elevator_deg": -2 + np.cos(4 * t),
+                 "aileron_deg": np.sin(3 * t), "rudder_deg": np.cos(2 * t + k),
+                 "lef_deg": 5 + 0 * t, "mach": 0.3 + 0.05 * k + 0 * t,
+                 "alt_ft": 1e4 + 0 * t, "p_rps": 0.1 * np.sin(7 * t),
+                 "q_rps": 0.05 * np.cos(7 * t), "r_rps": 0.02 * np.sin(3 * t),
+                 "phat": 0.01 * np.sin(7 * t), "qhat": 0.002 * np.cos(7 * t),
+                 "rhat": 0.001 * np.sin(3 * t)}
+            for target in ("cd", "clift", "cm_ref", "cy", "cl_ref", "cn_ref"):
+                truth = (0.02 + d["alpha_rad"] ** 2 + 0.001 * d["elevator_deg"]
+                         + 0.01 * d["beta_rad"] + 0.001 * d["aileron_deg"])
+                d["true_" + target] = truth
+                d[target] = truth + 1e-4 * rng.standard_normal(n)
+            rows.append(pd.DataFrame(d))
+    return pd.concat(rows, ignore_index=True)
+
+
+def test_grouped_cv_never_puts_a_manoeuvre_on_both_sides():
+    data = _synthetic()
+    train = data[(data.manoeuvre == "short_period") & (data.role == "train")]
+    est = CoefficientRegressor(LONGITUDINAL_PHYS, "cd", epochs=3, seed=1, **TINY)
+    rec = cv_epochs([est], [train], n_folds=3, fold_seed=4, patience=2)[0]
+    names = set(train.test_point)
+    held = [set(f) for f in rec["folds"]]
+    assert sorted(n for f in held for n in f) == sorted(names)   # each held out once
+    for i, f in enumerate(held):
+        rest = set().union(*(h for j, h in enumerate(held) if j != i))
+        assert not f & rest
+    assert rec["folds"] == grouped_folds(train.test_point, 3, 4)
+    assert 1 <= rec["epochs"] <= len(rec["curve"]) <= 3
+    assert rec["cv_mse"] == min(rec["curve"])
+    assert rec["epochs"] == int(np.argmin(rec["curve"])) + 1
+
+
+def test_cv_curve_ends_patience_epochs_after_its_best():
+    data = _synthetic()
+    train = data[(data.manoeuvre == "short_period") & (data.role == "train")]
+    # A learning rate this large makes the curve rise early: it must stop short of 40.
+    est = CoefficientRegressor(LONGITUDINAL_PHYS, "cd", epochs=40, seed=0,
+                               **dict(TINY, learning_rate=0.3))
+    rec = cv_epochs([est], [train], n_folds=3, fold_seed=0, patience=2)[0]
+    curve = rec["curve"]
+    assert len(curve) == 40 or len(curve) - rec["epochs"] == 2
+    assert min(curve[rec["epochs"]:] or [np.inf]) >= rec["cv_mse"]
+
+
+def test_epoch_choice_never_reads_a_validation_manoeuvre(tmp_path):
+    """Poison every validation row: the CV curves and chosen epochs are unchanged."""
+    data = _synthetic()
+    bad = data.copy()
+    val = bad.role == "validation"
+    for c in ("cd", "clift", "cm_ref", "cy", "cl_ref", "cn_ref", "alpha_rad", "qhat"):
+        bad.loc[val, c] = np.where(np.arange(val.sum()) % 2, np.nan, 1e30)
+    cfg = dict(TINY, epochs=3, patience=1, validation_fraction=0.0, seed=0)
+    cv = {"folds": 3, "max_epochs": 3, "patience": 1}
+    camp = quick_campaign()
+    a = _cv_epochs(camp, ("features",), data, {"d": 1}, cfg, cv, tmp_path / "a", False)
+    b = _cv_epochs(camp, ("features",), bad, {"d": 1}, cfg, cv, tmp_path / "b", False)
+    assert a[0] == b[0] and set(a[0]) == {("features", c) for c in COEFFICIENTS}
+    for k in a[1]:
+        assert a[1][k]["curve"] == b[1][k]["curve"]
+    # and the curves are cached: a second call reads them back
+    again = _cv_epochs(camp, ("features",), data, {"d": 1}, cfg, cv, tmp_path / "a", False)
+    assert again == a
+
+
+def test_chosen_epochs_reach_every_model_and_their_cache_keys():
+    camp = quick_campaign()
+    cfg = {"epochs": 100, "patience": 8, "batch_size": 1024, "validation_fraction": 0.0,
+           "seed": 0}
+    chosen = {("features", c): 10 + i for i, c in enumerate(COEFFICIENTS)}
+    specs = _model_specs(camp, ("features", "envelope"), {"d": 1}, cfg,
+                         ("fs1", "fs2", "phys"), {}, chosen)
+    for s in specs:
+        assert s["train"]["epochs"] == chosen[("features", s["coefficient"])]
+    plain = _model_specs(camp, ("features",), {"d": 1}, cfg, ("fs1", "fs2", "phys"))
+    assert {s["train"]["epochs"] for s in plain} == {100}
+    assert not {s["key"] for s in plain} & {s["key"] for s in specs}
+
+
+class _Echo:
+    """A fitted-model stand-in: predicts the reconstructed coefficient plus an offset."""
+
+    epochs_run_ = 1
+
+    def __init__(self, target, offset):
+        self.target, self.offset = target, offset
+
+    def predict(self, frame):
+        return frame[self.target].to_numpy() + self.offset * np.sin(frame["t_s"].to_numpy())
+
+
+def test_truth_metrics_equal_reconstructed_with_ideal_sensors_and_no_differentiator(
+        ideal_logs):
+    """Ideal sensors and the true angular accelerations (differentiator bypassed): the
+    reconstructed coefficients are the truth to rounding, so every metric against the
+    truth equals the one against the reconstruction (rtol 1e-8)."""
+    parts = []
+    for log in ideal_logs:
+        d = preprocess(log, angular_accel_rps2=log.data[
+            ["true_pdot_rps2", "true_qdot_rps2", "true_rdot_rps2"]].to_numpy())
+        for k in ("test_point", "manoeuvre", "region", "role"):
+            d[k] = log.meta[k]
+        parts.append(d)
+    data = pd.concat(parts, ignore_index=True)
+    camp = quick_campaign()
+    cfg = {"epochs": 1, "patience": 1, "batch_size": 1024, "seed": 0}
+    specs = _model_specs(camp, ("features",), {"d": 1}, cfg, ("fs1",))
+    models = {s["key"]: _Echo(COEFFICIENTS[s["coefficient"]][0], 1e-3) for s in specs}
+    results, _ = _evaluate(specs, models, data)
+    for coef, by_fs in results["features"].items():
+        e = by_fs["lat_fs1" if COEFFICIENTS[coef][2] == "lateral" else "long_fs1"]
+        assert e["overall"]["mse"] > 1e-8          # the offset is seen
+        for m in ("mse", "mae", "rmse", "r2", "theil_u"):
+            assert_allclose(e["vs_truth"][m], e["overall"][m], rtol=1e-8, err_msg=(coef, m))
+        for tp, got in e["per_manoeuvre_vs_truth"].items():
+            assert_allclose(got["mse"], e["per_manoeuvre"][tp]["mse"], rtol=1e-8)
+        assert e["target_vs_truth"]["mse"] < 1e-20
+    # With the differentiator, the reconstruction differs from the truth: the metrics
+    # part (the floor is the measure of it).
+    from sysid.coefficients.preprocess import preprocess_logs
+    diffd = preprocess_logs(ideal_logs)
+    res2, _ = _evaluate(specs, models, diffd)
+    assert res2["features"]["Cl"]["lat_fs1"]["target_vs_truth"]["mse"] > 1e-12
+
+
+def _entry(mse, mae, tp_mse):
+    m = {"mse": mse, "mae": mae, "rmse": mse ** 0.5, "r2": 0.9, "theil_u": 0.1,
+         "nrmse": 0.01}
+    return {"overall": m, "vs_truth": dict(m, mse=mse / 2),
+            "per_region": {"linear": m}, "per_manoeuvre": {"a": dict(m, mse=tp_mse)},
+            "n_train_samples": 10, "n_validation_samples": 5, "epochs_run": 7,
+            "model_key": f"k{mse}", "features": ["alpha"]}
+
+
+def test_seeds_aggregate_to_mean_and_sample_sd():
+    mses, maes, tps = [1e-4, 3e-4, 8e-4], [0.01, 0.02, 0.04], [1.0, 2.0, 6.0]
+    per_seed = [{"features": {"CD": {"long_fs1": _entry(a, b, c)}},
+                 "envelope": {"case": _entry(2 * a, b, c)}}
+                for a, b, c in zip(mses, maes, tps)]
+    agg = aggregate_seeds(per_seed, [0, 1, 2])
+    e = agg["features"]["CD"]["long_fs1"]
+    assert_allclose(e["overall"]["mse"], np.mean(mses), rtol=1e-15)
+    assert_allclose(e["overall_sd"]["mse"], np.std(mses, ddof=1), rtol=1e-14)
+    assert_allclose(e["overall_sd"]["mae"], np.std(maes, ddof=1), rtol=1e-14)
+    assert_allclose(e["vs_truth"]["mse"], np.mean(mses) / 2, rtol=1e-15)
+    assert_allclose(e["per_manoeuvre"]["a"]["mse"], 3.0, rtol=1e-15)
+    assert_allclose(e["per_manoeuvre_sd"]["a"]["mse"], np.std(tps, ddof=1), rtol=1e-14)
+    assert e["overall_sd"]["r2"] == 0.0
+    assert [p["overall"]["mse"] for p in e["per_seed"]] == mses
+    assert e["seeds"] == [0, 1, 2] and e["model_keys"] == [f"k{m}" for m in mses]
+    assert_allclose(agg["envelope"]["case"]["overall"]["mse"], 2 * np.mean(mses))
+    one = aggregate_seeds(per_seed[:1], [5])["features"]["CD"]["long_fs1"]
+    assert one["overall"] == per_seed[0]["features"]["CD"]["long_fs1"]["overall"]
+    assert one["overall_sd"]["mse"] == 0.0
+    del per_seed[2]["features"]["CD"]["long_fs1"]
+    per_seed[2]["features"]["CD"]["long_fs2"] = _entry(1.0, 1.0, 1.0)
+    with pytest.raises(CompareError, match="differ"):
+        aggregate_seeds(per_seed, [0, 1, 2])
+    with pytest.raises(CompareError, match="2 result sets for 3 seeds"):
+        aggregate_seeds(per_seed[:2], [0, 1, 2])
+
+
+def test_a_difference_is_called_only_beyond_the_spread():
+    assert beyond_spread((1.0, 0.1), (2.0, 0.2))
+    assert not beyond_spread((1.0, 0.5), (2.0, 0.6))
+    assert not beyond_spread((1.0, 0.0), (2.0, 0.0))       # one seed: spread unknown
+
+    def res(a, sa, b, sb, seeds):
+        def e(m, s):
+            return {"overall": {"mse": m}, "overall_sd": {"mse": s}, "seeds": seeds}
+        return {"features": {"CD": {"x": e(a, sa), "y": e(b, sb)}}}
+
+    line = conclusion_features(res(1.0, 0.1, 3.0, 0.2, [0, 1, 2]))[0]
+    assert "lower beyond the spread than y (3x)" in line
+    line = conclusion_features(res(1.0, 0.9, 3.0, 1.5, [0, 1, 2]))[0]
+    assert "within the spread of y" in line and "beyond" not in line
+    line = conclusion_features(res(1.0, 0.0, 3.0, 0.0, [0]))[0]
+    assert "no difference is called" in line
+
+
+def test_seed_options_are_checked():
+    for bad in ([], [0, 0], [-1], [1.5]):
+        with pytest.raises(CompareError, match="seeds"):
+            run("all", "quick", seeds=bad)
+
+
+def test_thesis_preset_follows_the_thesis_protocol():
+    p = PRESETS["thesis"]
+    assert p["sensors"] == "ideal" and p["validation_fraction"] == 0.0
+    assert p["epochs"] == "cv" and p["cv"]["folds"] >= 3
+    assert {"fs1", "fs2", "phys", "sel"} <= set(p["feature_sets"])
+
+
+def test_a_bad_campaign_file_is_a_clear_error(tmp_path, capsys):
+    with pytest.raises(CompareError, match="no campaign file"):
+        run("all", "quick", tmp_path / "o", campaign=tmp_path / "missing.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[campaign\nname = 'x'")
+    with pytest.raises(CampaignError, match="cannot read campaign file"):
+        run("all", "quick", tmp_path / "o", campaign=broken)
+    wrong = tmp_path / "wrong.toml"
+    wrong.write_text("[campaign]\nname = 'x'\n[[points]]\nname = 'a'\nmach = 0.5\n")
+    with pytest.raises(CampaignError, match="needs name, manoeuvre"):
+        run("all", "quick", tmp_path / "o", campaign=wrong)
+    camp = quick_campaign()
+    no_val = tmp_path / "noval.toml"
+    no_val.write_text("\n".join(line for line in campaign_to_toml(camp).splitlines()
+                                if "validation" not in line).replace(
+        'role = "validation"', 'role = "train"'))
+    text = campaign_to_toml(camp).replace('role = "validation"', 'role = "train"')
+    no_val.write_text(text)
+    with pytest.raises(CompareError, match="no validation manoeuvres"):
+        run("all", "quick", tmp_path / "o", campaign=no_val)
+    assert main(["features", "--campaign", str(broken), "--out", str(tmp_path / "o")]) == 2
+    assert "cannot read campaign file" in capsys.readouterr().err
+
+
+def test_a_campaign_file_is_flown_and_named(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(campaign_to_toml(quick_campaign()))
+    s = run("features", "quick", tmp_path / "out", seeds=[0], epochs=1, checks=False,
+            quiet=True, campaign=path)
+    assert s["config"]["campaign"] == "quick" and s["config"]["campaign_file"] == str(path)
+    assert s["config"]["protocol"] == "campaign file"
+    assert f"--campaign {path}" in s["config"]["command"]
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert f"file {path}" in report and "thesis loss" not in report
+    saved = json.loads((tmp_path / "out" / "summary.json").read_text())
+    cd = saved["results"]["features"]["CD"]["long_fs1"]
+    assert {"overall", "overall_sd", "vs_truth", "vs_truth_sd", "per_seed"} <= set(cd)
