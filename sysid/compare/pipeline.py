@@ -39,7 +39,7 @@ from ..flighttest.sensors import SENSOR_PRESETS, sensor_settings
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
 from ..identification.metrics import score
-from ..progress import say
+from ..progress import Progress, say
 from ..report import versions
 from .diagnosis import DiagnosisError, coverage_distances, explain_point, plot_coverage
 from .engine import ENGINES, estimators_for, make_engine
@@ -53,7 +53,7 @@ from .report import (
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["PRESETS", "NETWORK_KEYS", "CompareError", "run", "main", "modelling_data",
-           "load_network", "network_label", "aggregate_seeds"]
+           "load_network", "network_label", "aggregate_seeds", "load_beside"]
 
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
 #: 10 x 128 ReLU). Both presets train on every training manoeuvre (``validation_fraction``
@@ -414,8 +414,10 @@ def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_d
             cd = coefficient_data(data, coef, points)
             ests.append(CoefficientRegressor(fs, cd.target, **cfg))
             frames.append(cd.train)
-        recs = cv_epochs(ests, frames, int(cv_cfg["folds"]), int(train_cfg["seed"]),
-                         int(cv_cfg["patience"]))
+        with Progress(int(cv_cfg["max_epochs"]), "  grouped CV", unit="epoch",
+                      enabled=show) as bar:
+            recs = cv_epochs(ests, frames, int(cv_cfg["folds"]), int(train_cfg["seed"]),
+                             int(cv_cfg["patience"]), progress=bar)
         for ((label, coef, fs, points), path), rec in zip(todo, recs):
             rec = dict(rec, coefficient=coef, feature_set=fs.name, train_points=points)
             tmp = path.with_suffix(".tmp")
@@ -506,6 +508,31 @@ def _diagnose(data, results, specs):
     return out
 
 
+def load_beside(path):
+    """The feature-set results of another run's report, to show beside this run's.
+
+    ``path``: its folder or its ``summary.json``. Returns ``{"path", "config" (sensors,
+    seeds, preset, campaign, command), "features": {coef: {set: {overall, overall_sd,
+    vs_truth, vs_truth_sd}}}}``; raises :class:`CompareError` for a missing or foreign
+    file.
+    """
+    path = Path(path)
+    file = path / "summary.json" if path.is_dir() else path
+    try:
+        doc = json.loads(file.read_text())
+        feats = doc["results"]["features"]
+        conf = doc["config"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise CompareError(f"--beside {path}: not the summary.json of a python -m "
+                           f"sysid.compare features run ({type(err).__name__}: {err}).") from None
+    keep = ("overall", "overall_sd", "vs_truth", "vs_truth_sd")
+    return {"path": str(path),
+            "config": {k: conf.get(k) for k in ("preset", "sensors", "seeds", "campaign",
+                                                "command")},
+            "features": {c: {fs: {k: e[k] for k in keep if k in e} for fs, e in by.items()}
+                         for c, by in feats.items()}}
+
+
 def _seed_list(seeds, seed):
     seeds = [seed] if seeds is None else list(seeds)
     if not seeds or any(isinstance(x, bool) or not isinstance(x, (int, np.integer))
@@ -560,7 +587,7 @@ def _selections(data, comparisons, choices, seed, show):
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
         sensors=None, jobs=1, epochs=None, quiet=False, command=None, checks=True,
         compat=False, engine="local", address=None, network=None, seeds=None,
-        campaign=None):
+        campaign=None, beside=None):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
@@ -609,6 +636,10 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     campaign : str or path-like, optional
         A campaign TOML file (:func:`sysid.flighttest.campaign.load_campaign`) flown
         instead of the preset's.
+    beside : str or path-like, optional
+        The report folder (or ``summary.json``) of a variant of this run, e.g. the same
+        preset with flight-test sensors: its feature-set results are tabulated beside
+        this run's (:func:`load_beside`).
     """
     if comparison not in ("features", "envelope", "all"):
         raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
@@ -627,6 +658,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         raise CompareError(f"unknown sensor preset {sensors!r}; valid: "
                            f"{', '.join(sorted(SENSOR_PRESETS))}.")
     camp, camp_source = _campaign_of(campaign, cfg_p)
+    variant = load_beside(beside) if beside is not None else None
     runner = make_engine(engine, jobs, address)
     show = not quiet
     out = Path(out)
@@ -718,6 +750,8 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         results["epoch_choice"] = cv_records
     if md0["compat"] is not None:
         results["compat"] = md0["compat"]
+    if variant is not None:
+        results["beside"] = variant
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
     counts = camp.counts()
@@ -838,6 +872,10 @@ def main(argv=None):
     ap.add_argument("--compat", action="store_true",
                     help="correct the logs by the data compatibility check (sensor biases "
                          "and vane scale factors per flight) before preprocessing")
+    ap.add_argument("--beside", default=None, metavar="DIR",
+                    help="a variant's report folder (e.g. the thesis preset with "
+                         "--sensors flight_test) whose feature-set results this report "
+                         "tabulates beside its own")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(argv)
     command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -864,7 +902,8 @@ def main(argv=None):
         run(args.comparison, args.preset, out, args.seed, args.fidelity, args.sensors,
             args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks,
             compat=args.compat, engine=args.engine, address=args.address,
-            network=args.network, seeds=args.seeds, campaign=args.campaign)
+            network=args.network, seeds=args.seeds, campaign=args.campaign,
+            beside=args.beside)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -87,7 +87,7 @@ def cv_curve(features, target, data, n_folds=3, seed=0, **params):
     return curve, int(np.argmin(curve)) + 1
 
 
-def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10):
+def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=None):
     """The epoch count of each model by grouped cross-validation over its training rows.
 
     Every model is trained once per fold (all folds of all models as stacks), one epoch
@@ -108,6 +108,8 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10):
         Seed of the fold assignment (:func:`grouped_folds`).
     patience : int
         Epochs without a better score before a curve ends.
+    progress : sysid.progress.Progress, optional
+        Advanced by one per epoch, with the number of curves still running.
 
     Returns
     -------
@@ -159,6 +161,9 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10):
             best = int(np.argmin(curves[i]))
             if len(curves[i]) - 1 - best >= patience or len(curves[i]) >= int(ests[i].epochs):
                 done[i] = True
+        if progress is not None:
+            progress.set_postfix(f"{len(ests) - sum(done)} of {len(ests)} curves running")
+            progress.update(1)
     for gen in gens:
         gen.close()
     out = []

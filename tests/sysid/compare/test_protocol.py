@@ -14,6 +14,7 @@ from sysid.compare.pipeline import (
     _evaluate,
     _model_specs,
     aggregate_seeds,
+    load_beside,
     main,
     run,
 )
@@ -256,11 +257,29 @@ def test_a_bad_campaign_file_is_a_clear_error(tmp_path, capsys):
     assert "cannot read campaign file" in capsys.readouterr().err
 
 
+def test_a_variant_is_loaded_beside_and_a_foreign_file_refused(tmp_path):
+    with pytest.raises(CompareError, match="not the summary.json"):
+        load_beside(tmp_path)
+    (tmp_path / "summary.json").write_text(json.dumps({"results": {}}))
+    with pytest.raises(CompareError, match="not the summary.json"):
+        load_beside(tmp_path / "summary.json")
+
+
 def test_a_campaign_file_is_flown_and_named(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text(campaign_to_toml(quick_campaign()))
+    variant = {"config": {"preset": "quick", "sensors": "ideal", "seeds": [3, 4],
+                          "campaign": "quick", "command": "python -m sysid.compare x"},
+               "results": {"features": {"CD": {"long_fs1": {
+                   "overall": {"mse": 0.125}, "overall_sd": {"mse": 0.0625},
+                   "vs_truth": {"mse": 0.25}, "vs_truth_sd": {"mse": 0.5}}}}}}
+    (tmp_path / "variant").mkdir()
+    (tmp_path / "variant" / "summary.json").write_text(json.dumps(variant))
     s = run("features", "quick", tmp_path / "out", seeds=[0], epochs=1, checks=False,
-            quiet=True, campaign=path)
+            quiet=True, campaign=path, beside=tmp_path / "variant")
+    assert s["results"]["beside"]["features"]["CD"]["long_fs1"]["overall"]["mse"] == 0.125
+    assert "Variant: ideal sensors" in (tmp_path / "out" / "report.md").read_text()
+    assert "0.125 ± 0.0625" in (tmp_path / "out" / "report.md").read_text()
     assert s["config"]["campaign"] == "quick" and s["config"]["campaign_file"] == str(path)
     assert s["config"]["protocol"] == "campaign file"
     assert f"--campaign {path}" in s["config"]["command"]
