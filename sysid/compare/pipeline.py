@@ -393,6 +393,10 @@ def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_d
         for case, points in _envelope_cases(campaign).items():
             if points is not None:
                 jobs.append((("envelope", case), "Cm", _ENVELOPE_FS, points))
+            elif ("features", "Cm") not in [j[0] for j in jobs]:
+                # the every-manoeuvre case is the features run's Cm model: same count
+                fs = dict(_feature_sets("Cm", (_CV_FS,), {}))[_CV_FS]
+                jobs.insert(0, (("features", "Cm"), "Cm", fs, None))
     cfg = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
