@@ -39,6 +39,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
+import pandas as pd
 from scipy.spatial import cKDTree
 
 from ..errors import SysidError, plain
@@ -47,7 +48,12 @@ from ..identification.features import feature_set
 from ..report import subplots
 
 __all__ = ["DiagnosisError", "REFERENCE_KEY", "GROUPS", "plot_coverage",
-           "coverage_distances", "distance_table", "explain_point"]
+           "coverage_distances", "distance_table", "explain_point", "label_inputs",
+           "LABEL_RATIO"]
+
+#: Within- over between-manoeuvre standard deviation under which an input labels the
+#: manoeuvre (its trim condition) rather than describing the motion.
+LABEL_RATIO = 0.1
 
 #: Key of :func:`coverage_distances`' result holding the training reference per set.
 REFERENCE_KEY = "_reference"
@@ -221,6 +227,16 @@ def _features(fs, frame, part, coefficient):
     return x
 
 
+def _shares(diff, names):
+    """Each feature's share of the mean squared distance to the nearest training sample
+    (sorted, largest first): which inputs place a point outside the training data."""
+    sq = diff ** 2
+    total = float(sq.sum(axis=1).mean())
+    shares = sq.mean(axis=0) / total if total > 0 else np.zeros(len(names))
+    order = np.argsort(-shares, kind="stable")
+    return {names[j]: float(shares[j]) for j in order}
+
+
 def _reference_tree(z, max_reference):
     return cKDTree(z[::_stride(len(z), max_reference)])
 
@@ -255,8 +271,10 @@ def coverage_distances(data, coefficient, feature_sets, max_reference=20000,
     Returns
     -------
     dict
-        ``{feature_set_name: {validation_point: {"median", "p90", "max"}}}`` with the
-        median, 90th percentile and maximum of the distances (dimensionless, in training
+        ``{feature_set_name: {validation_point: {"median", "p90", "max", "shares"}}}``
+        with the median, 90th percentile and maximum of the distances, and ``shares``
+        (``{feature: share}``, largest first: each feature's share of the mean squared
+        distance to the nearest training sample) (dimensionless, in training
         standard deviations; see the module docstring) of the validation manoeuvre's
         samples to the nearest training sample, points in order of appearance; plus
         ``"_reference"`` (:data:`REFERENCE_KEY`): ``{feature_set_name: {"median",
@@ -317,8 +335,14 @@ def coverage_distances(data, coefficient, feature_sets, max_reference=20000,
         zt = (xt[:, keep] - mu) / sd
         zv = (xv[:, keep] - mu) / sd
         tree = _reference_tree(zt, max_reference)
-        out[fs.name] = {tp: _stats(_query(tree, zv[val_tp == tp], max_query))
-                        for tp in val_points}
+        ref_rows = zt[::_stride(len(zt), max_reference)]
+        kept = [e for e, k in zip(fs.expressions, keep) if k]
+        out[fs.name] = {}
+        for tp in val_points:
+            zq = zv[val_tp == tp][::_stride(int((val_tp == tp).sum()), max_query)]
+            d, idx = tree.query(zq, k=1)
+            out[fs.name][tp] = _stats(d)
+            out[fs.name][tp]["shares"] = _shares(zq - ref_rows[idx], kept)
         per = []
         for tp in train_points:
             own = train_tp == tp
@@ -423,10 +447,13 @@ def explain_point(distances, errors, point):
         if mse is not None:
             mses[name] = float(mse)
         err = f"validation MSE {float(mse):.3g}" if mse is not None else "no MSE given"
+        top = list((s.get("shares") or {}).items())[:3]
+        why = ("; the inputs that contribute most to that distance: " + ", ".join(
+            f"{e} {v:.0%}" for e, v in top)) if top else ""
         lines.append(f"{name}: {point}'s median distance to the training data is "
                      f"{float(s['median']):.3g} (90th percentile {float(s['p90']):.3g}), "
                      f"{r:.3g} times the training manoeuvres' leave-one-out median "
-                     f"({ref:.3g}); {err}.")
+                     f"({ref:.3g}){why}; {err}.")
     finite = {n: r for n, r in ratios.items() if not math.isnan(r)}
     if len(finite) >= 2:
         far = max(finite, key=finite.get)
@@ -441,3 +468,37 @@ def explain_point(distances, errors, point):
             lines.append(f"The largest MSE on {point} is {worst}'s ({mses[worst]:.3g}), "
                          f"{tail}.")
     return lines
+
+
+def label_inputs(data, coefficient, features, ratio=LABEL_RATIO):
+    """Inputs that label a training manoeuvre instead of describing its motion.
+
+    For each feature of ``feature_set`` on the coefficient's training manoeuvres: the
+    root-mean within-manoeuvre variance over the standard deviation of the manoeuvres'
+    means. An input nearly constant within every manoeuvre but different between them
+    (the trim's Mach, altitude, aileron and rudder in the short periods) tells a network
+    which manoeuvre it is in; a network can then learn the trim condition from it and
+    fails on a new combination.
+
+    Returns
+    -------
+    dict
+        ``{expression: within/between ratio}`` of the features under ``ratio``, smallest
+        first (0 for an input constant within every manoeuvre).
+    """
+    if coefficient not in COEFFICIENTS:
+        raise DiagnosisError(f"unknown coefficient {coefficient!r}; valid: "
+                             f"{list(COEFFICIENTS)}.")
+    fs = feature_set(features)
+    train = coefficient_data(data, coefficient).train
+    x = pd.DataFrame(_features(fs, train, "training", coefficient), columns=fs.expressions)
+    g = x.groupby(train["test_point"].astype(str).to_numpy())
+    within = np.sqrt(g.var(ddof=0).mean())
+    between = g.mean().std(ddof=0)
+    out = {}
+    for e in fs.expressions:
+        if between[e] > 0:
+            r = float(within[e] / between[e])
+            if r < ratio:
+                out[e] = r
+    return dict(sorted(out.items(), key=lambda kv: kv[1]))

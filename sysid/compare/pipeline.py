@@ -41,7 +41,13 @@ from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
 from ..identification.metrics import score
 from ..progress import Progress, say
 from ..report import versions
-from .diagnosis import DiagnosisError, coverage_distances, explain_point, plot_coverage
+from .diagnosis import (
+    DiagnosisError,
+    coverage_distances,
+    explain_point,
+    label_inputs,
+    plot_coverage,
+)
 from .engine import ENGINES, estimators_for, make_engine
 from .report import (
     plot_cv_curves,
@@ -378,8 +384,11 @@ def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_d
     """Epoch counts by grouped CV over training manoeuvres (cached); see :data:`PRESETS`.
 
     One curve per coefficient (its ``phys`` set, the one set every run has that is not
-    chosen itself) and per envelope case of fewer than every training manoeuvre. Returns
-    ``({("features", coef) | ("envelope", case): epochs}, {label: cv record})``.
+    chosen itself) and per envelope case of fewer than every training manoeuvre. A
+    coefficient's models train its best epoch; an envelope case trains as many gradient
+    steps as the full-envelope Cm model (its curve is reported, not used). Returns
+    ``({("features", coef) | ("envelope", case): epochs}, {label: cv record with
+    epochs_used})``.
     """
     from ..identification.crossval import cv_epochs
     from ..identification.regressor import CoefficientRegressor
@@ -428,8 +437,26 @@ def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_d
             tmp.write_text(json.dumps(rec, default=float))
             tmp.replace(path)
             found[label] = rec
-    return ({label: int(rec["epochs"]) for label, rec in found.items()},
-            {" ".join(label): found[label] for label, *_ in jobs})
+    chosen = {label: int(rec["epochs"]) for label, rec in found.items()}
+    records = {" ".join(label): dict(found[label]) for label, *_ in jobs}
+    if ("features", "Cm") in chosen:
+        # An envelope case trains the full-envelope Cm model's number of gradient steps:
+        # its own curve (leave one of a few corner manoeuvres out) measures
+        # extrapolation to a corner, not the interpolation the case is scored on, and
+        # chooses 1-2 epochs for the sparse cases (docs/modelling.md).
+        batch = int(train_cfg["batch_size"])
+
+        def steps(points):
+            return -(-len(coefficient_data(data, "Cm", points).train) // batch)
+
+        full = steps(None)
+        for label, case, _, points in jobs:
+            if label[0] == "envelope":
+                chosen[label] = max(1, round(chosen[("features", "Cm")] * full
+                                             / steps(points)))
+    for label, *_ in jobs:
+        records[" ".join(label)]["epochs_used"] = chosen[label]
+    return chosen, records
 
 
 def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_test",
@@ -507,8 +534,22 @@ def _diagnose(data, results, specs):
                   for fs, e in by_fs.items()}
         best = min(by_fs, key=lambda fs: by_fs[fs]["overall"]["mse"])
         worst = max(errors[best], key=errors[best].get)
+        labels = {fs: label_inputs(data, coef, f) for fs, f in sets.items()}
+        lines = explain_point(dist, errors, worst)
+        for fs, lab in labels.items():
+            if not lab:
+                continue
+            share = sum(v for k, v in dist[fs][worst]["shares"].items() if k in lab)
+            lines.append(
+                f"{fs}: {', '.join(f'{k} ({v:.2g})' for k, v in lab.items())} "
+                f"{'is' if len(lab) == 1 else 'are'} nearly constant within every training "
+                "manoeuvre (within/between-manoeuvre s.d. in brackets), so "
+                f"{'it labels' if len(lab) == 1 else 'they label'} the manoeuvre's trim "
+                f"condition rather than describing the motion; {share:.0%} of {worst}'s "
+                "distance to the training data comes from "
+                f"{'it' if len(lab) == 1 else 'them'}.")
         out[coef] = {"distances": dist, "best_feature_set": best, "worst_point": worst,
-                     "explanation": explain_point(dist, errors, worst)}
+                     "labels": labels, "explanation": lines}
     return out
 
 

@@ -508,16 +508,23 @@ def _write_features(rep, out, cfg, results, figures):
               f"training manoeuvres of the first seed (whole manoeuvres per fold; up to "
               f"{cfg['cv']['max_epochs']} epochs, a curve ends {cfg['cv']['patience']} epochs "
               "after its best). A coefficient's count is chosen on its physics-informed set "
-              "and used by all its feature sets; each envelope case has its own curve. The "
-              "validation manoeuvres choose nothing.")
+              "and used by all its feature sets. The validation manoeuvres choose "
+              "nothing.")
         rows = []
         for label, rec in results["epoch_choice"].items():
             c = np.asarray(rec["curve"], float)
             half = c[max(int(rec["epochs"]) // 2 - 1, 0)]
-            rows.append([label, rec["feature_set"], str(rec["epochs"]), str(c.size),
+            rows.append([label, rec["feature_set"], str(rec["epochs"]),
+                         str(rec.get("epochs_used", rec["epochs"])), str(c.size),
                          rec["cv_mse"], half / rec["cv_mse"], c[-1] / rec["cv_mse"]])
-        rep.table(["model", "CV set", "epochs chosen", "curve length", "CV MSE",
-                   "CV MSE at half / at chosen", "at the end / at chosen"], rows)
+        rep.table(["model", "CV set", "CV best epoch", "epochs trained", "curve length",
+                   "CV MSE", "CV MSE at half / at best", "at the end / at best"], rows)
+        if any(k.startswith("envelope") for k in results["epoch_choice"]):
+            rep.p("Envelope cases train as many gradient steps as the full-envelope Cm "
+                  "model (its CV-chosen epochs times its batches per epoch): a case's own "
+                  "curve holds out one of a few corner manoeuvres at a time, so it scores "
+                  "extrapolation to a corner rather than the interpolation the case is "
+                  "judged on, and its best epoch (shown) is no training length to use.")
         for _, path, caption in figures.get("epoch_choice", []):
             rep.img(Path(path).relative_to(out), caption)
     if results.get("selection"):

@@ -92,7 +92,10 @@ class CoefficientRegressor:
     activation : str
         Hidden activation (thesis: ``'relu'``).
     learning_rate : float
-        Adam step size.
+        Adam step size (of the first epoch).
+    lr_decay : float
+        Factor on the step size per epoch: epoch ``k`` (0-based) trains at
+        ``learning_rate * lr_decay**k``; 1 keeps it constant (the thesis' Adam).
     batch_size : int
     epochs : int
         Upper limit; early stopping ends sooner.
@@ -110,13 +113,15 @@ class CoefficientRegressor:
 
     def __init__(self, features, target, hidden_layers=10, units=128, activation="relu",
                  learning_rate=1e-3, batch_size=1024, epochs=200, patience=20,
-                 validation_fraction=0.2, seed=0, steps_per_execution=8, verbose=0):
+                 validation_fraction=0.2, seed=0, steps_per_execution=8, verbose=0,
+                 lr_decay=1.0):
         self.features = features
         self.target = target
         self.hidden_layers = hidden_layers
         self.units = units
         self.activation = activation
         self.learning_rate = learning_rate
+        self.lr_decay = lr_decay
         self.batch_size = batch_size
         self.epochs = epochs
         self.patience = patience
@@ -127,7 +132,7 @@ class CoefficientRegressor:
 
     _PARAMS = ("target", "hidden_layers", "units", "activation", "learning_rate",
                "batch_size", "epochs", "patience", "validation_fraction", "seed",
-               "steps_per_execution", "verbose")
+               "steps_per_execution", "verbose", "lr_decay")
 
     def get_params(self):
         """Constructor arguments (the feature set as a dict), JSON-serialisable."""

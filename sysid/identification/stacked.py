@@ -44,7 +44,7 @@ COMPACT_FRACTION = 0.5
 
 #: Constructor arguments every tower of a stack must share.
 STACK_SHARED_PARAMS = ("hidden_layers", "units", "activation", "learning_rate",
-                       "batch_size", "epochs", "steps_per_execution")
+                       "batch_size", "epochs", "steps_per_execution", "lr_decay")
 
 
 def _model_error(msg):
@@ -333,7 +333,10 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
     _compile(model, first, len(active))
     x_ep = np.zeros((n, len(active), n_in), "float32")
     y_ep = np.zeros((n, len(active)), "float32")
+    decay = float(getattr(first, "lr_decay", 1.0))
     for epoch in range(int(first.epochs)):
+        if decay != 1.0:
+            model.optimizer.learning_rate.assign(float(first.learning_rate) * decay ** epoch)
         for j, k in enumerate(active):
             t = towers[k]
             perm = t.shuffle_rng.permutation(n)

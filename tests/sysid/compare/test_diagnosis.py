@@ -68,18 +68,23 @@ def _brute(data, name, max_reference=None, max_query=None):
     mu, sd = xt.mean(axis=0), xt.std(axis=0)
     zt, zv = (xt - mu) / sd, (xv - mu) / sd
 
-    def nearest(q, ref):
+    def nearest(q, ref, shares=False):
         if max_reference is not None:
             ref = ref[::math.ceil(len(ref) / max_reference)]
         if max_query is not None:
             q = q[::math.ceil(len(q) / max_query)]
-        return np.sqrt(((q[:, None, :] - ref[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+        d2 = ((q[:, None, :] - ref[None, :, :]) ** 2).sum(axis=2)
+        if shares:
+            sq = (q - ref[d2.argmin(axis=1)]) ** 2
+            return dict(zip(cols, sq.mean(axis=0) / sq.sum(axis=1).mean()))
+        return np.sqrt(d2).min(axis=1)
 
     def stats(d):
         return np.array([np.median(d), np.percentile(d, 90), d.max()])
 
     vtp, ttp = val["test_point"].to_numpy(), train["test_point"].to_numpy()
     points = {tp: stats(nearest(zv[vtp == tp], zt)) for tp in dict.fromkeys(vtp)}
+    _brute.shares = {tp: nearest(zv[vtp == tp], zt, shares=True) for tp in dict.fromkeys(vtp)}
     per = np.array([stats(nearest(zt[ttp == tp], zt[ttp != tp]))
                     for tp in dict.fromkeys(ttp)])
     ref = np.array([np.median(per[:, 0]), np.median(per[:, 1]), per[:, 2].max(),
@@ -111,7 +116,12 @@ def test_outside_point_is_far_and_inside_point_at_the_reference_scale():
     assert 0.3 < in_ratio < 3.0, in_ratio
     assert dist["no_mach"]["sp_outside"]["median"] > 10.0 * ref["no_mach"]["median"]
     assert all(isinstance(v, float) for fs in dist.values() for s in fs.values()
-               for v in s.values())
+               for k, v in s.items() if k != "shares")
+    # its alpha beyond the training range and its new Mach put the outside point
+    # outside (measured: alpha 54 %, mach 34 %, elevator 11 %); the shares sum to 1
+    shares = dist["with_mach"]["sp_outside"]["shares"]
+    assert list(shares)[:2] == ["alpha", "mach"], shares
+    np.testing.assert_allclose(sum(shares.values()), 1.0, rtol=1e-12)
 
 
 def test_distances_match_a_brute_force_computation():
@@ -121,6 +131,12 @@ def test_distances_match_a_brute_force_computation():
         points, ref = _brute(data, name)
         for tp, expected in points.items():
             np.testing.assert_allclose(_as_array(dist[name][tp]), expected, rtol=1e-12)
+            got = dist[name][tp]["shares"]
+            want = {e: _brute.shares[tp][c] for e, c in zip(("alpha", "elevator", "mach"),
+                                                            COLUMNS[name])}
+            assert set(got) == set(want)
+            np.testing.assert_allclose([got[k] for k in want], list(want.values()),
+                                       rtol=1e-9, atol=1e-15)
         np.testing.assert_allclose(
             _as_array(dist[REFERENCE_KEY][name], ("median", "p90", "max", "worst_median")),
             ref, rtol=1e-12)
@@ -276,3 +292,19 @@ def test_plot_coverage_writes_pngs_and_skips_a_missing_group(tmp_path):
     assert plot_coverage(lateral.assign(manoeuvre="other"), tmp_path / "none") == []
     with pytest.raises(DiagnosisError, match="alt_ft"):
         plot_coverage(data.drop(columns="alt_ft"), tmp_path)
+
+
+def test_inputs_constant_within_manoeuvres_are_found_as_labels():
+    """Mach nearly constant within each synthetic manoeuvre and different between them
+    is a label (measured ratio 0.044); alpha and elevator vary within them: not labels."""
+    from sysid.compare.diagnosis import label_inputs
+
+    data = _data(n=30)
+    lab = label_inputs(data, "Cm", WITH_MACH)
+    assert list(lab) == ["mach"] and 0.0 < lab["mach"] < 0.06
+    assert label_inputs(data, "Cm", NO_MACH) == {}
+    moving = data.copy()
+    moving["mach"] = moving["mach"] + 0.05 * np.sin(np.arange(len(moving)))
+    assert "mach" not in label_inputs(moving, "Cm", WITH_MACH)
+    with pytest.raises(DiagnosisError, match="unknown coefficient"):
+        label_inputs(data, "CX", WITH_MACH)

@@ -60,3 +60,20 @@ def test_stack_needs_shared_settings_and_equal_rows():
     assert stack_groups([a, c], data, max_towers=1) == [[0], [1]]
     with pytest.raises(ModelError, match="one per model"):
         fit_stacked([a, c], [data])
+
+
+def test_learning_rate_decay_per_epoch_is_applied_and_stacks():
+    """lr_decay=d trains epoch k at lr * d**k: a stack with decay equals the same models
+    alone, and differs from the constant-rate training."""
+    data = _synthetic(6, 256)
+    decay = dict(SMALL, epochs=5, lr_decay=0.5, validation_fraction=0.0)
+    stacked = [CoefficientRegressor(FS2, "y", seed=s, **decay) for s in (0, 1)]
+    alone = [CoefficientRegressor(FS2, "y", seed=s, **decay) for s in (0, 1)]
+    fit_stacked(stacked, data)
+    for s, a in zip(stacked, alone):
+        a.fit(data)
+        assert_allclose(s.history_["loss"], a.history_["loss"], rtol=2e-4)
+    const = CoefficientRegressor(FS2, "y", seed=0, **dict(decay, lr_decay=1.0)).fit(data)
+    assert abs(const.history_["loss"][-1] - stacked[0].history_["loss"][-1]) > 1e-6
+    assert stack_groups([stacked[0], const], data) == [[0], [1]]
+    assert CoefficientRegressor(FS2, "y", **decay).get_params()["lr_decay"] == 0.5
