@@ -100,7 +100,7 @@ _ENVELOPE_FS = LONGITUDINAL_FS2
 
 #: Network and optimiser settings a ``--network`` file may set (``sysid.tune`` writes one).
 NETWORK_KEYS = {"hidden_layers": int, "units": int, "activation": str,
-                "learning_rate": float, "batch_size": int}
+                "learning_rate": float, "batch_size": int, "lr_decay": float}
 
 
 def load_network(network):
@@ -135,6 +135,9 @@ def load_network(network):
                 typ is int and int(v) != v):
             raise CompareError(f"network setting {k} must be a positive "
                                f"{'integer' if typ is int else 'number'}, got {v!r}.")
+        if k == "lr_decay" and v > 1:
+            raise CompareError(f"network setting lr_decay (the step size's factor per "
+                               f"epoch) must be in (0, 1], got {v!r}.")
         out[k] = typ(v)
     return out, source
 

@@ -288,3 +288,19 @@ def test_a_campaign_file_is_flown_and_named(tmp_path):
     saved = json.loads((tmp_path / "out" / "summary.json").read_text())
     cd = saved["results"]["features"]["CD"]["long_fs1"]
     assert {"overall", "overall_sd", "vs_truth", "vs_truth_sd", "per_seed"} <= set(cd)
+
+
+def test_the_near_stall_campaign_file_is_the_thesis_campaign_plus_two_points():
+    from pathlib import Path
+
+    from sysid.flighttest.campaign import load_campaign, thesis_campaign
+
+    path = Path(__file__).resolve().parents[3] / "campaigns" / "thesis_near_stall.toml"
+    camp, thesis = load_campaign(path), thesis_campaign()
+    assert camp.points[:len(thesis.points)] == thesis.points
+    extra = camp.points[len(thesis.points):]
+    assert [(p.manoeuvre, p.mach, p.alt_ft, p.role) for p in extra] == [
+        ("short_period", 0.31, 25000.0, "train"), ("short_period", 0.39, 35000.0, "train")]
+    assert {k: v for k, v in camp.cases.items() if k in thesis.cases} == thesis.cases
+    assert set(camp.cases["7_full_dense_near_stall"]) == (
+        set(thesis.cases["6_full_dense"]) | {p.name for p in extra})

@@ -57,3 +57,6 @@ def test_bad_space_and_network_files_are_clear_errors(tmp_path, capsys):
         load_network({"units": 0})
     with pytest.raises(CompareError, match="cannot read the network file"):
         load_network(tmp_path / "missing.json")
+    with pytest.raises(CompareError, match=r"lr_decay .* must be in \(0, 1\]"):
+        load_network({"lr_decay": 1.5})
+    assert load_network({"lr_decay": 0.95})[0] == {"lr_decay": 0.95}
