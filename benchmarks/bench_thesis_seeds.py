@@ -1,13 +1,16 @@
-"""The thesis preset over several seeds: wall time with stacked training.
+"""The thesis' 17 models over several seeds: wall time with stacked training.
 
-For each seed (``--seeds``, default 0 1 2) the thesis campaign is flown with that seed's
+This times the thesis preset as it was before it chose its epochs by grouped CV (the
+thesis' two feature sets, early stopping on held-out training manoeuvres, flight-test
+sensors by default); ``python -m sysid.compare all --preset thesis --seeds 0 1 2`` times
+today's preset (its report states the wall times). For each seed (``--seeds``, default 0 1 2) the thesis campaign is flown with that seed's
 sensor noise and preprocessed (``modelling_data``, cached in ``--out``/cache), and the
 thesis preset's models (features: 6 coefficients x 2 feature sets; envelope: the six
 Cm cases, one of which is the long_fs2 model) are trained with that seed. All models of
 all seeds are sorted into stacks (``stack_groups``: same settings and number of training
 rows; each tower has its own seed's data) and each stack is trained as one computation.
-The models are saved under the cache keys ``python -m sysid.compare all --preset thesis
---seed S --out OUT`` uses, so that command then finds them in its cache.
+The models are saved in ``OUT/cache/models`` under compare's cache keys for these
+settings.
 
 Prints the wall time per stage and in total against the goal of 30 minutes, the stacks,
 and each model's validation loss. With ``--baseline`` the same models are trained again
@@ -24,6 +27,12 @@ from pathlib import Path
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+#: The training protocol this benchmark times: the thesis preset's before issue 10 (up
+#: to 200 epochs, early stopping on 20 % of the training manoeuvres, patience 15). The
+#: preset now trains every training manoeuvre for CV-chosen epochs (sysid.compare).
+_PROTOCOL = {"epochs": 200, "patience": 15, "batch_size": 1024, "validation_fraction": 0.2}
 
 
 def main(argv=None):
@@ -49,8 +58,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         md = modelling_data(camp, cache, seed, "hifi", args.sensors, False, False)
         timings[f"campaign + preprocessing, seed {seed}"] = time.perf_counter() - t0
-        train_cfg = {"epochs": cfg_p["epochs"], "patience": cfg_p["patience"],
-                     "batch_size": cfg_p["batch_size"], "seed": seed}
+        train_cfg = dict(_PROTOCOL, seed=seed)
         specs = list({s["key"]: s for s in _model_specs(camp, ("features", "envelope"),
                                                         md["data_key"], train_cfg)}.values())
         ests, frames = estimators_for(specs, md["data"], train_cfg)
@@ -81,8 +89,7 @@ def main(argv=None):
         t0 = time.perf_counter()
         for seed, spec, _, frame, data in jobs:
             cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
-            cfg = {"epochs": cfg_p["epochs"], "patience": cfg_p["patience"],
-                   "batch_size": cfg_p["batch_size"], "seed": seed}
+            cfg = dict(_PROTOCOL, seed=seed)
             estimators_for([spec], data, cfg)[0][0].fit(cd.train)
         base = time.perf_counter() - t0
         print(f"\nbaseline, the same models one at a time: {base:.1f} s "
