@@ -581,6 +581,21 @@ def load_beside(path):
                          for c, by in feats.items()}}
 
 
+def _epochs_from(path):
+    """``{("features", coef) | ("envelope", case): epochs}`` another run chose."""
+    path = Path(path)
+    file = path / "summary.json" if path.is_dir() else path
+    try:
+        chosen = json.loads(file.read_text())["config"]["epochs_chosen"]
+        out = {tuple(k.split(" ", 1)): int(v) for k, v in chosen.items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
+        raise CompareError(f"--epochs-from {path}: not the summary.json of a run that "
+                           f"chose its epochs ({type(err).__name__}: {err}).") from None
+    if not out or any(k[0] not in ("features", "envelope") or v < 1 for k, v in out.items()):
+        raise CompareError(f"--epochs-from {path}: no epoch counts to use ({chosen!r}).")
+    return out
+
+
 def _seed_list(seeds, seed):
     seeds = [seed] if seeds is None else list(seeds)
     if not seeds or any(isinstance(x, bool) or not isinstance(x, (int, np.integer))
@@ -635,7 +650,7 @@ def _selections(data, comparisons, choices, seed, show):
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
         sensors=None, jobs=1, epochs=None, quiet=False, command=None, checks=True,
         compat=False, engine="local", address=None, network=None, seeds=None,
-        campaign=None, beside=None):
+        campaign=None, beside=None, epochs_from=None):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
@@ -688,6 +703,10 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         The report folder (or ``summary.json``) of a variant of this run, e.g. the same
         preset with flight-test sensors: its feature-set results are tabulated beside
         this run's (:func:`load_beside`).
+    epochs_from : str or path-like, optional
+        Train each model for the epoch count another run chose (its report folder or
+        ``summary.json``, ``config.epochs_chosen``) instead of choosing anew: a variant
+        that changes only the sensors then trains exactly as the run it varies.
     """
     if comparison not in ("features", "envelope", "all"):
         raise CompareError(f"comparison must be features, envelope or all, got {comparison!r}.")
@@ -712,8 +731,11 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     out = Path(out)
     cache = out / "cache"
     cache.mkdir(parents=True, exist_ok=True)
-    use_cv = cfg_p["epochs"] == "cv" and epochs is None
-    base_cfg = {"epochs": int(epochs or (cfg_p["cv"]["max_epochs"] if use_cv
+    borrowed = _epochs_from(epochs_from) if epochs_from is not None else None
+    if borrowed is not None and epochs is not None:
+        raise CompareError("give --epochs or --epochs-from, not both.")
+    use_cv = cfg_p["epochs"] == "cv" and epochs is None and borrowed is None
+    base_cfg = {"epochs": int(epochs or (cfg_p["cv"]["max_epochs"] if cfg_p["epochs"] == "cv"
                                          else cfg_p["epochs"])),
                 "patience": cfg_p["patience"], "batch_size": cfg_p["batch_size"],
                 "validation_fraction": cfg_p["validation_fraction"]}
@@ -737,7 +759,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     selections = {sd: _selections(mds[sd]["data"], comparisons, choices, sd, show)
                   for sd in seeds}
     timings["selection"] = time.perf_counter() - t0
-    epochs_of, cv_records = {}, {}
+    epochs_of, cv_records = dict(borrowed or {}), {}
     if use_cv:
         t0 = time.perf_counter()
         epochs_of, cv_records = _cv_epochs(camp, comparisons, md0["data"], md0["data_key"],
@@ -809,7 +831,8 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
            "fidelity": fidelity, "sensors": sensors, "seed": first, "seeds": seeds,
            "jobs": jobs, "engine": engine,
            "training": base_cfg, "epoch_choice": (f"{cfg_p['cv']['folds']}-fold grouped CV"
-                                                  if use_cv else "fixed"),
+                                                  if use_cv else f"from {epochs_from}"
+                                                  if borrowed is not None else "fixed"),
            "cv": cfg_p["cv"] if use_cv else None,
            "epochs_chosen": {" ".join(k): v for k, v in epochs_of.items()},
            "feature_sets": list(choices),
@@ -924,6 +947,9 @@ def main(argv=None):
                     help="a variant's report folder (e.g. the thesis preset with "
                          "--sensors flight_test) whose feature-set results this report "
                          "tabulates beside its own")
+    ap.add_argument("--epochs-from", default=None, metavar="DIR",
+                    help="train for the epoch counts another run's grouped CV chose (its "
+                         "report folder), e.g. a sensor variant of the thesis preset")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(argv)
     command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -951,7 +977,7 @@ def main(argv=None):
             args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks,
             compat=args.compat, engine=args.engine, address=args.address,
             network=args.network, seeds=args.seeds, campaign=args.campaign,
-            beside=args.beside)
+            beside=args.beside, epochs_from=args.epochs_from)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -333,6 +333,10 @@ def conclusion_envelope(results):
 
 
 def _stopping(train, cfg=None):
+    if cfg and str(cfg.get("epoch_choice", "")).startswith("from "):
+        return ("on all training manoeuvres (no hold-out, no early stopping) for the epoch "
+                f"counts chosen by the run in {cfg['epoch_choice'][5:]} (the 'epochs' "
+                "column)")
     if cfg and cfg.get("cv"):
         return ("on all training manoeuvres (no hold-out, no early stopping) for the epoch "
                 "count chosen by grouped cross-validation (below)")

@@ -257,6 +257,20 @@ def test_a_bad_campaign_file_is_a_clear_error(tmp_path, capsys):
     assert "cannot read campaign file" in capsys.readouterr().err
 
 
+def test_epochs_from_a_foreign_file_or_with_epochs_is_refused(tmp_path):
+    (tmp_path / "summary.json").write_text(json.dumps({"config": {}}))
+    with pytest.raises(CompareError, match="not the summary.json of a run that chose"):
+        run("features", "quick", tmp_path / "o", epochs_from=tmp_path)
+    (tmp_path / "summary.json").write_text(json.dumps(
+        {"config": {"epochs_chosen": {"features CD": 0}}}))
+    with pytest.raises(CompareError, match="no epoch counts"):
+        run("features", "quick", tmp_path / "o", epochs_from=tmp_path)
+    (tmp_path / "summary.json").write_text(json.dumps(
+        {"config": {"epochs_chosen": {"features CD": 3}}}))
+    with pytest.raises(CompareError, match="not both"):
+        run("features", "quick", tmp_path / "o", epochs=2, epochs_from=tmp_path)
+
+
 def test_a_variant_is_loaded_beside_and_a_foreign_file_refused(tmp_path):
     with pytest.raises(CompareError, match="not the summary.json"):
         load_beside(tmp_path)
@@ -275,8 +289,13 @@ def test_a_campaign_file_is_flown_and_named(tmp_path):
                    "vs_truth": {"mse": 0.25}, "vs_truth_sd": {"mse": 0.5}}}}}}
     (tmp_path / "variant").mkdir()
     (tmp_path / "variant" / "summary.json").write_text(json.dumps(variant))
-    s = run("features", "quick", tmp_path / "out", seeds=[0], epochs=1, checks=False,
-            quiet=True, campaign=path, beside=tmp_path / "variant")
+    chosen = {f"features {c}": 1 + i % 2 for i, c in enumerate(COEFFICIENTS)}
+    (tmp_path / "ideal.json").write_text(json.dumps({"config": {"epochs_chosen": chosen}}))
+    s = run("features", "quick", tmp_path / "out", seeds=[0], checks=False, quiet=True,
+            campaign=path, beside=tmp_path / "variant", epochs_from=tmp_path / "ideal.json")
+    for coef, by_fs in s["results"]["features"].items():
+        assert {e["epochs_run"] for e in by_fs.values()} == {chosen[f"features {coef}"]}
+    assert s["config"]["epoch_choice"] == f"from {tmp_path / 'ideal.json'}"
     assert s["results"]["beside"]["features"]["CD"]["long_fs1"]["overall"]["mse"] == 0.125
     assert "Variant: ideal sensors" in (tmp_path / "out" / "report.md").read_text()
     assert "0.125 ± 0.0625" in (tmp_path / "out" / "report.md").read_text()
