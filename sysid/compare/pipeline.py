@@ -181,7 +181,7 @@ def _envelope_cases(campaign):
 
 
 def _model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2"),
-                 selected=None, epochs_of=None):
+                 selected=None, epochs_of=None, coefficients=None):
     """The models of one seed's run: dicts with the model's settings and cache ``key``.
 
     ``epochs_of`` maps ``("features", coefficient)`` / ``("envelope", case)`` to the
@@ -191,7 +191,7 @@ def _model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs
     epochs_of = epochs_of or {}
     specs = []
     if "features" in comparisons:
-        for coef in COEFFICIENTS:
+        for coef in coefficients or COEFFICIENTS:
             for choice, fs in _feature_sets(coef, choices, selected):
                 specs.append({"kind": "features", "coefficient": coef,
                               "feature_set": fs.name, "choice": choice, "features": fs,
@@ -383,22 +383,21 @@ def aggregate_seeds(per_seed, seeds):
 
 
 def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir, show,
-               selected=None):
+               coefficients=None):
     """Epoch counts by grouped CV over training manoeuvres (cached); see :data:`PRESETS`.
 
     One curve per coefficient (its ``phys`` set, the one set every run has that is not
     chosen itself) and per envelope case of fewer than every training manoeuvre. A
-    coefficient's models train its best epoch; an envelope case trains as many gradient
-    steps as the full-envelope Cm model (its curve is reported, not used). Returns
-    ``({("features", coef) | ("envelope", case): epochs}, {label: cv record with
-    epochs_used})``.
+    coefficient's models train its best epoch; an envelope case's curve is reported, not
+    used (:func:`_envelope_epochs`). Returns ``({("features", coef) | ("envelope",
+    case): best epoch}, {label: cv record})``.
     """
     from ..identification.crossval import cv_epochs
     from ..identification.regressor import CoefficientRegressor
 
     jobs = []
     if "features" in comparisons:
-        for coef in COEFFICIENTS:
+        for coef in coefficients or COEFFICIENTS:
             fs = dict(_feature_sets(coef, (_CV_FS,), {}))[_CV_FS]
             jobs.append((("features", coef), coef, fs, None))
     if "envelope" in comparisons:
@@ -442,24 +441,25 @@ def _cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_d
             found[label] = rec
     chosen = {label: int(rec["epochs"]) for label, rec in found.items()}
     records = {" ".join(label): dict(found[label]) for label, *_ in jobs}
-    if ("features", "Cm") in chosen:
-        # An envelope case trains the full-envelope Cm model's number of gradient steps:
-        # its own curve (leave one of a few corner manoeuvres out) measures
-        # extrapolation to a corner, not the interpolation the case is scored on, and
-        # chooses 1-2 epochs for the sparse cases (docs/modelling.md).
-        batch = int(train_cfg["batch_size"])
-
-        def steps(points):
-            return -(-len(coefficient_data(data, "Cm", points).train) // batch)
-
-        full = steps(None)
-        for label, case, _, points in jobs:
-            if label[0] == "envelope":
-                chosen[label] = max(1, round(chosen[("features", "Cm")] * full
-                                             / steps(points)))
-    for label, *_ in jobs:
-        records[" ".join(label)]["epochs_used"] = chosen[label]
     return chosen, records
+
+
+def _envelope_epochs(campaign, data, epochs_of, batch_size):
+    """``{("envelope", case): epochs}``: each case trains as many gradient steps as the
+    full-envelope Cm model (``epochs_of[("features", "Cm")]`` on every training
+    manoeuvre). A case's own grouped-CV curve leaves one of a few corner manoeuvres out
+    at a time: it measures extrapolation to a corner, not the interpolation the case is
+    scored on, and chose 1-2 epochs for the thesis' sparse cases (docs/modelling.md)."""
+    if ("features", "Cm") not in epochs_of:
+        return {}
+
+    def steps(points):
+        return -(-len(coefficient_data(data, "Cm", points).train) // int(batch_size))
+
+    full = steps(None)
+    return {("envelope", case): max(1, round(epochs_of[("features", "Cm")] * full
+                                             / steps(points)))
+            for case, points in _envelope_cases(campaign).items() if points is not None}
 
 
 def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_test",
@@ -627,7 +627,7 @@ def _campaign_of(campaign, cfg_p):
     return found, str(path)
 
 
-def _selections(data, comparisons, choices, seed, show):
+def _selections(data, comparisons, choices, seed, show, coefficients=None):
     """Stepwise selection per coefficient on one seed's training manoeuvres."""
     if "sel" not in choices or "features" not in comparisons:
         return {}
@@ -636,7 +636,7 @@ def _selections(data, comparisons, choices, seed, show):
     say(f"stepwise feature selection (seed {seed}): grouped CV over the training "
         "manoeuvres", show)
     out = {}
-    for coef in COEFFICIENTS:
+    for coef in coefficients or COEFFICIENTS:
         cd = coefficient_data(data, coef)
         n_man = cd.train["test_point"].nunique()
         if n_man < _SEL_MIN_MANOEUVRES:
@@ -650,7 +650,7 @@ def _selections(data, comparisons, choices, seed, show):
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
         sensors=None, jobs=1, epochs=None, quiet=False, command=None, checks=True,
         compat=False, engine="local", address=None, network=None, seeds=None,
-        campaign=None, beside=None, epochs_from=None):
+        campaign=None, beside=None, epochs_from=None, coefficients=None):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
@@ -703,6 +703,9 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         The report folder (or ``summary.json``) of a variant of this run, e.g. the same
         preset with flight-test sensors: its feature-set results are tabulated beside
         this run's (:func:`load_beside`).
+    coefficients : sequence of str, optional
+        Only these coefficients' feature-set models (default: all six); the checks fly
+        all six, so they need ``checks=False``.
     epochs_from : str or path-like, optional
         Train each model for the epoch count another run chose (its report folder or
         ``summary.json``, ``config.epochs_chosen``) instead of choosing anew: a variant
@@ -719,6 +722,15 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise CompareError(f"jobs must be a positive integer, got {jobs!r}.")
     seeds = _seed_list(seeds, seed)
+    if coefficients is not None:
+        coefficients = list(dict.fromkeys(coefficients))
+        bad = [c for c in coefficients if c not in COEFFICIENTS]
+        if bad or not coefficients:
+            raise CompareError(f"unknown coefficients {bad or coefficients!r}; valid: "
+                               f"{', '.join(COEFFICIENTS)}.")
+        if checks and comparison != "envelope" and len(coefficients) < len(COEFFICIENTS):
+            raise CompareError("the checks fly the models of all six coefficients; give "
+                               "--no-checks with --coefficients.")
     cfg_p = PRESETS[preset]
     sensors = sensors or cfg_p["sensors"]
     if sensors not in SENSOR_PRESETS:
@@ -756,16 +768,22 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     md0 = mds[first]
 
     t0 = time.perf_counter()
-    selections = {sd: _selections(mds[sd]["data"], comparisons, choices, sd, show)
-                  for sd in seeds}
+    selections = {sd: _selections(mds[sd]["data"], comparisons, choices, sd, show,
+                                  coefficients) for sd in seeds}
     timings["selection"] = time.perf_counter() - t0
     epochs_of, cv_records = dict(borrowed or {}), {}
     if use_cv:
         t0 = time.perf_counter()
         epochs_of, cv_records = _cv_epochs(camp, comparisons, md0["data"], md0["data_key"],
                                            dict(base_cfg, seed=first), cfg_p["cv"],
-                                           cache / "cv", show)
+                                           cache / "cv", show, coefficients)
         timings["epoch choice (CV)"] = time.perf_counter() - t0
+
+    if "envelope" in comparisons and (use_cv or borrowed is not None):
+        epochs_of.update(_envelope_epochs(camp, md0["data"], epochs_of,
+                                          base_cfg["batch_size"]))
+    for label, rec in cv_records.items():
+        rec["epochs_used"] = epochs_of.get(tuple(label.split(" ", 1)), rec["epochs"])
 
     t0 = time.perf_counter()
     specs_of = {}
@@ -773,7 +791,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         specs_of[sd] = _model_specs(camp, comparisons, mds[sd]["data_key"],
                                     dict(base_cfg, seed=sd), choices,
                                     {c: r.feature_set for c, r in selections[sd].items()},
-                                    epochs_of)
+                                    epochs_of, coefficients)
         for sp in specs_of[sd]:
             sp["seed"] = sd
     specs = [sp for sd in seeds for sp in specs_of[sd]]
@@ -836,6 +854,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
            "cv": cfg_p["cv"] if use_cv else None,
            "epochs_chosen": {" ".join(k): v for k, v in epochs_of.items()},
            "feature_sets": list(choices),
+           "coefficients": list(coefficients or COEFFICIENTS),
            "network": network_label(base_cfg), "network_file": net_source,
            "campaign": camp.name, "campaign_file": camp_source,
            "campaign_counts": "; ".join(f"{m.replace('_', ' ')} {c['train']} training + "
@@ -950,6 +969,9 @@ def main(argv=None):
     ap.add_argument("--epochs-from", default=None, metavar="DIR",
                     help="train for the epoch counts another run's grouped CV chose (its "
                          "report folder), e.g. a sensor variant of the thesis preset")
+    ap.add_argument("--coefficients", nargs="+", default=None, metavar="COEF",
+                    help="only these coefficients' feature-set models (e.g. CD CL Cm; "
+                         "needs --no-checks)")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(argv)
     command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -977,7 +999,8 @@ def main(argv=None):
             args.jobs, args.epochs, args.quiet, command=command, checks=not args.no_checks,
             compat=args.compat, engine=args.engine, address=args.address,
             network=args.network, seeds=args.seeds, campaign=args.campaign,
-            beside=args.beside, epochs_from=args.epochs_from)
+            beside=args.beside, epochs_from=args.epochs_from,
+            coefficients=args.coefficients)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -323,3 +323,19 @@ def test_the_near_stall_campaign_file_is_the_thesis_campaign_plus_two_points():
     assert {k: v for k, v in camp.cases.items() if k in thesis.cases} == thesis.cases
     assert set(camp.cases["7_full_dense_near_stall"]) == (
         set(thesis.cases["6_full_dense"]) | {p.name for p in extra})
+
+
+def test_envelope_cases_train_the_full_models_gradient_steps():
+    from types import SimpleNamespace
+
+    from sysid.compare.pipeline import _envelope_epochs
+
+    data = _synthetic(n_train=6, n=300)          # 6 training manoeuvres of 300 rows
+    pts = [SimpleNamespace(name=f"short_period_{k}", role="train",
+                           manoeuvre="short_period") for k in range(6)]
+    camp = SimpleNamespace(name="s", points=pts, cases={
+        "two": ("short_period_0", "short_period_1"), "all": tuple(p.name for p in pts)})
+    got = _envelope_epochs(camp, data, {("features", "Cm"): 10}, batch_size=256)
+    # full: 1800 rows = 8 batches of 256; "two": 600 rows = 3 batches -> 10 * 8 / 3
+    assert got == {("envelope", "two"): 27}
+    assert _envelope_epochs(camp, data, {}, 256) == {}
