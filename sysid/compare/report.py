@@ -491,12 +491,19 @@ def _write_features(rep, out, cfg, results, figures):
             e = by_fs[best]
             floor = (e.get("target_vs_truth") or {}).get("mse")
             met = e["overall"]["mse"] <= th_best
+            per = {tp: m["mse"] for tp, m in e["per_manoeuvre"].items()}
+            worst = max(per, key=per.get)
+            rest = [v for tp, v in per.items() if tp != worst]
             goal_lines.append(
                 f"{coef}: best set {best}, mean loss {fmt(e['overall']['mse'])} against the "
                 f"thesis' best {fmt(th_best)}: {'met' if met else 'not met'} "
                 f"({e['overall']['mse'] / th_best:.2g}x)"
                 + (f"; the reconstruction floor is {fmt(floor)} "
-                   f"({floor / th_best:.2g}x the thesis' loss)" if floor else "") + ".")
+                   f"({floor / th_best:.2g}x the thesis' loss)" if floor else "")
+                + (f"; its worst validation manoeuvre, {worst}, has loss {fmt(per[worst])}, "
+                   f"the other {len(rest)} {fmt(float(np.mean(rest)))} on average "
+                   f"({float(np.mean(rest)) / th_best:.2g}x the thesis' loss)"
+                   if rest else "") + ".")
         rep.h(2, "Against the thesis' losses (computed from the table above)")
         for line in goal_lines:
             rep.p(line)
