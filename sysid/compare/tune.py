@@ -81,7 +81,7 @@ def _load_space(space, coefficient):
         raise CompareError(f"unknown search-space keys {sorted(unknown)}; valid: "
                            f"{', '.join(_KEYS)}.")
     group = COEFFICIENTS[coefficient][2]
-    doc.setdefault("feature_set", list(_FS_BY_GROUP[group]))
+    doc.setdefault("feature_set", [_FS_BY_GROUP[group][k] for k in ("fs1", "fs2")])
     for k in _KEYS:
         v = doc.get(k, [THESIS_CONFIG[k]] if k in THESIS_CONFIG else None)
         if isinstance(v, dict):
@@ -175,7 +175,9 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
             raise CompareError(f"{name} must be a positive integer, got {v!r}.")
     doc = _load_space(space, coefficient)
     cfg_p = PRESETS[preset]
-    epochs = int(epochs or cfg_p["epochs"])
+    # The thesis preset chooses its epochs by CV; its longest curve is the tune's limit.
+    epochs = int(epochs or (cfg_p["cv"]["max_epochs"] if cfg_p["epochs"] == "cv"
+                            else cfg_p["epochs"]))
     grace = int(grace or max(1, epochs // 8))
     sensors = sensors or cfg_p.get("sensors", "flight_test")
     show = not quiet
