@@ -59,7 +59,8 @@ from .report import (
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["PRESETS", "NETWORK_KEYS", "CompareError", "run", "main", "modelling_data",
-           "load_network", "network_label", "aggregate_seeds", "load_beside"]
+           "load_network", "network_label", "aggregate_seeds", "load_beside",
+           "FEATURE_CHOICES"]
 
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
 #: 10 x 128 ReLU). Both presets train on every training manoeuvre (``validation_fraction``
@@ -90,6 +91,9 @@ PRESETS = {
 WB_PRESET_NAMES = ("quick", "paper")
 _FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys"},
                 "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys"}}
+#: Feature-set choices per coefficient: the thesis' two, the physics-informed set and
+#: the stepwise selection.
+FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel")
 #: Folds of the stepwise selection's CV (fewer when a coefficient has fewer training
 #: manoeuvres), and the fewest manoeuvres it runs on.
 _SEL_FOLDS, _SEL_MIN_MANOEUVRES = 5, 3
@@ -650,7 +654,8 @@ def _selections(data, comparisons, choices, seed, show, coefficients=None):
 def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity="hifi",
         sensors=None, jobs=1, epochs=None, quiet=False, command=None, checks=True,
         compat=False, engine="local", address=None, network=None, seeds=None,
-        campaign=None, beside=None, epochs_from=None, coefficients=None):
+        campaign=None, beside=None, epochs_from=None, coefficients=None,
+        feature_sets=None):
     """Run the pipeline and write the report folder; returns the summary dict.
 
     Parameters
@@ -703,6 +708,9 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
         The report folder (or ``summary.json``) of a variant of this run, e.g. the same
         preset with flight-test sensors: its feature-set results are tabulated beside
         this run's (:func:`load_beside`).
+    feature_sets : sequence of str, optional
+        Which feature sets to train per coefficient, of :data:`FEATURE_CHOICES`
+        (default: the preset's, all four).
     coefficients : sequence of str, optional
         Only these coefficients' feature-set models (default: all six); the checks fly
         all six, so they need ``checks=False``.
@@ -755,7 +763,11 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     if network is not None:
         net, net_source = load_network(network)
         base_cfg.update(net)
-    choices = cfg_p["feature_sets"]
+    choices = tuple(feature_sets or cfg_p["feature_sets"])
+    bad = [c for c in choices if c not in FEATURE_CHOICES]
+    if bad or len(set(choices)) != len(choices):
+        raise CompareError(f"feature sets must be distinct names of "
+                           f"{', '.join(FEATURE_CHOICES)}; got {list(choices)}.")
     comparisons = ("features", "envelope") if comparison == "all" else (comparison,)
     timings = {}
     mds = {}
@@ -969,6 +981,9 @@ def main(argv=None):
     ap.add_argument("--epochs-from", default=None, metavar="DIR",
                     help="train for the epoch counts another run's grouped CV chose (its "
                          "report folder), e.g. a sensor variant of the thesis preset")
+    ap.add_argument("--feature-sets", nargs="+", default=None, choices=FEATURE_CHOICES,
+                    help="feature sets per coefficient (default: all four: the thesis' "
+                         "fs1 and fs2, phys, and the stepwise-selected sel)")
     ap.add_argument("--coefficients", nargs="+", default=None, metavar="COEF",
                     help="only these coefficients' feature-set models (e.g. CD CL Cm; "
                          "needs --no-checks)")
@@ -1000,7 +1015,7 @@ def main(argv=None):
             compat=args.compat, engine=args.engine, address=args.address,
             network=args.network, seeds=args.seeds, campaign=args.campaign,
             beside=args.beside, epochs_from=args.epochs_from,
-            coefficients=args.coefficients)
+            coefficients=args.coefficients, feature_sets=args.feature_sets)
     except (F16Error, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

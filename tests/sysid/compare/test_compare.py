@@ -116,9 +116,9 @@ def test_a_run_over_seeds_keeps_each_seed_and_reuses_the_cache(quick_run, tmp_pa
     out = tmp_path / "seeds"
     shutil.copytree(src / "cache", out / "cache")
     both = run("features", "quick", out, seeds=[0, 1], fidelity="hifi", epochs=2,
-               quiet=True, checks=False)
+               quiet=True, checks=False, feature_sets=("fs1", "fs2"))
     assert both["config"]["seeds"] == [0, 1]
-    assert both["models"]["from_cache"] >= 24
+    assert both["models"]["from_cache"] == 12 and both["models"]["total"] == 24
     for coef, by_fs in both["results"]["features"].items():
         for fs, e in by_fs.items():
             one = summary["results"]["features"][coef][fs]
@@ -132,7 +132,7 @@ def test_a_run_over_seeds_keeps_each_seed_and_reuses_the_cache(quick_run, tmp_pa
 
 def test_lofi_quick_run(tmp_path):
     s = run("all", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2, checks=False,
-            quiet=True)
+            feature_sets=("fs1", "fs2"), quiet=True)
     assert s["config"]["fidelity"] == "lofi" and s["results"]["envelope"]
     assert set(s["results"]["features"]) == {"CD", "CL", "Cm", "CY", "Cl", "Cn"}
     assert (tmp_path / "lofi" / "report.html").is_file()
@@ -215,7 +215,7 @@ def test_compat_run_scores_the_estimates_and_corrects_the_data(quick_run, tmp_pa
     for camp in (out / "cache").glob("campaign_*"):       # the flown campaign, reused
         shutil.copytree(camp, tmp_path / "c" / "cache" / camp.name)
     s = run("features", "quick", tmp_path / "c", seed=0, fidelity="hifi", epochs=2,
-            quiet=True, checks=False, compat=True)
+            quiet=True, checks=False, compat=True, feature_sets=("fs1",))
     c = s["results"]["compat"]
     assert s["config"]["compat"] is True and "--compat" in s["config"]["command"]
     # The quick preset flies the reduced campaign: 33 records at 3 altitudes, one

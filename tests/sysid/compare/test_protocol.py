@@ -220,10 +220,17 @@ def test_a_difference_is_called_only_beyond_the_spread():
     assert "no difference is called" in line
 
 
-def test_seed_options_are_checked():
+def test_seed_feature_set_and_coefficient_options_are_checked():
     for bad in ([], [0, 0], [-1], [1.5]):
         with pytest.raises(CompareError, match="seeds"):
             run("all", "quick", seeds=bad)
+    for bad in (("fs3",), ("fs1", "fs1")):
+        with pytest.raises(CompareError, match="feature sets must be distinct names"):
+            run("all", "quick", feature_sets=bad)
+    with pytest.raises(CompareError, match="unknown coefficients"):
+        run("all", "quick", coefficients=["CX"])
+    with pytest.raises(CompareError, match="give --no-checks with --coefficients"):
+        run("all", "quick", coefficients=["CD"])
 
 
 def test_thesis_preset_follows_the_thesis_protocol():
