@@ -62,8 +62,15 @@ def iter_cv(features, target, data, n_folds=3, seed=0, fold_seed=None, **params)
     groups = stack_groups(ests, data, holdout=folds)
     gens = [iter_stacked([ests[i] for i in g], data, holdout=[folds[i] for i in g])
             for g in groups]
-    fold_mse = [None] * len(folds)
-    epoch = 0
+    for epoch, fold_mse in enumerate(_lockstep(groups, gens, len(folds)), start=1):
+        yield {"epoch": epoch, "cv_mse": float(np.mean(fold_mse)), "fold_mse": fold_mse}
+
+
+def _lockstep(groups, gens, n):
+    """Advance every stack (``gens``, of :func:`iter_stacked`; ``groups``: the towers'
+    indices) one epoch at a time; yield the ``n`` towers' latest held-out MSEs (a list)
+    after each epoch, until every stack has ended."""
+    latest = [np.nan] * n
     while True:
         advanced = False
         for g, gen in zip(groups, gens):
@@ -71,13 +78,11 @@ def iter_cv(features, target, data, n_folds=3, seed=0, fold_seed=None, **params)
             if step is None:
                 continue
             advanced = True
-            for i, r in zip(g, step):
-                fold_mse[i] = r.val_mse
+            for j, r in zip(g, step):
+                latest[j] = r.val_mse
         if not advanced:
             return
-        epoch += 1
-        yield {"epoch": epoch, "cv_mse": float(np.mean(fold_mse)),
-               "fold_mse": list(fold_mse)}
+        yield list(latest)
 
 
 def cv_curve(features, target, data, n_folds=3, seed=0, **params):
@@ -139,21 +144,10 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
     groups = stack_groups(towers, frames, holdout=holdout)
     gens = [iter_stacked([towers[j] for j in g], [frames[j] for j in g],
                          holdout=[holdout[j] for j in g]) for g in groups]
-    latest = [np.nan] * len(towers)
     curves = [[] for _ in ests]
     done = [False] * len(ests)
     owner = np.asarray(owner)
-    while not all(done):
-        advanced = False
-        for g, gen in zip(groups, gens):
-            step = next(gen, None)
-            if step is None:
-                continue
-            advanced = True
-            for j, r in zip(g, step):
-                latest[j] = r.val_mse
-        if not advanced:
-            break
+    for latest in _lockstep(groups, gens, len(towers)):
         for i in range(len(ests)):
             if done[i]:
                 continue
@@ -164,6 +158,8 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
         if progress is not None:
             progress.set_postfix(f"{len(ests) - sum(done)} of {len(ests)} curves running")
             progress.update(1)
+        if all(done):
+            break
     for gen in gens:
         gen.close()
     out = []
