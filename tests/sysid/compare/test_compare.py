@@ -109,6 +109,7 @@ def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
     assert again["results"] == summary["results"]
 
 
+@pytest.mark.slow          # 42 s; the default run tests aggregation in test_protocol.py
 def test_a_run_over_seeds_keeps_each_seed_and_reuses_the_cache(quick_run, tmp_path):
     """--seeds 0 1 with the seed-0 run's cache: seed 0's models come from the cache and
     its per-seed metrics are the single-seed run's; the mean lies between the seeds."""

@@ -286,6 +286,7 @@ def test_a_variant_is_loaded_beside_and_a_foreign_file_refused(tmp_path):
         load_beside(tmp_path / "summary.json")
 
 
+@pytest.mark.slow          # 29 s; the default run keeps the bad-file errors
 def test_a_campaign_file_is_flown_and_named(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text(campaign_to_toml(quick_campaign()))
