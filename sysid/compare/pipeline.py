@@ -521,10 +521,6 @@ def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_tes
             "compat": compat_found}
 
 
-def _coverage(data, figdir):
-    return plot_coverage(data, figdir)
-
-
 def _diagnose(data, results, specs):
     """Per coefficient: the coverage distances of the validation points in each feature
     set's space, and the worst validation point explained (``sysid.compare.diagnosis``)."""
@@ -882,7 +878,7 @@ def run(comparison="all", preset="quick", out="reports/quick", seed=0, fidelity=
     figures = {"features": plot_features(specs0, predictions, figdir),
                "envelope": plot_envelope(specs0, results, predictions, figdir,
                                          with_thesis=cfg["protocol"] == "thesis"),
-               "coverage": _coverage(md0["data"], figdir)}
+               "coverage": plot_coverage(md0["data"], figdir)}
     if cv_records:
         figures["epoch_choice"] = plot_cv_curves(cv_records, figdir)
     results["diagnosis"] = _diagnose(md0["data"], results, specs0)
