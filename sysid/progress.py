@@ -9,8 +9,9 @@ written when ``enabled`` is false.
 
 import sys
 import time
+from contextlib import contextmanager
 
-__all__ = ["Progress", "say", "is_terminal"]
+__all__ = ["Progress", "StageTimer", "say", "is_terminal"]
 
 
 def is_terminal(stream):
@@ -26,6 +27,48 @@ def say(msg, enabled=True, stream=None):
     if enabled:
         stream = sys.stderr if stream is None else stream
         print(msg, file=stream, flush=True)
+
+
+class StageTimer:
+    """Wall times of a run's stages, in seconds, summed per stage name.
+
+    Every orchestrator (``sysid.compare``, the weight-and-balance report) times its
+    stages with one of these::
+
+        timer = StageTimer()
+        with timer.stage("campaign"):
+            ...
+        timer.times            # {"campaign": 12.3}
+
+    A stage entered again (one per seed, say) adds to its total. ``times`` keeps the
+    order in which the stages were first entered.
+    """
+
+    def __init__(self):
+        self.times = {}
+
+    @contextmanager
+    def stage(self, name, msg=None, enabled=True, stream=None):
+        """Time the block as stage ``name``; ``msg`` is said first (:func:`say`).
+
+        The time is recorded even when the block raises.
+        """
+        if msg is not None:
+            say(msg, enabled, stream)
+        t0 = time.perf_counter()
+        try:
+            yield self
+        finally:
+            self.add(name, time.perf_counter() - t0)
+
+    def add(self, name, seconds):
+        """Add ``seconds`` to stage ``name``."""
+        self.times[name] = self.times.get(name, 0.0) + float(seconds)
+
+    def update(self, times):
+        """Add every ``{name: seconds}`` of another timer's ``times``."""
+        for name, seconds in times.items():
+            self.add(name, seconds)
 
 
 class Progress:

@@ -29,12 +29,10 @@ resuming where it stopped, is :func:`sysid.flighttest.flight.fly_campaign`. One 
 at a time may write to a campaign folder.
 """
 
-import contextlib
 import hashlib
 import json
 import os
 import re
-import secrets
 import tempfile
 import tomllib
 from dataclasses import fields
@@ -49,6 +47,7 @@ import scipy.io as sio
 from f16_model import AircraftParams
 
 from ..errors import FlightLogError, plain
+from ..io import atomic_write
 from .campaign import campaign_to_toml, load_campaign
 from .flightlog import FlightLog
 from .sensors import DEFAULT_ACCEL_POS_FT, sensor_preset, sensor_settings
@@ -76,78 +75,6 @@ _MATLAB_NAMELENGTHMAX = 63
 _MATLAB_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _SAFE_FILE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*\Z")
 _CHUNK = 1 << 20
-
-
-# --------------------------------------------------------------------------------------
-# Atomic writes
-# --------------------------------------------------------------------------------------
-
-def _open_temp(folder, name):
-    """Create ``folder/.name.<random>.tmp`` exclusively (mode 0o666 less the umask)."""
-    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
-    for _ in range(100):
-        tmp = folder / f".{name}.{secrets.token_hex(4)}.tmp"
-        try:
-            return os.open(tmp, flags, 0o666), tmp
-        except FileExistsError:
-            continue
-    raise FileExistsError(f"cannot create a temporary file for {name!r} in {folder}.")
-
-
-def _fsync_dir(folder):
-    """Make a rename in ``folder`` durable (POSIX; a no-op where directories can't be opened)."""
-    if os.name != "posix":
-        return
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path, write):
-    """Write a file atomically: a temporary file in the same folder, fsync, ``os.replace``.
-
-    Parameters
-    ----------
-    path : str or path-like
-        Target file. Its folder must exist.
-    write : callable
-        ``write(f)`` writes the content to ``f``, a binary file object open for writing.
-
-    Returns
-    -------
-    pathlib.Path
-        The target.
-
-    Raises
-    ------
-    OSError
-        The file cannot be written (the target is then left as it was).
-    Exception
-        Whatever ``write`` raises, after the temporary file was removed: the target is
-        left as it was (absent, or with its previous content).
-    """
-    path = Path(path)
-    folder = path.parent
-    fd, tmp = _open_temp(folder, path.name)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    _fsync_dir(folder)
-    return path
 
 
 def _sha256_bytes(data):
