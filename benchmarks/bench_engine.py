@@ -30,7 +30,8 @@ import numpy as np  # noqa: E402
 
 def main():
     from sysid.compare.engine import LocalEngine, RayEngine
-    from sysid.compare.pipeline import _model_specs, modelling_data
+    from sysid.compare.specs import model_specs, unique_specs
+    from sysid.compare.stages import modelling_data
     from sysid.flighttest.campaign import preset as campaign_preset
     from sysid.identification.regressor import CoefficientRegressor
 
@@ -39,8 +40,8 @@ def main():
     md = modelling_data(camp, tmp / "cache", show=False)
     cfg = {"epochs": 1, "patience": 8, "batch_size": 1024, "seed": 0,
            "validation_fraction": 0.0, "hidden_layers": 2, "units": 16}
-    specs = _model_specs(camp, ("features", "envelope"), md["data_key"], cfg)
-    unique = list({s["key"]: s for s in specs}.values())
+    specs = model_specs(camp, ("features", "envelope"), md.data_key, cfg)
+    unique = unique_specs(specs)
     stacks = [[s] for s in unique]
     n = len(stacks)
 
@@ -49,7 +50,7 @@ def main():
 
     def timed(engine, folder):
         t0 = time.perf_counter()
-        engine.train(stacks, md["data_path"], folder, cfg, label, False)
+        engine.train(stacks, md.data_path, folder, cfg, label, False)
         return time.perf_counter() - t0
 
     runs = {}
@@ -72,9 +73,9 @@ def main():
     ref = tmp / "m_inproc"
     for folder in ("m_pool", "m_ray", "m_ray_warm"):
         for s in unique:
-            a = CoefficientRegressor.load(ref / s["key"]).model_.get_weights()
-            b = CoefficientRegressor.load(tmp / folder / s["key"]).model_.get_weights()
-            assert all(np.array_equal(x, y) for x, y in zip(a, b)), (folder, s["key"])
+            a = CoefficientRegressor.load(ref / s.key).model_.get_weights()
+            b = CoefficientRegressor.load(tmp / folder / s.key).model_.get_weights()
+            assert all(np.array_equal(x, y) for x, y in zip(a, b)), (folder, s.key)
     print("every engine wrote the same models (weights bit for bit)")
     shutil.rmtree(tmp, ignore_errors=True)
 

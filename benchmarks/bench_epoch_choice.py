@@ -38,7 +38,9 @@ def main(argv=None):
     ap.add_argument("--out", default="reports/thesis")
     args = ap.parse_args(argv)
 
-    from sysid.compare.pipeline import PRESETS, _config_hash, modelling_data
+    from sysid.compare.config import PRESETS
+    from sysid.compare.epochs import cv_cache_key
+    from sysid.compare.stages import modelling_data
     from sysid.flighttest.campaign import preset as campaign_preset
     from sysid.identification.datasets import COEFFICIENTS, coefficient_data
     from sysid.identification.features import FEATURE_SETS
@@ -58,10 +60,8 @@ def main(argv=None):
     for coef in args.coefficients:
         fs = FEATURE_SETS["long_phys" if COEFFICIENTS[coef][2] == "longitudinal"
                           else "lat_phys"]
-        key_doc = {"data": mds[first]["data_key"], "coefficient": coef,
-                   "features": fs.to_dict(), "train_points": None, "training": base,
-                   "cv": cfg_p["cv"]}
-        path = cache / "cv" / f"{_config_hash(key_doc, 16)}.json"
+        key = cv_cache_key(mds[first].data_key, coef, fs, None, base, cfg_p["cv"])
+        path = cache / "cv" / f"{key}.json"
         if not path.exists():
             sys.exit(f"no CV curve for {coef} in {path.parent}: run python -m sysid.compare "
                      f"all --preset thesis --out {args.out} first.")
@@ -70,7 +70,7 @@ def main(argv=None):
     jobs = []
     for coef, (fs, epochs) in chosen.items():
         for s in args.seeds:
-            cd = coefficient_data(mds[s]["data"], coef)
+            cd = coefficient_data(mds[s].data, coef)
             common = dict(batch_size=cfg_p["batch_size"], seed=s)
             jobs.append(("early stopping", coef, s, cd, CoefficientRegressor(
                 fs, cd.target, epochs=cfg_p["cv"]["max_epochs"], patience=15,

@@ -30,7 +30,8 @@ def main(argv=None):
     ap.add_argument("--out", default="reports/thesis")
     args = ap.parse_args(argv)
 
-    from sysid.compare.pipeline import PRESETS, modelling_data
+    from sysid.compare.config import PRESETS
+    from sysid.compare.stages import modelling_data
     from sysid.flighttest.campaign import preset as campaign_preset
     from sysid.identification.crossval import cv_epochs
     from sysid.identification.datasets import coefficient_data
@@ -40,7 +41,7 @@ def main(argv=None):
     cfg_p = PRESETS["thesis"]
     md = modelling_data(campaign_preset(cfg_p["campaign"]), Path(args.out) / "cache",
                         args.seed, "hifi", cfg_p["sensors"], False, False)
-    cd = coefficient_data(md["data"], args.coefficient)
+    cd = coefficient_data(md.data, args.coefficient)
     for decay in args.decays:
         t0 = time.perf_counter()
         est = CoefficientRegressor(FEATURE_SETS[args.feature_set], cd.target,

@@ -23,7 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sysid.coefficients.preprocess import preprocess_logs  # noqa: E402
-from sysid.compare.pipeline import PRESETS  # noqa: E402
+from sysid.compare.config import PRESETS  # noqa: E402
 from sysid.flighttest.campaign import preset  # noqa: E402
 from sysid.flighttest.flight import fly_campaign  # noqa: E402
 from sysid.identification.datasets import coefficient_data  # noqa: E402

@@ -44,7 +44,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     from sysid.compare.engine import estimators_for, save_model
-    from sysid.compare.pipeline import PRESETS, _label, _model_specs, modelling_data
+    from sysid.compare.config import PRESETS
+    from sysid.compare.specs import model_specs, unique_specs
+    from sysid.compare.stages import modelling_data
     from sysid.flighttest.campaign import preset as campaign_preset
     from sysid.identification.datasets import coefficient_data
     from sysid.identification.stacked import fit_stacked, stack_groups
@@ -59,10 +61,10 @@ def main(argv=None):
         md = modelling_data(camp, cache, seed, "hifi", args.sensors, False, False)
         timings[f"campaign + preprocessing, seed {seed}"] = time.perf_counter() - t0
         train_cfg = dict(_PROTOCOL, seed=seed)
-        specs = list({s["key"]: s for s in _model_specs(camp, ("features", "envelope"),
-                                                        md["data_key"], train_cfg)}.values())
-        ests, frames = estimators_for(specs, md["data"], train_cfg)
-        jobs += [(seed, s, e, f, md["data"]) for s, e, f in zip(specs, ests, frames)]
+        specs = unique_specs(model_specs(camp, ("features", "envelope"), md.data_key,
+                                         train_cfg))
+        ests, frames = estimators_for(specs, md.data, train_cfg)
+        jobs += [(seed, s, e, f, md.data) for s, e, f in zip(specs, ests, frames)]
 
     t0 = time.perf_counter()
     groups = stack_groups([j[2] for j in jobs], [j[3] for j in jobs])
@@ -70,9 +72,9 @@ def main(argv=None):
         t1 = time.perf_counter()
         fit_stacked([jobs[i][2] for i in g], [jobs[i][3] for i in g])
         for i in g:
-            save_model(jobs[i][2], cache / "models" / jobs[i][1]["key"])
+            save_model(jobs[i][2], cache / "models" / jobs[i][1].key)
         print(f"stack of {len(g):2d}: {time.perf_counter() - t1:6.1f} s  "
-              + ", ".join(f"s{jobs[i][0]} {_label(jobs[i][1])}" for i in g), flush=True)
+              + ", ".join(f"s{jobs[i][0]} {jobs[i][1].label}" for i in g), flush=True)
     timings["training (stacked)"] = time.perf_counter() - t0
     total = time.perf_counter() - t_all
 
@@ -82,13 +84,13 @@ def main(argv=None):
     print(f"{'total':40s} {total:7.1f} s = {total / 60:.1f} min (goal: under 30 min)")
     print("\nvalidation loss (MSE) per model:")
     for seed, spec, est, _, data in jobs:
-        cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
-        print(f"  seed {seed} {_label(spec):32s} {est.evaluate(cd.validation)['mse']:.3e} "
+        cd = coefficient_data(data, spec.coefficient, spec.train_points)
+        print(f"  seed {seed} {spec.label:32s} {est.evaluate(cd.validation)['mse']:.3e} "
               f"({est.epochs_run_} epochs)")
     if args.baseline:
         t0 = time.perf_counter()
         for seed, spec, _, frame, data in jobs:
-            cd = coefficient_data(data, spec["coefficient"], spec["train_points"])
+            cd = coefficient_data(data, spec.coefficient, spec.train_points)
             cfg = dict(_PROTOCOL, seed=seed)
             estimators_for([spec], data, cfg)[0][0].fit(cd.train)
         base = time.perf_counter() - t0

@@ -49,7 +49,7 @@ from ..report import subplots
 
 __all__ = ["DiagnosisError", "REFERENCE_KEY", "GROUPS", "plot_coverage",
            "coverage_distances", "distance_table", "explain_point", "label_inputs",
-           "LABEL_RATIO"]
+           "LABEL_RATIO", "diagnose_run"]
 
 #: Within- over between-manoeuvre standard deviation under which an input labels the
 #: manoeuvre (its trim condition) rather than describing the motion.
@@ -502,3 +502,50 @@ def label_inputs(data, coefficient, features, ratio=LABEL_RATIO):
             if r < ratio:
                 out[e] = r
     return dict(sorted(out.items(), key=lambda kv: kv[1]))
+
+
+def diagnose_run(data, results, specs):
+    """Per coefficient of a run: the coverage distances of the validation points in each
+    feature set's space, and the worst validation point explained.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame
+        The modelling data (first seed).
+    results : dict
+        The run's results (``results["features"][coef][set]``, as aggregated).
+    specs : list of ModelSpec
+        The run's models (their feature sets).
+    """
+    from ..identification.features import FeatureSet
+
+    out = {}
+    for coef, by_fs in results["features"].items():
+        sets = {s.feature_set: FeatureSet.from_dict(s.features) for s in specs
+                if s.kind == "features" and s.coefficient == coef}
+        try:
+            dist = coverage_distances(data, coef, list(sets.values()))
+        except DiagnosisError as err:          # e.g. one training manoeuvre: no reference
+            out[coef] = {"skipped": str(err)}
+            continue
+        errors = {fs: {tp: m["mse"] for tp, m in e["per_manoeuvre"].items()}
+                  for fs, e in by_fs.items()}
+        best = min(by_fs, key=lambda fs: by_fs[fs]["overall"]["mse"])
+        worst = max(errors[best], key=errors[best].get)
+        labels = {fs: label_inputs(data, coef, f) for fs, f in sets.items()}
+        lines = explain_point(dist, errors, worst)
+        for fs, lab in labels.items():
+            if not lab:
+                continue
+            share = sum(v for k, v in dist[fs][worst]["shares"].items() if k in lab)
+            lines.append(
+                f"{fs}: {', '.join(f'{k} ({v:.2g})' for k, v in lab.items())} "
+                f"{'is' if len(lab) == 1 else 'are'} nearly constant within every training "
+                "manoeuvre (within/between-manoeuvre s.d. in brackets), so "
+                f"{'it labels' if len(lab) == 1 else 'they label'} the manoeuvre's trim "
+                f"condition rather than describing the motion; {share:.0%} of {worst}'s "
+                "distance to the training data comes from "
+                f"{'it' if len(lab) == 1 else 'them'}.")
+        out[coef] = {"distances": dist, "best_feature_set": best, "worst_point": worst,
+                     "labels": labels, "explanation": lines}
+    return out

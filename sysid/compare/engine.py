@@ -43,26 +43,26 @@ def save_model(est, folder):
 
 
 def estimators_for(specs, data, train_cfg=None):
-    """The unfitted regressors of ``specs`` and their training frames.
+    """The unfitted regressors of ``specs`` (:class:`~sysid.compare.specs.ModelSpec`)
+    and their training frames.
 
-    A spec's own ``train`` settings win over ``train_cfg``; when ``data`` has a ``seed``
-    column (the data of several seeds, one after the other), a spec trains on the rows of
-    its ``seed``.
+    A spec's own ``train`` settings are used; when ``data`` has a ``seed`` column (the
+    data of several seeds, one after the other), a spec trains on the rows of its
+    ``seed`` (or of its training settings' seed). ``train_cfg`` is unused and kept for
+    the engines' signature.
     """
     from ..identification.datasets import coefficient_data
-    from ..identification.features import FEATURE_SETS, FeatureSet
     from ..identification.regressor import CoefficientRegressor
 
     by_seed = ({k: g for k, g in data.groupby("seed", sort=False)}
                if "seed" in data.columns else None)
     ests, frames = [], []
     for spec in specs:
-        cfg = spec.get("train", train_cfg)
-        fs = (FeatureSet.from_dict(spec["features"]) if "features" in spec
-              else FEATURE_SETS[spec["feature_set"]])
-        rows = data if by_seed is None else by_seed[spec.get("seed", cfg["seed"])]
-        cd = coefficient_data(rows, spec["coefficient"], spec["train_points"])
-        ests.append(CoefficientRegressor(fs, cd.target, **cfg))
+        cfg = spec.train
+        rows = data if by_seed is None else by_seed[
+            spec.seed if spec.seed is not None else cfg["seed"]]
+        cd = coefficient_data(rows, spec.coefficient, spec.train_points)
+        ests.append(CoefficientRegressor(spec.feature_set_obj(), cd.target, **cfg))
         frames.append(cd.train)
     return ests, frames
 
@@ -78,7 +78,7 @@ def train_stack(specs, data_path, cache_dir, train_cfg=None, progress_desc=None)
     from ..identification.stacked import fit_stacked
     from ..progress import Progress
 
-    todo = [s for s in specs if not (Path(cache_dir) / s["key"] / "model.json").exists()]
+    todo = [s for s in specs if not (Path(cache_dir) / s.key / "model.json").exists()]
     if not todo:
         return 0
     data = pd.read_parquet(data_path)
@@ -87,7 +87,7 @@ def train_stack(specs, data_path, cache_dir, train_cfg=None, progress_desc=None)
                   enabled=progress_desc is not None) as bar:
         fit_stacked(ests, frames, progress=bar)
     for spec, est in zip(todo, ests):
-        save_model(est, Path(cache_dir) / spec["key"])
+        save_model(est, Path(cache_dir) / spec.key)
     return len(todo)
 
 
@@ -138,8 +138,8 @@ def _remote_train(stack, data, train_cfg):
         (data if isinstance(data, pd.DataFrame) else pd.DataFrame(data)).to_parquet(
             data_path, index=False)
         train_stack(stack, data_path, tmp / "models", train_cfg)
-        return {s["key"]: {f.name: f.read_bytes()
-                           for f in sorted((tmp / "models" / s["key"]).iterdir())}
+        return {s.key: {f.name: f.read_bytes()
+                        for f in sorted((tmp / "models" / s.key).iterdir())}
                 for s in stack}
 
 

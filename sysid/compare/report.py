@@ -54,20 +54,20 @@ def plot_features(specs, predictions, figdir):
     """One figure per coefficient: reconstructed coefficient and each model's prediction."""
     paths = []
     for coef in COEFFICIENTS:
-        sp = [s for s in specs if s["kind"] == "features" and s["coefficient"] == coef]
+        sp = [s for s in specs if s.kind == "features" and s.coefficient == coef]
         if not sp:
             continue
         target = COEFFICIENTS[coef][0]
-        first = predictions[sp[0]["key"]]
+        first = predictions[sp[0].key]
         points = list(dict.fromkeys(first["test_point"].astype(str)))
         fig, axes = subplots(len(points), 1, figsize=(9, 2.4 * len(points)), squeeze=False)
         for ax, tp in zip(axes[:, 0], points):
             ref = first[first["test_point"] == tp]
             ax.plot(ref["t_s"], ref[target], "k", lw=1.2, label="reconstructed (measured)")
             for s in sp:
-                pr = predictions[s["key"]]
+                pr = predictions[s.key]
                 pr = pr[pr["test_point"] == tp]
-                ax.plot(pr["t_s"], pr["prediction"], lw=0.9, label=s["feature_set"])
+                ax.plot(pr["t_s"], pr["prediction"], lw=0.9, label=s.feature_set)
             reg = str(ref["region"].iloc[0])
             ax.set_title(f"{coef}: {tp} ({reg})", fontsize=9)
             ax.set_ylabel(coef)
@@ -172,10 +172,10 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     list of (str, pathlib.Path, str)
         ``(name, path, caption)`` of each figure.
     """
-    env = [s for s in specs if s["kind"] == "envelope"]
+    env = [s for s in specs if s.kind == "envelope"]
     if not env:
         return []
-    cases = [s["case"] for s in env]
+    cases = [s.case for s in env]
     regions = [(rg, title) for rg, title in REGIONS
                if rg is None or any(rg in results["envelope"][c]["per_region"] for c in cases)]
     fig, axes = subplots(1, len(regions), figsize=(4.4 * len(regions), 3.8),
@@ -208,12 +208,12 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
                + ")" + (f"; no validation manoeuvre in the {', '.join(missing)}"
                         if missing else ""))
     out = [("bars", bars, caption)]
-    first = predictions[env[0]["key"]]
+    first = predictions[env[0].key]
     points = list(dict.fromkeys(first["test_point"].astype(str)))
     fig, axes = subplots(len(env), len(points), figsize=(3.2 * len(points), 2.2 * len(env)),
                              squeeze=False)
     for i, s in enumerate(env):
-        pr = predictions[s["key"]]
+        pr = predictions[s.key]
         for j, tp in enumerate(points):
             g = pr[pr["test_point"] == tp]
             ax = axes[i, j]
@@ -222,7 +222,7 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
             if i == 0:
                 ax.set_title(f"{tp} ({g['region'].iloc[0]})", fontsize=8)
             if j == 0:
-                ax.set_ylabel(s["case"], fontsize=8)
+                ax.set_ylabel(s.case, fontsize=8)
     fig.tight_layout()
     hist = figdir / "envelope_time_histories.png"
     fig.savefig(hist, dpi=80)
@@ -382,7 +382,7 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
           f"{len(specs)} models, {cached} from the cache. Regenerate with: {cfg['command']}")
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
     if results.get("compat"):
-        from .compat import write_compat
+        from .reconstruction import write_compat
         write_compat(rep, results["compat"])
     if results["features"]:
         _write_features(rep, out, cfg, results, figures)

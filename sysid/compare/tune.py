@@ -23,7 +23,6 @@ The modelling data come from the same cached campaign as ``python -m sysid.compa
 """
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -40,8 +39,11 @@ from ..flighttest.campaign import preset as campaign_preset
 from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS
+from ..io import write_json, write_text
 from ..progress import say
-from .pipeline import _FS_BY_GROUP, PRESETS, modelling_data
+from .config import PRESETS
+from .specs import FS_BY_GROUP
+from .stages import modelling_data
 
 __all__ = ["SPACES", "THESIS_CONFIG", "run_tune", "main"]
 
@@ -81,7 +83,7 @@ def _load_space(space, coefficient):
         raise CompareError(f"unknown search-space keys {sorted(unknown)}; valid: "
                            f"{', '.join(_KEYS)}.")
     group = COEFFICIENTS[coefficient][2]
-    doc.setdefault("feature_set", [_FS_BY_GROUP[group][k] for k in ("fs1", "fs2")])
+    doc.setdefault("feature_set", [FS_BY_GROUP[group][k] for k in ("fs1", "fs2")])
     for k in _KEYS:
         v = doc.get(k, [THESIS_CONFIG[k]] if k in THESIS_CONFIG else None)
         if isinstance(v, dict):
@@ -186,7 +188,7 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
     t0 = time.perf_counter()
     md = modelling_data(campaign_preset(cfg_p["campaign"]), out / "cache", seed, fidelity,
                         sensors, False, show)
-    train = coefficient_data(md["data"], coefficient).train     # never the validation ones
+    train = coefficient_data(md.data, coefficient).train     # never the validation ones
     # Ray Tune's boxed console output; its trial folders keep everything.
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     ray = _ray()
@@ -237,12 +239,8 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
 
 
 def _write(out, table, best):
-    tmp = out / ".results.csv.tmp"
-    table.to_csv(tmp, index=False)
-    tmp.replace(out / "results.csv")
-    tmp = out / ".best.json.tmp"
-    tmp.write_text(json.dumps(best, indent=1))
-    tmp.replace(out / "best.json")
+    write_text(out / "results.csv", table.to_csv(index=False))
+    write_json(out / "best.json", best, indent=1)
     th = table[table["thesis_config"]]
     lines = [f"# Architecture and optimiser search: {best['coefficient']}", "",
              f"{best['samples']} trials on Ray Tune (ASHA: grace {best['grace']} epochs, "
@@ -266,19 +264,23 @@ def _write(out, table, best):
         cells = [f"{r[c]:.3e}" if c == "cv_mse" else f"{r[c]:.2e}" if c == "learning_rate"
                  else str(r[c]) for c in cols]
         lines.append("| " + " | ".join(cells) + " |")
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "report.md", "\n".join(lines) + "\n")
 
 
-def main(argv=None):
-    """``python -m sysid.tune``; returns the exit status (0, or 2 on an error)."""
+def _parser():
     ap = argparse.ArgumentParser(
         prog="python -m sysid.tune",
         description="Search network and optimiser settings on Ray Tune (ASHA), each trial "
                     "scored by grouped cross-validation over the training manoeuvres; "
                     "writes results.csv, best.json (for python -m sysid.compare --network) "
                     "and report.md.")
-    ap.add_argument("--coefficient", default="Cm", choices=list(COEFFICIENTS))
-    ap.add_argument("--preset", default="quick", choices=sorted(PRESETS))
+    ap.add_argument("--coefficient", default="Cm", choices=list(COEFFICIENTS),
+                    help="the aerodynamic coefficient whose network is tuned: "
+                         f"{', '.join(COEFFICIENTS)} (default: Cm)")
+    ap.add_argument("--preset", default="quick", choices=sorted(PRESETS),
+                    help="the python -m sysid.compare preset whose campaign, sensors "
+                         "(unless --sensors) and epoch limit are used: "
+                         f"{', '.join(sorted(PRESETS))} (default: quick)")
     ap.add_argument("--out", default=None, help="output folder (default: "
                                                 "reports/tune_<preset>_<coefficient>)")
     ap.add_argument("--space", default="default",
@@ -290,14 +292,29 @@ def main(argv=None):
                     help="epochs per trial (default: the preset's limit)")
     ap.add_argument("--grace", type=int, default=None,
                     help="ASHA grace period in epochs (default: epochs // 8)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--fidelity", default="hifi", choices=("hifi", "lofi"))
+    ap.add_argument("--seed", type=int, default=0,
+                    help="seed of the campaign's sensor noise, of the cross-validation "
+                         "folds and the networks' initial weights, and of the search's "
+                         "random draws (default: 0)")
+    ap.add_argument("--fidelity", default="hifi", choices=("hifi", "lofi"),
+                    help="aerodynamic model the campaign is flown with: hifi (NASA "
+                         "TP-1538 tables) or lofi (Stevens & Lewis tables) (default: hifi)")
     ap.add_argument("--sensors", default=None, choices=sorted(SENSOR_PRESETS),
                     help="sensor preset (default: the preset's)")
     ap.add_argument("--jobs", type=int, default=2,
                     help="CPUs of the Ray instance started here (default: 2)")
-    ap.add_argument("--address", default=None, help="a running Ray cluster instead")
-    ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--address", default=None,
+                    help="a running Ray cluster (e.g. 10.0.0.5:6379, or auto) instead of "
+                         "a Ray instance started here")
+    ap.add_argument("--quiet", action="store_true",
+                    help="write no stage lines or progress to stderr (Ray Tune runs "
+                         "with verbose=0 either way)")
+    return ap
+
+
+def main(argv=None):
+    """``python -m sysid.tune``; returns the exit status (0, or 2 on an error)."""
+    ap = _parser()
     args = ap.parse_args(argv)
     command = "python -m sysid.tune " + " ".join(argv if argv is not None else sys.argv[1:])
     try:

@@ -28,8 +28,11 @@ the target about its mean as an upper bound of the fit-error variance.
 
 Every fitted model has ``terms_`` (the regressor names), ``coef_`` (one per term, zero for
 a term not selected), ``intercept_``, ``n_params_`` (intercept plus non-zero terms) and
-``fit_time_s_`` (wall time of the fit, s). statsmodels and scikit-learn (the ``ml``
-extra) are imported when a model is fitted, not with this module.
+``fit_time_s_`` (wall time of the fit, s), ``n_features_in_`` and ``feature_names_in_``.
+``save(folder)`` writes the parameters and that fitted state as ``model.json`` (exact:
+floats as their shortest round-trip text) and ``load(folder)`` reads it back, predicting
+identically. statsmodels and scikit-learn (the ``ml`` extra) are imported when a model
+is fitted, not with this module.
 
 References
 ----------
@@ -40,13 +43,27 @@ AIAA Education Series, 2006, chapter 5 (regression, stepwise regression, orthogo
 functions, PSE).
 """
 
+import json
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from ..io import write_json
+from . import validation
+from .base import BaseRegressor
+from .candidates import (
+    CandidateError,
+    CandidateLibrary,
+    PolynomialCandidates,
+    SplineCandidates,
+    check_degree,
+    check_knots,
+)
 from .features import feature_set
+from .forward import forward_select, lstsq_sse
 from .metrics import score as score_all
 from .regressor import ModelError
 
@@ -87,52 +104,96 @@ def _ols_statsmodels(x, y):
     return res, np.asarray(res.params), np.asarray(res.bse), np.asarray(res.conf_int(0.05))
 
 
-class _LinearBaseline:
-    """Shared data handling, prediction and metrics of the linear baselines."""
+def _encode_state(value):
+    """A fitted attribute as JSON: arrays and tuples tagged so they read back as such."""
+    if isinstance(value, np.ndarray):
+        return {"__ndarray__": value.tolist(), "dtype": value.dtype.str,
+                "shape": list(value.shape)}
+    if isinstance(value, tuple):
+        return {"__tuple__": [_encode_state(v) for v in value]}
+    if isinstance(value, list):
+        return [_encode_state(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _encode_state(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
-    _PARAMS = ("target",)
 
-    def get_params(self):
-        """Constructor arguments (the feature set as a dict), JSON-serialisable."""
-        p = {k: getattr(self, k) for k in self._PARAMS}
-        p["features"] = feature_set(self.features).to_dict()
-        return p
+def _decode_state(value):
+    """Inverse of :func:`_encode_state`."""
+    if isinstance(value, dict):
+        if "__ndarray__" in value:
+            return np.asarray(value["__ndarray__"], dtype=value["dtype"]).reshape(
+                value["shape"])
+        if "__tuple__" in value:
+            return tuple(_decode_state(v) for v in value["__tuple__"])
+        return {k: _decode_state(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_decode_state(v) for v in value]
+    return value
 
-    def _features(self, data):
-        fs = feature_set(self.features)
-        x = fs.evaluate(data)                 # FeatureError names a missing column
-        bad = ~np.isfinite(x)
-        if bad.any():
-            cols = [fs.names[j] for j in np.flatnonzero(bad.any(axis=0))]
-            raise ModelError(f"feature set {fs.name!r} gives NaN/inf on this data in "
-                             f"{bad.any(axis=1).sum()} rows, features {cols}.")
-        return x
 
-    def _target(self, data):
-        if self.target not in data.columns:
-            raise ModelError(f"target column {self.target!r} is not in the data.")
-        try:
-            y = data[self.target].to_numpy(float)
-        except (TypeError, ValueError) as exc:
-            raise ModelError(f"target column {self.target!r} is not numeric: "
-                             f"{exc}") from None
-        bad = ~np.isfinite(y)
-        if bad.any():
-            raise ModelError(f"target column {self.target!r} has {bad.sum()} NaN/inf "
-                             "values.")
-        return y
+class _LinearBaseline(BaseRegressor):
+    """Shared data handling, prediction, metrics and save/load of the linear baselines.
 
-    def _xy(self, data):
-        return self._features(data), self._target(data)
+    Parameters and validated inputs come from
+    :class:`~sysid.identification.base.BaseRegressor`.
+    """
+
+    #: Set means fitted (:func:`~sysid.identification.base.check_is_fitted`).
+    _FITTED_ATTRIBUTE = "coef_"
 
     def design_matrix(self, data):
         """Regressor matrix of ``data``, shape (n, len(terms_)), columns as ``terms_``."""
-        return self._features(data)
+        return self.validated_x(data)
 
-    def _check_fitted(self):
-        if not hasattr(self, "coef_"):
-            raise ModelError(f"this {type(self).__name__} is not fitted yet; call fit "
-                             "first.")
+    def save(self, folder):
+        """Save into ``folder`` as ``model.json`` (atomic): parameters and fitted state.
+
+        Parameters
+        ----------
+        folder : str or path-like
+            Created if missing.
+
+        Returns
+        -------
+        pathlib.Path
+            ``folder``.
+        """
+        self._check_fitted()
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        # Every public fitted attribute (name ending in "_"); floats are written as
+        # their shortest round-trip text, so the loaded model predicts bit for bit.
+        state = {k: _encode_state(v) for k, v in vars(self).items()
+                 if k.endswith("_") and not k.startswith("_")}
+        write_json(folder / "model.json", {"class": type(self).__name__,
+                                           "params": self.get_params(), "state": state},
+                   indent=1)
+        return folder
+
+    @classmethod
+    def load(cls, folder):
+        """Load a model saved by :meth:`save`; it predicts identically.
+
+        Raises
+        ------
+        ModelError
+            No readable ``model.json`` of this class in ``folder``.
+        """
+        folder = Path(folder)
+        try:
+            meta = json.loads((folder / "model.json").read_text())
+            if meta.get("class") != cls.__name__:
+                raise ValueError(f"it holds a {meta.get('class')!r}, not a {cls.__name__}")
+            est = cls.from_params(meta["params"])
+            for k, v in meta["state"].items():
+                setattr(est, k, _decode_state(v))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
+            raise ModelError(f"cannot load the model in {folder}: {err}. Delete the folder "
+                             "to refit it.") from None
+        return est
 
     def predict(self, data):
         """Model output ``intercept_ + design_matrix(data) @ coef_``, shape (n_samples,)."""
@@ -142,7 +203,7 @@ class _LinearBaseline:
     def evaluate(self, data):
         """Every metric of :mod:`sysid.identification.metrics` on ``data`` (floats)."""
         self._check_fitted()
-        y = self._target(data)
+        y = validation.target_vector(data, self.target)
         return score_all(y, self.predict(data))
 
     def score(self, data):
@@ -193,7 +254,7 @@ class OLSRegressor(_LinearBaseline):
             regressors.
         """
         t0 = time.perf_counter()
-        x, y = self._xy(data)
+        x, y = self.validated_xy(data, reset=True)
         n, k = x.shape
         if n < k + 2:
             raise ModelError(f"OLS with {k + 1} parameters needs at least {k + 2} samples, "
@@ -217,13 +278,6 @@ class OLSRegressor(_LinearBaseline):
             self.summary_ = res.summary(yname=self.target,
                                         xname=["const", *self.terms_]).as_text()
         return self
-
-
-def _sse(design, y):
-    """Residual sum of squares of the least-squares fit of ``y`` on ``design``."""
-    theta, *_ = np.linalg.lstsq(design, y, rcond=None)
-    r = y - design @ theta
-    return float(r @ r)
 
 
 class StepwiseRegressor(_LinearBaseline):
@@ -271,8 +325,6 @@ class StepwiseRegressor(_LinearBaseline):
         Standard errors and 95 % intervals of ``[intercept_, *coef of selected_]``.
     """
 
-    _PARAMS = ("target", "criterion", "f_in", "f_out", "max_terms", "max_steps")
-
     def __init__(self, features, target, criterion="pse", f_in=4.0, f_out=4.0,
                  max_terms=None, max_steps=None):
         self.features = features
@@ -298,7 +350,7 @@ class StepwiseRegressor(_LinearBaseline):
         if self.criterion == "f" and not self.f_out <= self.f_in:
             raise ModelError(f"f_out ({self.f_out}) must not exceed f_in ({self.f_in}): "
                              "a term could enter and leave forever.")
-        x, y = self._xy(data)
+        x, y = self.validated_xy(data, reset=True)
         n, k = x.shape
         if n < 3:
             raise ModelError(f"stepwise regression needs at least 3 samples, got {n}.")
@@ -312,7 +364,7 @@ class StepwiseRegressor(_LinearBaseline):
         floor = np.finfo(float).eps * max(sst, np.finfo(float).tiny)
 
         def sse_of(terms):
-            return _sse(np.column_stack([ones, x[:, list(terms)]]), y)
+            return lstsq_sse(np.column_stack([ones, x[:, list(terms)]]), y)
 
         def pse(sse_val, p):
             return sse_val / n + s2_max * p / n
@@ -320,40 +372,40 @@ class StepwiseRegressor(_LinearBaseline):
         def r2(sse_val):
             return 1.0 - sse_val / sst if sst > 0 else float(sse_val == 0)
 
-        model, history, seen = [], [], {()}
-        sse = sse_of(model)
-        for step in range(1, max_steps + 1):
+        # partial F of a term entering / leaving a model of p parameters (SSE ``sse``);
+        # the floor keeps an exact fit from dividing by zero
+        def f_enter(sse_a, sse, p):
+            return (sse - sse_a) / max(sse_a / (n - p - 1), floor)
+
+        def f_leave(sse_d, sse, p):
+            return (sse_d - sse) / max(sse / (n - p), floor)
+
+        def accept_entry(sse_a, sse, model):
             p = len(model) + 1
-            action = None
-            # removal first (never the only-just-entered term in the same step)
-            if len(model) > 1:
-                drops = [(sse_of([t for t in model if t != j]), j) for j in model[:-1]]
-                sse_d, j = min(drops)
-                f_j = (sse_d - sse) / max(sse / (n - p), floor)
-                if (f_j < self.f_out if self.criterion == "f"
-                        else pse(sse_d, p - 1) < pse(sse, p)):
-                    action, term, new_sse, f_val = "removed", j, sse_d, f_j
-            if action is None and len(model) < max_terms:
-                cands = [j for j in range(k) if j not in model]
-                if cands:
-                    adds = [(sse_of(model + [j]), j) for j in cands]
-                    sse_a, j = min(adds)
-                    f_j = (sse - sse_a) / max(sse_a / (n - p - 1), floor)
-                    if (f_j > self.f_in if self.criterion == "f"
-                            else pse(sse_a, p + 1) < pse(sse, p)):
-                        action, term, new_sse, f_val = "entered", j, sse_a, f_j
-            if action is None:
-                break
-            new_model = ([t for t in model if t != term] if action == "removed"
-                         else model + [term])
-            key = tuple(sorted(new_model))
-            if key in seen:
-                break
-            seen.add(key)
-            model, sse = new_model, new_sse
-            history.append({"step": step, "term": names[term], "action": action,
-                            "f": float(f_val), "pse": pse(sse, len(model) + 1),
-                            "r2": r2(sse), "n_params": len(model) + 1})
+            return (f_enter(sse_a, sse, p) > self.f_in if self.criterion == "f"
+                    else pse(sse_a, p + 1) < pse(sse, p))
+
+        def accept_removal(sse_d, sse, model):
+            p = len(model) + 1
+            return (f_leave(sse_d, sse, p) < self.f_out if self.criterion == "f"
+                    else pse(sse_d, p - 1) < pse(sse, p))
+
+        # the SSE scores every trial subset; removal is tried first at each step
+        path = forward_select(
+            range(k), lambda model, trial: [sse_of(model + [j]) for j in trial],
+            initial_score=sse_of([]), accept=accept_entry, max_terms=max_terms,
+            removal_score=lambda model, trial: [sse_of([t for t in model if t != j])
+                                                for j in trial],
+            accept_removal=accept_removal, max_steps=max_steps)
+        model, history = list(path.selected), []
+        for i, st in enumerate(path.steps):
+            p = st.n_before + 1
+            removed = st.action == "removed"
+            f_val = (f_leave if removed else f_enter)(st.score, st.previous, p)
+            p_after = p - 1 if removed else p + 1
+            history.append({"step": i + 1, "term": names[st.term], "action": st.action,
+                            "f": float(f_val), "pse": pse(st.score, p_after),
+                            "r2": r2(st.score), "n_params": p_after})
 
         _, params, bse, ci = _ols_statsmodels(x[:, model], y)
         coef = np.zeros(k)
@@ -368,48 +420,6 @@ class StepwiseRegressor(_LinearBaseline):
         self.n_params_ = len(model) + 1
         self.fit_time_s_ = time.perf_counter() - t0
         return self
-
-
-def _base(name):
-    """A variable's name as a factor of a term: parenthesised unless an identifier."""
-    return name if name.isidentifier() else f"({name})"
-
-
-def _term_name(variables, powers):
-    parts = []
-    for v, k in zip(variables, powers):
-        if k == 0:
-            continue
-        base = _base(v)
-        parts.append(base if k == 1 else f"{base}^{int(k)}")
-    return "*".join(parts)
-
-
-def _spline_name(variable, knot, power, multiplier):
-    """Name of a spline term, e.g. ``"(alpha-0.2618)+^1*elevator"``.
-
-    The knot is written with :func:`repr` of the float, the shortest text that reads
-    back as the same float, so ``float`` of the text between the sign and ``")+"``
-    recovers the knot exactly; a negative knot is written as ``"(alpha+0.1)+^1"``.
-    """
-    sign, mag = ("+", -knot) if knot < 0 else ("-", knot)
-    name = f"({_base(variable)}{sign}{mag!r})+^{power}"
-    return name if multiplier is None else f"{name}*{_base(multiplier)}"
-
-
-def _spline_candidates(v, variables, spline_variable, spline_terms):
-    """Spline columns ``max(v_s - k, 0)**s [* v_m]``, (n, len(spline_terms)).
-
-    ``v`` (n, len(variables)) holds the variables; ``v_s`` is ``spline_variable``'s
-    column, ``v_m`` the multiplier's.
-    """
-    out = np.empty((v.shape[0], len(spline_terms)))
-    vs = v[:, variables.index(spline_variable)]
-    for t, (knot, power, mult) in enumerate(spline_terms):
-        out[:, t] = np.maximum(vs - knot, 0.0) ** power
-        if mult is not None:
-            out[:, t] *= v[:, variables.index(mult)]
-    return out
 
 
 class MOFRegressor(_LinearBaseline):
@@ -491,9 +501,6 @@ class MOFRegressor(_LinearBaseline):
     coef_, intercept_, n_params_, fit_time_s_
     """
 
-    _PARAMS = ("target", "max_degree", "variables", "max_terms", "tol", "spline_variable",
-               "spline_knots", "spline_degree")
-
     def __init__(self, features, target, max_degree=3, variables=None, max_terms=None,
                  tol=1e-8, spline_variable=None, spline_knots=(), spline_degree=1):
         self.features = features
@@ -506,8 +513,11 @@ class MOFRegressor(_LinearBaseline):
         self.spline_knots = spline_knots
         self.spline_degree = spline_degree
 
-    def get_params(self):
-        p = super().get_params()
+    def get_params(self, deep=False):
+        """As :meth:`BaseRegressor.get_params
+        <sysid.identification.base.BaseRegressor.get_params>`, with ``variables`` and
+        ``spline_knots`` as plain lists (JSON)."""
+        p = super().get_params(deep)
         if p["variables"] is not None:
             p["variables"] = list(p["variables"])
         p["spline_knots"] = np.asarray(p["spline_knots"]).tolist()   # plain floats, JSON
@@ -532,21 +542,11 @@ class MOFRegressor(_LinearBaseline):
 
     def _spline_spec(self, variables):
         """Checked ``(spline_variable, knots (K,), degree)``, or None without splines."""
-        s = self.spline_degree
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 1:
-            raise ModelError(f"spline_degree must be a positive integer, got {s!r}.")
-        try:
-            knots = np.asarray(self.spline_knots, dtype=float)
-        except (TypeError, ValueError):
-            knots = None
-        if knots is None or knots.ndim != 1:
-            raise ModelError(f"spline_knots must be a sequence of numbers, got "
-                             f"{self.spline_knots!r}.")
-        if not np.all(np.isfinite(knots)):
-            raise ModelError(f"spline_knots must be finite, got {knots.tolist()}.")
-        if np.any(np.diff(knots) <= 0):
-            raise ModelError(f"spline_knots must be strictly increasing, got "
-                             f"{knots.tolist()}.")
+        try:                    # the spline library's checks, worded with our arguments
+            s = check_degree(self.spline_degree, "spline_degree")
+            knots = check_knots(self.spline_knots, "spline_knots")
+        except CandidateError as exc:
+            raise ModelError(str(exc)) from None
         if self.spline_variable is None:
             if knots.size:
                 raise ModelError(f"spline_knots {knots.tolist()} given without "
@@ -561,47 +561,50 @@ class MOFRegressor(_LinearBaseline):
                              "spline_knots.")
         return sv, knots + 0.0, int(s)                     # + 0.0: -0.0 -> 0.0 in names
 
+    def _candidate_library(self):
+        """The fitted candidates, ``terms_`` in order: polynomial, then spline terms.
+
+        Built from ``variables_``, ``powers_``, ``spline_variable_`` and
+        ``spline_terms_`` (so a loaded model has it too) and kept while those stay the
+        same objects: predicting a few samples at a time (inside an integration loop)
+        should not rebuild it.
+        """
+        key = (self.variables_, self.powers_, self.spline_variable_, self.spline_terms_)
+        cached = vars(self).get("_library")
+        if cached is None or any(a is not b for a, b in zip(cached[0], key)):
+            parts = [PolynomialCandidates.from_powers(self.variables_, self.powers_)]
+            if self.spline_terms_:
+                parts.append(SplineCandidates.from_terms(
+                    self.variables_, self.spline_variable_, self.spline_terms_))
+            cached = self._library = (key, CandidateLibrary(parts))
+        return cached[1]
+
     def _candidates(self, v, subset=None):
         """(n, len(terms_)) candidate terms of the variable matrix ``v`` (n, n_vars).
 
         ``subset``: indices into ``terms_``; only those columns, in that order.
         """
-        n_poly = self.powers_.shape[0]
-        if subset is None:
-            subset = range(n_poly + len(self.spline_terms_))
-        subset = list(subset)
-        out = np.ones((v.shape[0], len(subset)))
-        spline = []
-        for j, t in enumerate(subset):                   # loop over terms, not samples
-            if t >= n_poly:
-                spline.append((j, self.spline_terms_[t - n_poly]))
-                continue
-            pw = self.powers_[t]
-            for i in np.flatnonzero(pw):
-                out[:, j] *= v[:, i] ** pw[i]
-        if spline:
-            cols = [j for j, _ in spline]
-            out[:, cols] = _spline_candidates(v, self.variables_, self.spline_variable_,
-                                              [term for _, term in spline])
-        return out
+        return self._candidate_library().evaluate(v, subset)
 
     def predict(self, data):
         """Model output, shape (n_samples,): ``intercept_ + design_matrix(data) @ coef_``,
         evaluating only the terms with a non-zero coefficient (fast for small batches,
         e.g. inside an integration loop)."""
         self._check_fitted()
+        v = self.validated_x(data)       # first: it names a feature set changed since fit
         names = tuple(feature_set(self.features).names)
         cols = [names.index(name) for name in self.variables_]
         keep = np.flatnonzero(self.coef_)
-        x = self._candidates(self._features(data)[:, cols], keep)
+        x = self._candidates(v[:, cols], keep)
         return self.intercept_ + x @ self.coef_[keep]
 
     def design_matrix(self, data):
         """Candidate terms of ``data``, shape (n, len(terms_)), columns as ``terms_``."""
         self._check_fitted()
+        v = self.validated_x(data)       # first: it names a feature set changed since fit
         names = tuple(feature_set(self.features).names)
         cols = [names.index(name) for name in self.variables_]
-        return self._candidates(self._features(data)[:, cols])
+        return self._candidates(v[:, cols])
 
     def fit(self, data):
         """Select orthogonal functions, expand them to a polynomial. Returns ``self``.
@@ -615,26 +618,22 @@ class MOFRegressor(_LinearBaseline):
             positive integer; NaN/inf in the data, a missing target column or fewer
             than three samples.
         """
-        from sklearn.preprocessing import PolynomialFeatures
-
         t0 = time.perf_counter()
         if not isinstance(self.max_degree, (int, np.integer)) or self.max_degree < 1:
             raise ModelError(f"max_degree must be an integer >= 1, got "
                              f"{self.max_degree!r}.")
         variables, cols = self._variable_index()
         spline = self._spline_spec(variables)
-        x, z = self._xy(data)
+        x, z = self.validated_xy(data, reset=True)
         n = x.shape[0]
         if n < 3:
             raise ModelError(f"MOF modelling needs at least 3 samples, got {n}.")
         v = x[:, cols]
-        poly = PolynomialFeatures(self.max_degree, include_bias=False).fit(v[:1])
-        self.powers_ = np.asarray(poly.powers_, int)
+        self.powers_ = PolynomialCandidates(variables, int(self.max_degree)).powers
         self.variables_ = variables
         self.spline_variable_ = None if spline is None else spline[0]
-        self.spline_terms_ = () if spline is None else tuple(
-            (float(k), spline[2], mult) for k in spline[1]
-            for mult in (None, *(u for u in variables if u != spline[0])))
+        self.spline_terms_ = () if spline is None else SplineCandidates(variables,
+                                                                         *spline).terms
         cand = self._candidates(v)                            # (n, m)
         m = cand.shape[1]
         max_terms = min(m, n - 2) if self.max_terms is None else min(self.max_terms, m,
@@ -648,30 +647,39 @@ class MOFRegressor(_LinearBaseline):
         q_list, order = [q0], [0]
         w = xs[:, 1:] - np.outer(q0, q0 @ xs[:, 1:])       # orthogonal parts, (n, m)
         norms0 = np.linalg.norm(xs[:, 1:], axis=0)
-        alive = norms0 > 0
+        alive = norms0 > 0                     # all-zero candidates never enter
         sst = float(np.sum((z - z.mean()) ** 2))
         s2_max = sst / n
         resid = z - q0 * (q0 @ z)
         path = []
-        for _ in range(max_terms):
+
+        def score(_chosen, trial):
+            # change of the squared fit error if candidate j's orthogonal part enters,
+            # -(p_j^T z)^2 / (p_j^T p_j) (the entered ones are not in ``trial``); NaN
+            # for a candidate dependent on the chosen functions
             wn = np.linalg.norm(w, axis=0)
             ok = alive & (wn > self.tol * np.where(norms0 > 0, norms0, 1.0))
-            if not ok.any():
-                break
             gain = np.where(ok, (w.T @ resid) ** 2 / np.where(ok, wn, 1.0) ** 2, -np.inf)
-            j = int(np.argmax(gain))
+            return np.where(ok, -gain, np.nan)[trial]
+
+        def enter(step):
+            # orthogonalise what is left against the function that entered
+            nonlocal w, resid
+            j = step.term
             qj = w[:, j].copy()
             qmat = np.column_stack(q_list)
             qj -= qmat @ (qmat.T @ qj)                        # re-orthogonalise
             qj /= np.linalg.norm(qj)
             q_list.append(qj)
             order.append(j + 1)
-            alive[j] = False
             w -= np.outer(qj, qj @ w)
             resid = resid - qj * (qj @ resid)
             sse = float(resid @ resid)
             path.append((j, sse / n + s2_max * len(order) / n,
                          1.0 - sse / sst if sst > 0 else float(sse == 0), len(order)))
+
+        # the whole path to max_terms (every entry accepted); PSE picks its prefix below
+        forward_select(range(m), score, max_terms=max_terms, on_step=enter)
         pses = [s2_max + s2_max / n] + [pp[1] for pp in path]   # [0]: the constant alone
         keep = int(np.argmin(pses))                           # terms kept besides 1
         sel = order[:keep + 1]
@@ -681,9 +689,7 @@ class MOFRegressor(_LinearBaseline):
         theta = solve_triangular(np.triu(r), a) / scale[sel]
         coef = np.zeros(m)
         coef[np.asarray(sel[1:], int) - 1] = theta[1:]
-        self.terms_ = (tuple(_term_name(variables, pw) for pw in self.powers_)
-                       + tuple(_spline_name(self.spline_variable_, *st)
-                               for st in self.spline_terms_))
+        self.terms_ = self._candidate_library().names
         self.selected_ = tuple(self.terms_[j - 1] for j in sel[1:])
         self.history_ = [{"step": i + 1, "term": self.terms_[j],
                           "action": "entered" if i < keep else "rejected", "pse": pse_i,

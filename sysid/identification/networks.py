@@ -1,7 +1,8 @@
 """The network pieces shared by single and stacked training.
 
 :class:`ModelError`, the training-data :class:`Normaliser`, the thesis' Sequential
-network (:func:`build_network`) and the early-stopping hold-out of whole manoeuvres.
+network (:func:`build_network`), the early-stopping hold-out of whole manoeuvres and
+:func:`carry_adam_state`, the one place that reads Keras optimizer internals.
 """
 
 import numpy as np
@@ -9,7 +10,8 @@ import numpy as np
 from ..backend import load_keras
 from ..errors import SysidError
 
-__all__ = ["ModelError", "Normaliser", "build_network", "split_by_manoeuvre"]
+__all__ = ["ModelError", "Normaliser", "build_network", "split_by_manoeuvre",
+           "carry_adam_state"]
 
 
 class ModelError(SysidError, ValueError):
@@ -73,3 +75,48 @@ def split_by_manoeuvre(groups, fraction, rng):
     n = groups.shape[0]
     held[int(round((1 - fraction) * n)):] = True
     return held
+
+
+def carry_adam_state(source, target, variables, keep):
+    """Carry a Keras Adam's state into another Adam, keeping some rows of each slot.
+
+    Stacked training (:mod:`~sysid.identification.stacked`) drops finished towers by
+    moving the others into a smaller model; their Adam state must follow unchanged, so
+    they continue as if nothing happened: the step count and, of every moment estimate,
+    the rows (towers, the slots' first axis) in ``keep``.
+
+    Parameters
+    ----------
+    source : keras.optimizers.Adam
+        The optimizer that trained the larger model (built).
+    target : keras.optimizers.Adam
+        The new model's optimizer (unbuilt); built here on ``variables``.
+    variables : list of keras.Variable
+        The new model's trainable variables, in the order of ``source``'s.
+    keep : ndarray of int
+        Indices, along the first axis of every slot, of the rows to keep.
+
+    Raises
+    ------
+    ModelError
+        The optimizer does not keep its moments where Keras 3's Adam does.
+
+    Notes
+    -----
+    Keras 3 has no public API for an optimizer's slot variables; Adam keeps them in the
+    private lists ``_momentums`` and ``_velocities``, one per trainable variable in the
+    variables' order. This function is the only code of the project that reads them, so
+    a Keras that renames them fails here, loudly, instead of restarting the moments.
+    """
+    target.build(variables)
+    target.iterations.assign(source.iterations)
+    try:
+        slots = ((source._momentums, target._momentums),
+                 (source._velocities, target._velocities))
+    except AttributeError:
+        raise ModelError(f"cannot carry the state of a {type(source).__name__} optimizer: "
+                         "it has no Adam moments (_momentums, _velocities); this Keras "
+                         "version stores them elsewhere.") from None
+    for src, dst in slots:
+        for a, b in zip(src, dst):
+            b.assign(np.asarray(a)[keep])

@@ -13,7 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from ..backend import load_keras
-from .features import FeatureSet, feature_set
+from ..io import write_json
+from . import validation
+from .base import BaseRegressor
+from .features import feature_set
 from .metrics import score as score_all
 from .networks import ModelError, Normaliser, build_network
 from .stacked import fit_stacked
@@ -65,7 +68,15 @@ class NumpyNetwork:
         return int(sum(w.size + b.size for w, b in zip(self.weights, self.biases)))
 
     def predict_matrix(self, x):
-        """Prediction from a feature matrix ``(n, n_features)``; returns ``(n,)``."""
+        """Prediction from a feature matrix ``(n, n_features)``; returns ``(n,)``.
+
+        Raises
+        ------
+        ModelError
+            ``x`` is not 2-D or not ``n_features`` wide (expected and got named).
+        """
+        x = validation.check_width(np.asarray(x, float), self.weights[0].shape[0],
+                                   self.features.names, "NumpyNetwork")
         z = self.x_scaler.transform(x)
         act = _NUMPY_ACTIVATIONS[self.activation]
         for w, b in zip(self.weights[:-1], self.biases[:-1]):
@@ -78,7 +89,7 @@ class NumpyNetwork:
         return self.predict_matrix(self.features.evaluate(data))
 
 
-class CoefficientRegressor:
+class CoefficientRegressor(BaseRegressor):
     """Feed-forward network mapping a feature set to one coefficient.
 
     Parameters
@@ -109,7 +120,27 @@ class CoefficientRegressor:
     steps_per_execution : int
         Keras' batching of training steps (speed only).
     verbose : int
+
+    Attributes (after :meth:`fit`, :meth:`load` or :meth:`set_fitted_state`)
+    ------------------------------------------------------------------------
+    model_ : keras.Sequential
+    x_scaler_, y_scaler_ : Normaliser
+        Feature and target standardisation (training rows only).
+    history_ : dict of list of float
+        ``loss`` (and ``val_loss`` with held-out rows) per epoch, normalised units.
+    held_out_points_ : list of str
+        The early-stopping manoeuvres.
+    fit_time_s_ : float or None
+        Wall time of the training (of the whole stack), s.
+    stack_size_ : int
+        Towers of the stack it trained in (not set on a loaded model).
+    n_features_in_ : int
+    feature_names_in_ : tuple of str
+    epochs_run_ : int
     """
+
+    #: Set means fitted (:func:`~sysid.identification.base.check_is_fitted`).
+    _FITTED_ATTRIBUTE = "model_"
 
     def __init__(self, features, target, hidden_layers=10, units=128, activation="relu",
                  learning_rate=1e-3, batch_size=1024, epochs=200, patience=20,
@@ -129,28 +160,6 @@ class CoefficientRegressor:
         self.seed = seed
         self.steps_per_execution = steps_per_execution
         self.verbose = verbose
-
-    _PARAMS = ("target", "hidden_layers", "units", "activation", "learning_rate",
-               "batch_size", "epochs", "patience", "validation_fraction", "seed",
-               "steps_per_execution", "verbose", "lr_decay")
-
-    def get_params(self):
-        """Constructor arguments (the feature set as a dict), JSON-serialisable."""
-        p = {k: getattr(self, k) for k in self._PARAMS}
-        p["features"] = feature_set(self.features).to_dict()
-        return p
-
-    def _xy(self, data, need_y=True):
-        fs = feature_set(self.features)
-        x = fs.evaluate(data)
-        if not np.isfinite(x).all():
-            raise ModelError(f"feature set {fs.name!r} gives NaN/inf on this data.")
-        y = None
-        if need_y:
-            if self.target not in data.columns:
-                raise ModelError(f"target column {self.target!r} is not in the data.")
-            y = data[self.target].to_numpy(float)
-        return x, y
 
     def fit(self, data, progress=None):
         """Train on a modelling data set (rows of whole manoeuvres, ``test_point`` column).
@@ -176,16 +185,59 @@ class CoefficientRegressor:
         fit_stacked([self], data, progress=progress)
         return self
 
-    def _check_fitted(self):
-        if not hasattr(self, "model_"):
-            raise ModelError("this CoefficientRegressor is not fitted yet; call fit first.")
+    def set_fitted_state(self, model, x_scaler, y_scaler, history, held_out_points,
+                         fit_time_s=None, stack_size=None):
+        """Install a trained network as this estimator's fitted state; returns ``self``.
+
+        The public way for the training code (:mod:`~sysid.identification.stacked`) and
+        :meth:`load` to make the estimator fitted: every fitted attribute is set here,
+        together, and the derived ones (``n_features_in_``, ``feature_names_in_``,
+        ``epochs_run_``) are computed here.
+
+        Parameters
+        ----------
+        model : keras.Model
+            Maps the standardised features ``(n, n_features)`` to the standardised
+            target ``(n, 1)``.
+        x_scaler, y_scaler : Normaliser
+            Fitted feature and target standardisation.
+        history : dict of list of float
+            ``"loss"`` per epoch (and ``"val_loss"``), normalised units.
+        held_out_points : list of str
+            Test points held out for early stopping.
+        fit_time_s : float, optional
+            Training wall time, s.
+        stack_size : int, optional
+            Towers trained together; left unset when None (a loaded model).
+
+        Raises
+        ------
+        ModelError
+            The network's input width differs from the feature set's.
+        """
+        names = tuple(feature_set(self.features).names)
+        n_in = int(model.inputs[0].shape[-1])
+        if n_in != len(names):
+            raise ModelError(f"the network takes {n_in} inputs but the feature set gives "
+                             f"{len(names)} features {list(names)}.")
+        self.model_ = model
+        self.x_scaler_, self.y_scaler_ = x_scaler, y_scaler
+        self.history_ = history
+        self.held_out_points_ = held_out_points
+        self.fit_time_s_ = fit_time_s
+        if stack_size is not None:
+            self.stack_size_ = stack_size
+        self.n_features_in_ = n_in
+        self.feature_names_in_ = names
+        self.epochs_run_ = len(history.get("loss", []))
+        return self
 
     def predict(self, data):
         """Predicted coefficient, shape (n_samples,)."""
         self._check_fitted()
         keras = load_keras()
 
-        x, _ = self._xy(data, need_y=False)
+        x = self.validated_x(data)
         xs = self.x_scaler_.transform(x).astype("float32")
         # A direct call per chunk: Model.predict retraces its graph for every new input
         # length, which is slow and noisy for many short validation records.
@@ -216,7 +268,8 @@ class CoefficientRegressor:
 
     def evaluate(self, data):
         """Every metric of :mod:`sysid.identification.metrics` on ``data`` (a dict of floats)."""
-        _, y = self._xy(data)
+        self._check_fitted()
+        y = validation.target_vector(data, self.target)
         return score_all(y, self.predict(data))
 
     def score(self, data):
@@ -235,9 +288,7 @@ class CoefficientRegressor:
                 "held_out_points": self.held_out_points_, "keras_version": keras.__version__,
                 "fit_time_s": getattr(self, "fit_time_s_", None),
                 "backend": keras.backend.backend()}
-        tmp = folder / "model.json.tmp"
-        tmp.write_text(json.dumps(meta, indent=1))
-        tmp.replace(folder / "model.json")
+        write_json(folder / "model.json", meta, indent=1)
         return folder
 
     @classmethod
@@ -251,16 +302,8 @@ class CoefficientRegressor:
         except (OSError, ValueError, KeyError) as err:
             raise ModelError(f"cannot load the model in {folder}: {err}. Delete the folder "
                              "to retrain it.") from None
-        params = dict(meta["params"])
-        params["features"] = FeatureSet.from_dict(params["features"])
-        est = cls(**params)
-        est.model_ = model
-        est.x_scaler_ = Normaliser.from_dict(meta["x_scaler"])
-        est.y_scaler_ = Normaliser.from_dict(meta["y_scaler"])
-        est.history_ = meta["history"]
-        est.held_out_points_ = meta["held_out_points"]
-        est.fit_time_s_ = meta.get("fit_time_s")       # None for models saved before it
-        est.n_features_in_ = int(model.inputs[0].shape[-1])
-        est.feature_names_in_ = tuple(params["features"].names)
-        est.epochs_run_ = len(est.history_.get("loss", []))
-        return est
+        return cls.from_params(meta["params"]).set_fitted_state(
+            model, Normaliser.from_dict(meta["x_scaler"]),
+            Normaliser.from_dict(meta["y_scaler"]), meta["history"],
+            meta["held_out_points"],
+            fit_time_s=meta.get("fit_time_s"))          # None for models saved before it

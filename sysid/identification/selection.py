@@ -32,35 +32,21 @@ Jacobi-scaled normal matrix of the trial subset has a condition number above
 ``1e10`` (see ``_COND_MAX``). Candidates constant on all training rows are listed in
 :attr:`SelectionResult.constant`.
 
-Forward step: add the candidate with the lowest CV MSE; stop when the best relative
-improvement ``(mse_prev - mse_new) / mse_prev`` is below ``min_improvement`` (or not
-positive), at ``max_terms`` terms, or when no candidate is left. The first term is always
-taken (a feature set cannot be empty); its improvement over the intercept-only baseline
-(step 0) is reported all the same.
+Forward step (:func:`~sysid.identification.forward.forward_select`, the loop shared
+with the stepwise and MOF baselines): add the candidate with the lowest CV MSE; stop when
+the best relative improvement ``(mse_prev - mse_new) / mse_prev`` is below
+``min_improvement`` (or not positive), at ``max_terms`` terms, or when no candidate is
+left. The first term is always taken (a feature set cannot be empty); its improvement
+over the intercept-only baseline (step 0) is reported all the same.
 
 Candidate libraries (:data:`CANDIDATES`)
 ----------------------------------------
-Physically motivated terms of the F-16 build-up (NASA TP-1538): the hi-fi tables are
-functions of alpha, beta and elevator, with leading-edge-flap increments in alpha and
-beta, control derivatives that vary with alpha, and rate damping derivatives in alpha
-multiplying the **dimensionless** rates ``phat = p*b/(2V)``, ``qhat = q*cbar/(2V)``,
-``rhat = r*b/(2V)``. The libraries deliberately also hold inputs the model does **not**
-depend on, so the selection can show that it does not need them: Mach number and
-altitude (the tables have no Mach or altitude dependence) and their products, and the
-*dimensional* rates ``p, q, r`` (the true dependence is on the dimensionless ones).
-
-* ``"longitudinal"`` (CD, CL, Cm; short-period manoeuvres, 20 terms): a quartic in
-  alpha, ``beta`` and ``beta**2`` (the tables are nearly symmetric in beta, so ``beta``
-  itself should be weak), elevator with its square and its alpha interactions, the flap
-  and its alpha interaction, pitch damping ``qhat``, ``qhat*alpha``, ``qhat*alpha**2``;
-  decoys ``mach, mach*alpha, alt, elevator*mach, q``.
-* ``"lateral"`` (CY, Cl, Cn; bank-to-bank and Dutch-roll manoeuvres, 24 terms):
-  ``beta`` with its alpha interactions and cube, aileron and rudder with their alpha
-  interactions, roll and yaw damping ``phat``, ``phat*alpha``, ``rhat``, ``rhat*alpha``,
-  the flap and elevator effects on the beta derivatives (``lef*beta``,
-  ``elevator*beta``; the hi-fi Cl and Cn tables depend on elevator), the symmetric terms
-  ``alpha``, ``alpha**2`` (near zero for a symmetric aircraft); decoys ``mach,
-  mach*beta, aileron*mach, alt, p, r``.
+The default libraries, ``"longitudinal"`` (CD, CL, Cm; 20 terms) and ``"lateral"`` (CY,
+Cl, Cn; 24 terms), are physically motivated terms of the F-16 build-up (NASA TP-1538)
+with deliberate decoys (Mach, altitude, the *dimensional* rates ``p, q, r``) that the
+selection should leave out. They are defined, and described term by term, in
+:mod:`~sysid.identification.candidates` (re-exported here); a user list of expressions
+is an :class:`~sysid.identification.candidates.ExpressionCandidates` library.
 
 Units follow the expressions (:mod:`~sysid.identification.features`); they do not matter
 for the selection since every column is standardised.
@@ -73,34 +59,18 @@ AIAA Education Series, 2006, chapter 5 (stepwise regression).
 
 import math
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 
 from ..errors import SysidError, plain
+from .candidates import CANDIDATES, ExpressionCandidates
 from .crossval import grouped_folds
 from .datasets import COEFFICIENTS, DatasetError, coefficient_data
 from .features import FeatureSet
+from .forward import forward_select
 
 __all__ = ["CANDIDATES", "SelectionError", "SelectionResult", "stepwise_select",
            "subset_cv_mse"]
-
-#: Group -> candidate expressions (read-only mapping of tuples); see the module docstring.
-CANDIDATES = MappingProxyType({
-    "longitudinal": (
-        "alpha", "alpha**2", "alpha**3", "alpha**4", "beta", "beta**2",
-        "elevator", "elevator**2", "elevator*alpha", "elevator*alpha**2",
-        "lef", "lef*alpha", "qhat", "qhat*alpha", "qhat*alpha**2",
-        "mach", "mach*alpha", "alt", "elevator*mach", "q",
-    ),
-    "lateral": (
-        "beta", "beta*alpha", "beta*alpha**2", "beta**3",
-        "aileron", "aileron*alpha", "aileron*alpha**2",
-        "rudder", "rudder*alpha", "rudder*alpha**2",
-        "phat", "phat*alpha", "rhat", "rhat*alpha", "lef*beta", "elevator*beta",
-        "alpha", "alpha**2", "mach", "mach*beta", "aileron*mach", "alt", "p", "r",
-    ),
-})
 
 _COND_MAX = 1e10     # Jacobi-scaled condition number above which a subset is singular
 _CONST_RTOL = 1e-10  # a column with std <= _CONST_RTOL * |mean| is constant
@@ -223,17 +193,15 @@ def _check_args(n_folds, seed, max_terms, min_improvement):
 
 
 def _library(coefficient, candidates):
-    """(group, candidate FeatureSet) of a coefficient."""
+    """(group, candidate ExpressionCandidates library) of a coefficient."""
     if not isinstance(coefficient, str) or coefficient not in COEFFICIENTS:
         raise DatasetError(f"unknown coefficient {coefficient!r}; valid: "
                            f"{list(COEFFICIENTS)}.")
     group = COEFFICIENTS[coefficient][2]
     if candidates is None:
         candidates = CANDIDATES[group]
-    elif isinstance(candidates, FeatureSet):
-        candidates = candidates.expressions
     # FeatureError for an empty list, a single string, bad syntax or duplicates.
-    return group, FeatureSet(f"candidates_{coefficient}", candidates)
+    return group, ExpressionCandidates(candidates, f"candidates_{coefficient}")
 
 
 def _finite_column(train, col, coefficient, what):
@@ -435,35 +403,37 @@ def stepwise_select(data, coefficient, candidates=None, n_folds=5, seed=0, max_t
     grams = _FoldGrams(X, y, fold_of_row, n_folds)
     exprs = library.expressions
     steps = [_step(0, None, 0, grams.fold_mse([0]), None)]
-    selected = []
-    remaining = [j for j in range(len(exprs)) if not grams.constant[j]]
-    stop, next_best = "no_candidates", None
-    while True:
-        if len(selected) >= max_terms:
-            stop = "max_terms"
-            break
-        best = None
-        for j in remaining:
-            mse = grams.fold_mse([0] + [s + 1 for s in selected] + [j + 1])
-            if mse is None:
-                continue
-            cv = float(np.mean(mse))
-            if best is None or cv < best[1]:
-                best = (j, cv, mse)
-        if best is None:
-            stop = "no_candidates"
-            break
-        j, cv, mse = best
-        previous = steps[-1]["cv_mse"]
+    trial_mse = {}                       # fold MSEs of the latest trials, by candidate
+
+    def score(chosen, trial):
+        # CV MSE of chosen + [j]; None when constant or collinear on a fold
+        trial_mse.clear()
+        out = []
+        for j in trial:
+            mse = trial_mse[j] = grams.fold_mse([0] + [s + 1 for s in chosen] + [j + 1])
+            out.append(None if mse is None else float(np.mean(mse)))
+        return out
+
+    def accept(cv, previous, chosen):
+        # the first term always enters: a feature set cannot be empty
         improvement = _relative(previous, cv)
-        if selected and not (improvement > 0 and improvement >= min_improvement):
-            stop = "min_improvement"
-            next_best = {"expression": exprs[j], "cv_mse": cv,
-                         "improvement": float(improvement)}
-            break
-        selected.append(j)
-        remaining.remove(j)
-        steps.append(_step(len(selected), exprs[j], len(selected), mse, previous))
+        return not chosen or (improvement > 0 and improvement >= min_improvement)
+
+    def record(step):
+        # the fold MSEs the winner was scored with (kept, not recomputed)
+        steps.append(_step(len(steps), exprs[step.term], len(steps), trial_mse[step.term],
+                           step.previous))
+
+    path = forward_select([j for j in range(len(exprs)) if not grams.constant[j]], score,
+                          initial_score=steps[0]["cv_mse"], accept=accept,
+                          max_terms=max_terms, on_step=record)
+    selected = list(path.selected)
+    stop, next_best = path.stop_reason, None
+    if stop == "rejected":
+        r = path.rejected
+        stop = "min_improvement"
+        next_best = {"expression": exprs[r.term], "cv_mse": r.score,
+                     "improvement": float(_relative(r.previous, r.score))}
     if not selected:
         raise SelectionError(f"{coefficient}: no candidate can be fitted (every one is "
                              "constant or collinear with the intercept on the training "

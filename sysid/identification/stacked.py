@@ -32,8 +32,8 @@ import time
 import numpy as np
 
 from ..backend import load_keras
-from .features import feature_set
-from .networks import ModelError, Normaliser, build_network, split_by_manoeuvre
+from .networks import (ModelError, Normaliser, build_network, carry_adam_state,
+                       split_by_manoeuvre)
 
 __all__ = ["fit_stacked", "iter_stacked", "stack_groups", "EpochResult", "STACK_SHARED_PARAMS",
            "COMPACT_FRACTION"]
@@ -145,7 +145,7 @@ class _Tower:
         if "test_point" not in data.columns:
             raise _model_error("fit needs a 'test_point' column to hold out whole "
                                "manoeuvres.")
-        x, y = est._xy(data)
+        x, y = est.validated_xy(data)
         if x.shape[0] < 2:
             raise _model_error("fit needs at least two samples.")
         held = _held_rows(est, data, holdout)
@@ -215,14 +215,9 @@ def _get_weights(model):
 
 def _carry_over(old_model, new_model, keep):
     """Move the kept towers' weights and Adam state into a smaller model."""
-    old_opt, new_opt = old_model.optimizer, new_model.optimizer
     new_model.set_weights([w[keep] for w in old_model.get_weights()])
-    new_opt.build(new_model.trainable_variables)
-    new_opt.iterations.assign(old_opt.iterations)
-    for src, dst in ((old_opt._momentums, new_opt._momentums),
-                     (old_opt._velocities, new_opt._velocities)):
-        for a, b in zip(src, dst):
-            b.assign(np.asarray(a)[keep])
+    carry_adam_state(old_model.optimizer, new_model.optimizer,
+                     new_model.trainable_variables, keep)
 
 
 def _predict_towers(model, towers, n_in):
@@ -246,7 +241,9 @@ def fit_stacked(estimators, data, progress=None, compact=True, holdout=None):
     ----------
     estimators : sequence of CoefficientRegressor
         Unfitted models sharing :data:`STACK_SHARED_PARAMS`; features, target, seed,
-        patience and validation fraction may differ.
+        patience and validation fraction may differ. Only their public interface is
+        used: the parameters, ``validated_xy`` (the training arrays) and
+        ``set_fitted_state`` (the trained network, scalers and history).
     data : pandas.DataFrame or sequence of DataFrame
         The modelling data set (rows of whole manoeuvres, ``test_point`` column), one
         for all or one per model; every model must train on the same number of rows
@@ -396,24 +393,19 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
 
 
 def _finish(tower, weights, elapsed, stack_size):
-    """Give the estimator its tower as a plain Sequential network and its history."""
+    """Give the estimator its tower as a plain Sequential network and its history
+    (through its public ``set_fitted_state``)."""
     est = tower.est
     model = build_network(tower.n_in, est.hidden_layers, est.units, est.activation)
     flat = []
     for i, (w, b) in enumerate(weights):
         flat += [w[:tower.n_in] if i == 0 else w, b]
     model.set_weights(flat)
-    est.model_ = model
-    est.x_scaler_, est.y_scaler_ = tower.x_scaler, tower.y_scaler
-    est.history_ = {"loss": list(tower.loss)}
+    history = {"loss": list(tower.loss)}
     if tower.val_loss:
-        est.history_["val_loss"] = list(tower.val_loss)
-    est.fit_time_s_ = elapsed
-    est.stack_size_ = stack_size
-    est.n_features_in_ = tower.n_in
-    est.feature_names_in_ = tuple(feature_set(est.features).names)
-    est.held_out_points_ = tower.held_points
-    est.epochs_run_ = len(tower.loss)
+        history["val_loss"] = list(tower.val_loss)
+    est.set_fitted_state(model, tower.x_scaler, tower.y_scaler, history,
+                         tower.held_points, fit_time_s=elapsed, stack_size=stack_size)
 
 
 def stack_groups(estimators, data, max_towers=None, holdout=None):

@@ -8,16 +8,11 @@ import pytest
 from numpy.testing import assert_allclose
 
 from sysid.coefficients.preprocess import preprocess
-from sysid.compare.pipeline import (
-    PRESETS,
-    _cv_epochs,
-    _evaluate,
-    _model_specs,
-    aggregate_seeds,
-    load_beside,
-    main,
-    run,
-)
+from sysid.compare import PRESETS, main, run
+from sysid.compare.epochs import cv_epochs as choose_cv_epochs
+from sysid.compare.scores import aggregate_seeds, evaluate
+from sysid.compare.specs import model_specs
+from sysid.compare.stages import load_beside
 from sysid.compare.report import beyond_spread, conclusion_features
 from sysid.errors import CampaignError, CompareError
 from sysid.flighttest.campaign import campaign_to_toml, quick_campaign
@@ -95,14 +90,15 @@ def test_epoch_choice_never_reads_a_validation_manoeuvre(tmp_path):
     cfg = dict(TINY, epochs=3, patience=1, validation_fraction=0.0, seed=0)
     cv = {"folds": 3, "max_epochs": 3, "patience": 1}
     camp = quick_campaign()
-    a = _cv_epochs(camp, ("features",), data, {"d": 1}, cfg, cv, tmp_path / "a", False)
-    b = _cv_epochs(camp, ("features",), bad, {"d": 1}, cfg, cv, tmp_path / "b", False)
-    assert a[0] == b[0] and set(a[0]) == {("features", c) for c in COEFFICIENTS}
-    for k in a[1]:
-        assert a[1][k]["curve"] == b[1][k]["curve"]
+    a = choose_cv_epochs(camp, ("features",), data, {"d": 1}, cfg, cv, tmp_path / "a", False)
+    b = choose_cv_epochs(camp, ("features",), bad, {"d": 1}, cfg, cv, tmp_path / "b", False)
+    assert a == b and set(a) == {("features", c) for c in COEFFICIENTS}
+    for k in a.records:
+        assert a.records[k]["curve"] == b.records[k]["curve"]
     # and the curves are cached: a second call reads them back
-    again = _cv_epochs(camp, ("features",), data, {"d": 1}, cfg, cv, tmp_path / "a", False)
-    assert again == a
+    again = choose_cv_epochs(camp, ("features",), data, {"d": 1}, cfg, cv, tmp_path / "a",
+                             False)
+    assert again == a and again.records == a.records
 
 
 def test_chosen_epochs_reach_every_model_and_their_cache_keys():
@@ -110,13 +106,13 @@ def test_chosen_epochs_reach_every_model_and_their_cache_keys():
     cfg = {"epochs": 100, "patience": 8, "batch_size": 1024, "validation_fraction": 0.0,
            "seed": 0}
     chosen = {("features", c): 10 + i for i, c in enumerate(COEFFICIENTS)}
-    specs = _model_specs(camp, ("features", "envelope"), {"d": 1}, cfg,
-                         ("fs1", "fs2", "phys"), {}, chosen)
+    specs = model_specs(camp, ("features", "envelope"), {"d": 1}, cfg,
+                        ("fs1", "fs2", "phys"), {}, chosen)
     for s in specs:
-        assert s["train"]["epochs"] == chosen[("features", s["coefficient"])]
-    plain = _model_specs(camp, ("features",), {"d": 1}, cfg, ("fs1", "fs2", "phys"))
-    assert {s["train"]["epochs"] for s in plain} == {100}
-    assert not {s["key"] for s in plain} & {s["key"] for s in specs}
+        assert s.train["epochs"] == chosen[("features", s.coefficient)]
+    plain = model_specs(camp, ("features",), {"d": 1}, cfg, ("fs1", "fs2", "phys"))
+    assert {s.train["epochs"] for s in plain} == {100}
+    assert not {s.key for s in plain} & {s.key for s in specs}
 
 
 class _Echo:
@@ -146,9 +142,10 @@ def test_truth_metrics_equal_reconstructed_with_ideal_sensors_and_no_differentia
     data = pd.concat(parts, ignore_index=True)
     camp = quick_campaign()
     cfg = {"epochs": 1, "patience": 1, "batch_size": 1024, "seed": 0}
-    specs = _model_specs(camp, ("features",), {"d": 1}, cfg, ("fs1",))
-    models = {s["key"]: _Echo(COEFFICIENTS[s["coefficient"]][0], 1e-3) for s in specs}
-    results, _ = _evaluate(specs, models, data)
+    specs = model_specs(camp, ("features",), {"d": 1}, cfg, ("fs1",))
+    models = {s.key: _Echo(COEFFICIENTS[s.coefficient][0], 1e-3) for s in specs}
+    scores, _ = evaluate(specs, models, data)
+    results = scores.to_dict()
     for coef, by_fs in results["features"].items():
         e = by_fs["lat_fs1" if COEFFICIENTS[coef][2] == "lateral" else "long_fs1"]
         assert e["overall"]["mse"] > 1e-8          # the offset is seen
@@ -161,7 +158,7 @@ def test_truth_metrics_equal_reconstructed_with_ideal_sensors_and_no_differentia
     # part (the floor is the measure of it).
     from sysid.coefficients.preprocess import preprocess_logs
     diffd = preprocess_logs(ideal_logs)
-    res2, _ = _evaluate(specs, models, diffd)
+    res2 = evaluate(specs, models, diffd)[0].to_dict()
     assert res2["features"]["Cl"]["lat_fs1"]["target_vs_truth"]["mse"] > 1e-12
 
 
@@ -249,7 +246,7 @@ def test_a_bad_campaign_file_is_a_clear_error(tmp_path, capsys):
         run("all", "quick", tmp_path / "o", campaign=broken)
     wrong = tmp_path / "wrong.toml"
     wrong.write_text("[campaign]\nname = 'x'\n[[points]]\nname = 'a'\nmach = 0.5\n")
-    with pytest.raises(CampaignError, match="needs name, manoeuvre"):
+    with pytest.raises(CampaignError, match=r"#1 \('a'\): missing key\(s\) 'manoeuvre'"):
         run("all", "quick", tmp_path / "o", campaign=wrong)
     camp = quick_campaign()
     no_val = tmp_path / "noval.toml"
@@ -336,14 +333,14 @@ def test_the_near_stall_campaign_file_is_the_thesis_campaign_plus_two_points():
 def test_envelope_cases_train_the_full_models_gradient_steps():
     from types import SimpleNamespace
 
-    from sysid.compare.pipeline import _envelope_epochs
+    from sysid.compare.epochs import envelope_epochs
 
     data = _synthetic(n_train=6, n=300)          # 6 training manoeuvres of 300 rows
     pts = [SimpleNamespace(name=f"short_period_{k}", role="train",
                            manoeuvre="short_period") for k in range(6)]
     camp = SimpleNamespace(name="s", points=pts, cases={
         "two": ("short_period_0", "short_period_1"), "all": tuple(p.name for p in pts)})
-    got = _envelope_epochs(camp, data, {("features", "Cm"): 10}, batch_size=256)
+    got = envelope_epochs(camp, data, {("features", "Cm"): 10}, batch_size=256)
     # full: 1800 rows = 8 batches of 256; "two": 600 rows = 3 batches -> 10 * 8 / 3
     assert got == {("envelope", "two"): 27}
-    assert _envelope_epochs(camp, data, {}, 256) == {}
+    assert envelope_epochs(camp, data, {}, 256) == {}

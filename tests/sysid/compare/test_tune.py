@@ -10,7 +10,7 @@ pytest.importorskip("keras")
 pytest.importorskip("ray")
 
 from sysid.compare import CompareError, run  # noqa: E402
-from sysid.compare.pipeline import load_network  # noqa: E402
+from sysid.compare.config import load_network  # noqa: E402
 from sysid.compare.tune import THESIS_CONFIG, main, run_tune  # noqa: E402
 from sysid.identification.crossval import grouped_folds  # noqa: E402
 

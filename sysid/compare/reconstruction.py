@@ -5,7 +5,7 @@ corrected logs against the uncorrected ones (both against the truth)."""
 import numpy as np
 
 from ..coefficients.preprocess import preprocess_logs
-from ..compat import (
+from ..reconstruction import (
     correction_error_deg,
     group_by_flight,
     remove_true_errors,
@@ -35,7 +35,7 @@ def compat_results(logs, results, data_raw, data_corrected):
     logs : sequence of FlightLog
         The measured records (as flown).
     results : sequence of CompatResult
-        One per flight of :func:`sysid.compat.group_by_flight` ``(logs)``, in its order.
+        One per flight of :func:`sysid.reconstruction.group_by_flight` ``(logs)``, in its order.
     data_raw, data_corrected : pandas.DataFrame
         :func:`~sysid.coefficients.preprocess.preprocess_logs` of the measured and of the
         corrected records.
@@ -91,10 +91,10 @@ def compat_results(logs, results, data_raw, data_corrected):
 def write_compat(rep, res):
     """The report section of :func:`compat_results`."""
     rep.h(1, "Data compatibility (flight-path reconstruction)")
-    rep.p(f"Before preprocessing, `sysid.compat.reconstruct` estimated the sensor errors of "
-          f"each of the {res['flights']} flights ({res['records']} records) by output error "
-          "on the kinematic equations (docs/compatibility.md), and the coefficients were "
-          "reconstructed from the corrected logs.")
+    rep.p(f"Before preprocessing, `sysid.reconstruction.reconstruct` estimated the sensor "
+          f"errors of each of the {res['flights']} flights ({res['records']} records) by "
+          "output error on the kinematic equations (docs/compatibility.md), and the "
+          "coefficients were reconstructed from the corrected logs.")
     if res["truth_known"]:
         rows = [[name, p["unit"], p["identified"], fmt(p["max_abs_true"]),
                  fmt(p["max_abs_error"]), fmt(p["max_error_in_std"])]

@@ -1,0 +1,138 @@
+"""How long each model trains: grouped cross-validation over the training manoeuvres
+(cached), the envelope cases' gradient-step rule, and epoch counts borrowed from
+another run."""
+
+import json
+from pathlib import Path
+
+from ..errors import CompareError
+from ..identification.datasets import COEFFICIENTS, coefficient_data
+from ..io import write_json
+from ..progress import Progress, say
+from .specs import (
+    CV_FEATURE_SET,
+    ENVELOPE_FEATURE_SET,
+    config_hash,
+    envelope_cases,
+    feature_sets_of,
+)
+
+__all__ = ["EpochChoice", "cv_jobs", "cv_cache_key", "cv_epochs", "envelope_epochs",
+           "epochs_from"]
+
+
+class EpochChoice(dict):
+    """``{("features", coef) | ("envelope", case): epochs}`` with ``records``: the CV
+    record of each curve, by label (``'features CD'``)."""
+
+    def __init__(self, chosen=(), records=None):
+        super().__init__(chosen)
+        self.records = dict(records or {})
+
+
+def cv_jobs(campaign, comparisons, coefficients=None):
+    """The curves a run's grouped CV draws: ``[(label, coefficient, FeatureSet,
+    train_points)]``.
+
+    One curve per coefficient (its ``phys`` set, the one set every run has that is not
+    chosen itself) and per envelope case of fewer than every training manoeuvre.
+    """
+    jobs = []
+    if "features" in comparisons:
+        for coef in coefficients or COEFFICIENTS:
+            fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}))[CV_FEATURE_SET]
+            jobs.append((("features", coef), coef, fs, None))
+    if "envelope" in comparisons:
+        for case, points in envelope_cases(campaign).items():
+            if points is not None:
+                jobs.append((("envelope", case), "Cm", ENVELOPE_FEATURE_SET, points))
+            elif ("features", "Cm") not in [j[0] for j in jobs]:
+                # the every-manoeuvre case is the features run's Cm model: same count
+                fs = dict(feature_sets_of("Cm", (CV_FEATURE_SET,), {}))[CV_FEATURE_SET]
+                jobs.insert(0, (("features", "Cm"), "Cm", fs, None))
+    return jobs
+
+
+def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg):
+    """The cache key (16 hex digits) of one CV curve."""
+    doc = {"data": data_key, "coefficient": coefficient, "features": features.to_dict(),
+           "train_points": None if train_points is None else list(train_points),
+           "training": train_cfg, "cv": cv_cfg}
+    return config_hash(doc, 16)
+
+
+def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir,
+              show=True, coefficients=None):
+    """Epoch counts by grouped CV over training manoeuvres, cached in ``cache_dir``.
+
+    A coefficient's models train its best epoch; an envelope case's curve is reported,
+    not used (:func:`envelope_epochs`). Returns an :class:`EpochChoice`.
+    """
+    from ..identification.crossval import cv_epochs as curves
+    from ..identification.regressor import CoefficientRegressor
+
+    jobs = cv_jobs(campaign, comparisons, coefficients)
+    cfg = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
+    cache_dir = Path(cache_dir)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    found, todo = {}, []
+    for job in jobs:
+        path = cache_dir / f"{cv_cache_key(data_key, job[1], job[2], job[3], cfg, cv_cfg)}.json"
+        if path.exists():
+            found[job[0]] = json.loads(path.read_text())
+        else:
+            todo.append((job, path))
+    if todo:
+        say(f"choosing the epoch counts: {cv_cfg['folds']}-fold grouped CV over the "
+            f"training manoeuvres, {len(todo)} curve(s) of up to {cv_cfg['max_epochs']} "
+            f"epochs (patience {cv_cfg['patience']})", show)
+        ests, frames = [], []
+        for (_, coef, fs, points), _ in todo:
+            cd = coefficient_data(data, coef, points)
+            ests.append(CoefficientRegressor(fs, cd.target, **cfg))
+            frames.append(cd.train)
+        with Progress(int(cv_cfg["max_epochs"]), "  grouped CV", unit="epoch",
+                      enabled=show) as bar:
+            recs = curves(ests, frames, int(cv_cfg["folds"]), int(train_cfg["seed"]),
+                          int(cv_cfg["patience"]), progress=bar)
+        for ((label, coef, fs, points), path), rec in zip(todo, recs):
+            rec = dict(rec, coefficient=coef, feature_set=fs.name,
+                       train_points=None if points is None else list(points))
+            write_json(path, rec, default=float)
+            found[label] = rec
+    return EpochChoice({label: int(rec["epochs"]) for label, rec in found.items()},
+                       {" ".join(label): dict(found[label]) for label, *_ in jobs})
+
+
+def envelope_epochs(campaign, data, epochs_of, batch_size):
+    """``{("envelope", case): epochs}``: each case trains as many gradient steps as the
+    full-envelope Cm model (``epochs_of[("features", "Cm")]`` on every training
+    manoeuvre). A case's own grouped-CV curve leaves one of a few corner manoeuvres out
+    at a time: it measures extrapolation to a corner, not the interpolation the case is
+    scored on, and chose 1-2 epochs for the thesis' sparse cases (docs/modelling.md)."""
+    if ("features", "Cm") not in epochs_of:
+        return {}
+
+    def steps(points):
+        return -(-len(coefficient_data(data, "Cm", points).train) // int(batch_size))
+
+    full = steps(None)
+    return {("envelope", case): max(1, round(epochs_of[("features", "Cm")] * full
+                                             / steps(points)))
+            for case, points in envelope_cases(campaign).items() if points is not None}
+
+
+def epochs_from(path):
+    """``{("features", coef) | ("envelope", case): epochs}`` another run chose (its
+    report folder or ``summary.json``, ``config.epochs_chosen``)."""
+    path = Path(path)
+    file = path / "summary.json" if path.is_dir() else path
+    try:
+        chosen = json.loads(file.read_text())["config"]["epochs_chosen"]
+        out = {tuple(k.split(" ", 1)): int(v) for k, v in chosen.items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
+        raise CompareError(f"--epochs-from {path}: not the summary.json of a run that "
+                           f"chose its epochs ({type(err).__name__}: {err}).") from None
+    if not out or any(k[0] not in ("features", "envelope") or v < 1 for k, v in out.items()):
+        raise CompareError(f"--epochs-from {path}: no epoch counts to use ({chosen!r}).")
+    return out

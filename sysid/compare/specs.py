@@ -1,0 +1,195 @@
+"""The models of a run: :class:`ModelSpec`, which owns its cache key, and how a run's
+specs are built from its campaign, feature sets and epoch choices.
+
+A model's cache key is the first 16 hex digits of the SHA-256 of a JSON document of
+everything its training depends on: the data (campaign, fidelity, sensors, seed, sensor
+model, differentiator, compatibility correction), the coefficient and its target column,
+the feature set, the training manoeuvres and the training settings. Two specs with the
+same key are the same model, trained once.
+"""
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+
+from ..errors import CompareError
+from ..identification.datasets import COEFFICIENTS
+from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
+
+__all__ = ["ModelSpec", "config_hash", "feature_sets_of", "envelope_cases", "model_specs",
+           "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP"]
+
+#: Feature-set choice -> feature set, per coefficient group.
+FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys"},
+               "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys"}}
+#: The feature-set choice whose cross-validation curve sets a coefficient's epoch count.
+CV_FEATURE_SET = "phys"
+#: The envelope comparison's feature set (the thesis' complex longitudinal set).
+ENVELOPE_FEATURE_SET = LONGITUDINAL_FS2
+
+
+def config_hash(doc, n):
+    """The first ``n`` hex digits of the SHA-256 of a JSON document (keys sorted)."""
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:n]
+
+
+@dataclass(frozen=True, eq=False)
+class ModelSpec:
+    """One model to train: what it learns, from what, and how.
+
+    Attributes
+    ----------
+    kind : {'features', 'envelope'}
+        The comparison it belongs to.
+    coefficient : str
+        ``CD``, ``CL``, ``Cm``, ``CY``, ``Cl`` or ``Cn``.
+    feature_set : str
+        The feature set's name (``long_fs2``, ``sel_CD``...).
+    choice : str
+        The feature-set choice it was built from (``fs1``, ``fs2``, ``phys``, ``sel``).
+    features : dict
+        The feature set as plain data (:meth:`FeatureSet.to_dict`): specs travel to
+        worker processes and Ray tasks.
+    train_points : tuple of str or None
+        The training manoeuvres (None: every training manoeuvre of the coefficient).
+    train : dict
+        Training settings (epochs, patience, batch size, seed, network...).
+    data_key : dict
+        What the modelling data depend on (:class:`sysid.compare.stages.ModellingData`).
+    case : str or None
+        The envelope case (``kind == 'envelope'``).
+    seed : int or None
+        The seed whose data it trains on (a run over several seeds).
+    """
+
+    kind: str
+    coefficient: str
+    feature_set: str
+    choice: str
+    features: dict
+    train_points: tuple | None
+    train: dict
+    data_key: dict = field(repr=False)
+    case: str | None = None
+    seed: int | None = None
+
+    @cached_property
+    def key(self):
+        """The cache key (16 hex digits) of the model."""
+        doc = {"data": self.data_key, "coefficient": self.coefficient,
+               "target": COEFFICIENTS[self.coefficient][0], "features": self.features,
+               "train_points": (None if self.train_points is None
+                                else list(self.train_points)),
+               "training": self.train}
+        return config_hash(doc, 16)
+
+    @property
+    def target(self):
+        """The target column of the coefficient (``cd``, ``cm_ref``...)."""
+        return COEFFICIENTS[self.coefficient][0]
+
+    @property
+    def name(self):
+        """The model's name within its comparison: the case or the feature set."""
+        return self.case if self.kind == "envelope" else self.feature_set
+
+    @property
+    def label(self):
+        """``'features CD long_fs2 s0'``: short, for progress lines."""
+        seed = f" s{self.seed}" if self.seed is not None else ""
+        return f"{self.kind} {self.coefficient} {self.name}{seed}"
+
+    def feature_set_obj(self):
+        """The :class:`FeatureSet` of ``features``."""
+        return FeatureSet.from_dict(self.features)
+
+    def with_seed(self, seed):
+        """The same spec, labelled with the seed whose data it trains on (same key)."""
+        return ModelSpec(self.kind, self.coefficient, self.feature_set, self.choice,
+                         self.features, self.train_points, self.train, self.data_key,
+                         self.case, seed)
+
+
+def feature_sets_of(coef, choices, selected):
+    """``(choice, FeatureSet)`` of coefficient ``coef`` for the run's ``choices``;
+    ``selected`` maps a coefficient to its stepwise-selected set (choice ``sel``)."""
+    group = COEFFICIENTS[coef][2]
+    out = []
+    for c in choices:
+        if c == "sel":
+            if coef in selected:
+                out.append((c, selected[coef]))
+        else:
+            out.append((c, FEATURE_SETS[FS_BY_GROUP[group][c]]))
+    return out
+
+
+def envelope_cases(campaign):
+    """``{case: training points or None (every training manoeuvre)}`` of the campaign."""
+    if not campaign.cases:
+        raise CompareError(f"campaign {campaign.name!r} defines no cases for the "
+                           "envelope comparison; add [cases] to its definition.")
+    every = {p.name for p in campaign.points
+             if p.role == "train" and p.manoeuvre in COEFFICIENTS["Cm"][1]}
+    # A case of every training manoeuvre is the feature-set model itself: the same key,
+    # so it is trained once.
+    return {case: None if set(members) == every else tuple(sorted(members))
+            for case, members in campaign.cases.items()}
+
+
+def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2"),
+                selected=None, epochs_of=None, coefficients=None, seed=None):
+    """The models of one seed's run, as :class:`ModelSpec` (in report order).
+
+    Parameters
+    ----------
+    campaign : Campaign
+    comparisons : sequence of {'features', 'envelope'}
+    data_key : dict
+        What the seed's modelling data depend on.
+    train_cfg : dict
+        Training settings, with the seed.
+    choices : sequence of str
+        Feature-set choices per coefficient.
+    selected : dict, optional
+        Coefficient -> stepwise-selected :class:`FeatureSet`.
+    epochs_of : dict, optional
+        ``("features", coefficient)`` / ``("envelope", case)`` -> the epoch count chosen
+        for it (default: ``train_cfg['epochs']``).
+    coefficients : sequence of str, optional
+        Only these coefficients' feature-set models.
+    seed : int, optional
+        Label of the specs (:attr:`ModelSpec.seed`); not part of the key.
+    """
+    selected = selected or {}
+    epochs_of = epochs_of or {}
+    rows = []
+    if "features" in comparisons:
+        for coef in coefficients or COEFFICIENTS:
+            for choice, fs in feature_sets_of(coef, choices, selected):
+                rows.append(("features", coef, fs, choice, None, None,
+                             epochs_of.get(("features", coef))))
+    if "envelope" in comparisons:
+        for case, points in envelope_cases(campaign).items():
+            rows.append(("envelope", "Cm", ENVELOPE_FEATURE_SET, "fs2", case, points,
+                         epochs_of.get(("envelope", case)) if points
+                         else epochs_of.get(("features", "Cm"))))
+    specs = []
+    for kind, coef, fs, choice, case, points, chosen in rows:
+        cfg = dict(train_cfg)
+        if chosen is not None:
+            cfg["epochs"] = int(chosen)
+        specs.append(ModelSpec(kind, coef, fs.name, choice, fs.to_dict(), points, cfg,
+                               data_key, case, seed))
+    return specs
+
+
+def unique_specs(specs):
+    """The first spec of each key, in order."""
+    seen, out = set(), []
+    for s in specs:
+        if s.key not in seen:
+            seen.add(s.key)
+            out.append(s)
+    return out

@@ -1,0 +1,298 @@
+"""The stages of a comparison run, each with a typed result.
+
+campaign (:func:`campaign_of`) -> modelling data (:func:`modelling_data`) -> selection
+(:func:`select_features`) -> epochs (:func:`choose_epochs`) -> training
+(:func:`train_models`) -> evaluation (:func:`sysid.compare.scores.evaluate`) -> checks
+(:func:`check_models`) -> report (:func:`sysid.compare.report.write_report`).
+:func:`sysid.compare.pipeline.run` calls them in that order. Every stage is cached under
+the run's ``cache/`` folder, so a re-run does only what is missing.
+"""
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from ..coefficients.preprocess import preprocess_logs
+from ..differentiate import DEFAULT_METHOD
+from ..errors import CompareError
+from ..flighttest.campaign import campaign_to_toml
+from ..flighttest.campaign import preset as campaign_preset
+from ..flighttest.flight import fly_campaign
+from ..flighttest.sensors import sensor_settings
+from ..identification.datasets import COEFFICIENTS, coefficient_data
+from ..io import write_parquet
+from ..progress import say
+from .epochs import EpochChoice, cv_epochs, envelope_epochs
+from .specs import config_hash, model_specs, unique_specs
+
+__all__ = ["ModellingData", "Trained", "campaign_of", "modelling_data", "select_features",
+           "choose_epochs", "run_specs", "training_data_path", "train_models",
+           "check_models", "load_beside", "SEL_FOLDS", "SEL_MIN_MANOEUVRES"]
+
+#: Folds of the stepwise selection's CV (fewer when a coefficient has fewer training
+#: manoeuvres), and the fewest manoeuvres it runs on.
+SEL_FOLDS, SEL_MIN_MANOEUVRES = 5, 3
+
+
+@dataclass(frozen=True)
+class ModellingData:
+    """One seed's flown and preprocessed campaign.
+
+    Attributes
+    ----------
+    logs : list of FlightLog
+        The flight logs (corrected when the compatibility check ran).
+    data : pandas.DataFrame
+        The modelling data set (states, controls, coefficients, truth; one row a sample).
+    data_key : dict
+        What the data depend on; part of every model's cache key.
+    data_path : pathlib.Path
+        The cached Parquet file of ``data``.
+    compat : dict or None
+        The compatibility check's results (``--compat``).
+    """
+
+    logs: list
+    data: pd.DataFrame
+    data_key: dict
+    data_path: Path
+    compat: dict | None = None
+
+
+@dataclass(frozen=True)
+class Trained:
+    """The training stage's result: ``models`` (cache key -> fitted regressor), how many
+    came ``from_cache``, and the unique specs trained (``specs``)."""
+
+    models: dict
+    from_cache: int
+    specs: list
+
+
+def campaign_of(config):
+    """``(Campaign, source file or None)``: the preset's campaign, or the run's file."""
+    campaign = config.campaign
+    if campaign is None:
+        return campaign_preset(config.preset_settings["campaign"]), None
+    from ..flighttest.campaign import Campaign, load_campaign
+
+    if isinstance(campaign, Campaign):
+        return campaign, None
+    path = Path(campaign)
+    if not path.is_file():
+        raise CompareError(f"--campaign: no campaign file {path} (give a TOML file as "
+                           "written by sysid.flighttest.campaign.campaign_to_toml, e.g. "
+                           "campaigns/thesis_near_stall.toml).")
+    found = load_campaign(path)
+    for need, what in (("train", "training"), ("validation", "validation")):
+        if not any(p.role == need for p in found.points):
+            raise CompareError(f"campaign file {path} has no {what} manoeuvres; give some "
+                               f"[[points]] role = '{need}'.")
+    return found, str(path)
+
+
+def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_test",
+                   compat=False, show=True, timer=None):
+    """Fly ``campaign`` and preprocess it, cached in the folder ``cache``.
+
+    Returns a :class:`ModellingData`. ``timer``, a :class:`~sysid.progress.StageTimer`,
+    receives the stages' wall times (``campaign``, ``compat``, ``preprocessing``).
+    """
+    from ..progress import StageTimer
+
+    timer = StageTimer() if timer is None else timer
+    cache = Path(cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    with timer.stage("campaign", f"campaign {campaign.name}: {len(campaign.points)} "
+                                 f"manoeuvres ({fidelity}, {sensors})", show):
+        # The folder name carries the sensor model's definition: a changed preset flies
+        # anew.
+        sensor_tag = config_hash(sensor_settings(sensors), 8)
+        logs = fly_campaign(campaign,
+                            cache / f"campaign_{fidelity}_{sensors}_{seed}_{sensor_tag}",
+                            fidelity=fidelity, sensors=sensors, seed=seed, progress=show)
+    compat_found = None
+    if compat:
+        from ..reconstruction import COMPAT_VERSION, correct_logs
+        from .reconstruction import compat_results
+
+        with timer.stage("compat", "data compatibility: estimating the sensor errors of "
+                                   "each flight", show):
+            corrected, compat_res = correct_logs(logs)
+            compat_found = compat_results(logs, compat_res, preprocess_logs(logs),
+                                          preprocess_logs(corrected))
+            logs = corrected
+    with timer.stage("preprocessing", "preprocessing into total coefficients", show):
+        data = preprocess_logs(logs)
+        # The sensor model's definition is part of the key: a changed preset must not
+        # reuse data or models of the old one.
+        data_key = {"campaign": hashlib.sha256(campaign_to_toml(campaign).encode()).hexdigest(),
+                    "fidelity": fidelity, "sensors": sensors, "seed": int(seed),
+                    "sensor_model": sensor_settings(sensors),
+                    "differentiator": DEFAULT_METHOD}
+        if compat:
+            data_key["compat"] = COMPAT_VERSION
+        data_path = cache / f"data_{config_hash(data_key, 12)}.parquet"
+        if not data_path.exists():
+            write_parquet(data_path, data)
+    return ModellingData(logs, data, data_key, data_path, compat_found)
+
+
+def select_features(config, data, seed):
+    """Stepwise selection per coefficient on one seed's training manoeuvres:
+    ``{coefficient: SelectionResult}`` (empty without ``sel`` or the features run)."""
+    if "sel" not in config.feature_sets or "features" not in config.comparisons:
+        return {}
+    from ..identification.selection import stepwise_select
+
+    say(f"stepwise feature selection (seed {seed}): grouped CV over the training "
+        "manoeuvres", config.show)
+    out = {}
+    for coef in config.coefficients or COEFFICIENTS:
+        cd = coefficient_data(data, coef)
+        n_man = cd.train["test_point"].nunique()
+        if n_man < SEL_MIN_MANOEUVRES:
+            say(f"  {coef}: {n_man} training manoeuvre(s), fewer than the "
+                f"{SEL_MIN_MANOEUVRES} a grouped CV needs: no selected set", config.show)
+            continue
+        out[coef] = stepwise_select(data, coef, n_folds=min(SEL_FOLDS, n_man), seed=seed)
+    return out
+
+
+def choose_epochs(config, campaign, md, cache, timer, borrowed=None):
+    """The epoch count of each model (:class:`~sysid.compare.epochs.EpochChoice`): by
+    grouped CV on the first seed's data (thesis preset), ``borrowed`` from another run
+    (:func:`~sysid.compare.epochs.epochs_from` of ``config.epochs_from``), or none (every
+    model trains the preset's fixed count)."""
+    chosen = EpochChoice(borrowed or {})
+    if config.cross_validates:
+        with timer.stage("epoch choice (CV)"):
+            chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,
+                               dict(config.training, seed=config.seeds[0]),
+                               config.preset_settings["cv"], Path(cache) / "cv",
+                               config.show, config.coefficients)
+    if "envelope" in config.comparisons and (config.cross_validates or borrowed is not None):
+        chosen.update(envelope_epochs(campaign, md.data, chosen,
+                                      config.training["batch_size"]))
+    for label, rec in chosen.records.items():
+        rec["epochs_used"] = chosen.get(tuple(label.split(" ", 1)), rec["epochs"])
+    return chosen
+
+
+def run_specs(config, campaign, mds, selections, chosen):
+    """``{seed: [ModelSpec]}``: every seed's models, labelled with their seed."""
+    out = {}
+    for sd in config.seeds:
+        specs = model_specs(campaign, config.comparisons, mds[sd].data_key,
+                            dict(config.training, seed=sd), config.feature_sets,
+                            {c: r.feature_set for c, r in selections[sd].items()},
+                            chosen, config.coefficients, seed=sd)
+        out[sd] = specs
+    return out
+
+
+def training_data_path(mds, seeds, cache):
+    """The Parquet file the training reads: the seed's data, or all seeds' data in one
+    file (``seed`` column), so that stacks span seeds."""
+    if len(seeds) == 1:
+        return mds[seeds[0]].data_path
+    path = Path(cache) / f"data_seeds_{config_hash([mds[x].data_key for x in seeds], 12)}.parquet"
+    if not path.exists():
+        write_parquet(path, pd.concat([mds[x].data.assign(seed=x) for x in seeds],
+                                      ignore_index=True))
+    return path
+
+
+def _load(spec, cache_dir):
+    from ..identification.regressor import CoefficientRegressor, ModelError
+
+    folder = Path(cache_dir) / spec.key
+    try:
+        return CoefficientRegressor.load(folder)
+    except ModelError as err:
+        raise CompareError(f"corrupt cache entry {folder}: {err}") from None
+
+
+def _stack_label(k, n, stack):
+    """``'  [3/7] stack of 4: features CD (long_fs1, long_fs2 s0, ...), envelope Cm ...'``:
+    one short line, each coefficient named once."""
+    if len(stack) == 1:
+        return f"  [{k}/{n}] {stack[0].label}"
+    groups = {}
+    for s in stack:
+        seed = f" s{s.seed}" if s.seed is not None else ""
+        groups.setdefault(f"{s.kind} {s.coefficient}", []).append(s.name + seed)
+    text = "; ".join(f"{g} ({', '.join(names)})" for g, names in groups.items())
+    if len(text) > 100:
+        text = "; ".join(f"{g} ({len(names)})" for g, names in groups.items())
+    return f"  [{k}/{n}] stack of {len(stack)}: {text}"
+
+
+def train_models(specs, data_path, cache_dir, train_cfg, engine, show=True):
+    """Train what the cache lacks, in stacks (:func:`~sysid.identification.stacked.
+    stack_groups`) on ``engine``; returns :class:`Trained` for the unique ``specs``."""
+    from ..identification.stacked import stack_groups
+    from .engine import estimators_for
+
+    specs = unique_specs(specs)
+    cache_dir = Path(cache_dir)
+    todo = []
+    for s in specs:
+        if (cache_dir / s.key / "model.json").exists():
+            _load(s, cache_dir)              # a corrupt entry stops the run here
+        else:
+            todo.append(s)
+    cached = len(specs) - len(todo)
+    if cached:
+        say(f"  {cached} model(s) from the cache", show)
+    stacks = []
+    if todo:
+        ests, frames = estimators_for(todo, pd.read_parquet(data_path), train_cfg)
+        stacks = [[todo[i] for i in g] for g in stack_groups(ests, frames)]
+    n = len(stacks)
+    engine.train(stacks, data_path, cache_dir, train_cfg,
+                 lambda k, stack: _stack_label(k, n, stack), show)
+    return Trained({s.key: _load(s, cache_dir) for s in specs}, cached, specs)
+
+
+def check_models(config, md, specs, models, cache):
+    """The baselines and the proof of match on the first seed (:mod:`~sysid.compare.
+    checks`): ``(results, traces)``."""
+    from .checks import SIMULATION_FEATURE_SETS, run_checks
+
+    net_keys = {s.coefficient: s.key for s in specs if s.kind == "features"
+                and s.feature_set == SIMULATION_FEATURE_SETS[
+                    COEFFICIENTS[s.coefficient][2]].name}
+    p = config.preset_settings
+    return run_checks(md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
+                      Path(cache) / "checks", {"data": md.data_key, "networks": net_keys},
+                      config.show, diagnose=p.get("diagnose", False),
+                      decoupled=p.get("decoupled", True))
+
+
+def load_beside(path):
+    """The feature-set results of another run's report, to show beside this run's.
+
+    ``path``: its folder or its ``summary.json``. Returns ``{"path", "config" (sensors,
+    seeds, preset, campaign, command), "features": {coef: {set: {overall, overall_sd,
+    vs_truth, vs_truth_sd}}}}``; raises :class:`CompareError` for a missing or foreign
+    file.
+    """
+    path = Path(path)
+    file = path / "summary.json" if path.is_dir() else path
+    try:
+        doc = json.loads(file.read_text())
+        feats = doc["results"]["features"]
+        conf = doc["config"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise CompareError(f"--beside {path}: not the summary.json of a python -m "
+                           f"sysid.compare features run ({type(err).__name__}: {err}).") from None
+    keep = ("overall", "overall_sd", "vs_truth", "vs_truth_sd")
+    return {"path": str(path),
+            "config": {k: conf.get(k) for k in ("preset", "sensors", "seeds", "campaign",
+                                                "command")},
+            "features": {c: {fs: {k: e[k] for k in keep if k in e} for fs, e in by.items()}
+                         for c, by in feats.items()}}

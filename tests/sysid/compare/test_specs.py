@@ -1,0 +1,133 @@
+"""RunConfig and ModelSpec: the presets' models keep their cache keys (no numbers move).
+
+A model's cache key hashes everything its training depends on (data definition,
+coefficient, target, features, training manoeuvres, training settings with the seed), so
+equal keys mean the same models trained the same way. Two references:
+
+* ``reports/thesis/summary.json``, the published thesis run (seeds 0-2): every one of
+  its 90 ``model_keys`` is rebuilt from the thesis preset's :class:`RunConfig`, the
+  run's selected feature sets and its chosen epochs;
+* ``tests/data/compare_model_keys.json``: the keys the code before the typed-stages
+  refactor (commit b34b466) gave the quick preset's models and the thesis preset's
+  grouped-CV curves.
+"""
+
+import hashlib
+import json
+from pathlib import Path
+
+import pytest
+
+from sysid.compare import ModelSpec, RunConfig
+from sysid.compare.epochs import cv_cache_key, cv_jobs
+from sysid.compare.specs import model_specs
+from sysid.differentiate import DEFAULT_METHOD
+from sysid.errors import CompareError
+from sysid.flighttest.campaign import campaign_to_toml
+from sysid.flighttest.campaign import preset as campaign_preset
+from sysid.flighttest.sensors import sensor_settings
+from sysid.identification.features import FeatureSet
+
+ROOT = Path(__file__).resolve().parents[3]
+GOLDEN = json.loads((ROOT / "tests" / "data" / "compare_model_keys.json").read_text())
+
+
+def _data_key(campaign, cfg, seed):
+    """The data key :func:`sysid.compare.stages.modelling_data` builds (no flying)."""
+    return {"campaign": hashlib.sha256(campaign_to_toml(campaign).encode()).hexdigest(),
+            "fidelity": cfg.fidelity, "sensors": cfg.sensors, "seed": seed,
+            "sensor_model": sensor_settings(cfg.sensors), "differentiator": DEFAULT_METHOD}
+
+
+def test_the_published_thesis_runs_model_keys_are_rebuilt():
+    doc = json.loads((ROOT / "reports" / "thesis" / "summary.json").read_text())
+    res, conf = doc["results"], doc["config"]
+    cfg = RunConfig.from_preset("thesis", seeds=conf["seeds"])
+    assert cfg.training == conf["training"]
+    camp = campaign_preset(cfg.preset_settings["campaign"])
+    chosen = {tuple(k.split(" ", 1)): v for k, v in conf["epochs_chosen"].items()}
+    n = 0
+    for i, sd in enumerate(cfg.seeds):
+        selected = {c: FeatureSet.from_dict(v["per_seed"][str(sd)]["feature_set"])
+                    for c, v in res["selection"].items()}
+        specs = model_specs(camp, cfg.comparisons, _data_key(camp, cfg, sd),
+                            dict(cfg.training, seed=sd), cfg.feature_sets, selected,
+                            chosen, seed=sd)
+        for s in specs:
+            entry = (res["features"][s.coefficient][s.feature_set] if s.kind == "features"
+                     else res["envelope"][s.case])
+            assert s.key == entry["model_keys"][i], s.label
+            n += 1
+    assert n == 90
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_quick_presets_model_keys_are_unchanged(seed):
+    cfg = RunConfig.from_preset("quick", seed=seed, feature_sets=("fs1", "fs2", "phys"))
+    camp = campaign_preset(cfg.preset_settings["campaign"])
+    specs = model_specs(camp, cfg.comparisons, _data_key(camp, cfg, seed),
+                        dict(cfg.training, seed=seed), cfg.feature_sets)
+    got = {f"{s.kind} {s.coefficient} {s.name}": s.key for s in specs}
+    assert got == GOLDEN["quick"][str(seed)]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_thesis_presets_cv_keys_are_unchanged(seed):
+    cfg = RunConfig.from_preset("thesis", seed=seed)
+    camp = campaign_preset(cfg.preset_settings["campaign"])
+    train = dict(cfg.training, seed=seed, epochs=cfg.preset_settings["cv"]["max_epochs"])
+    got = {" ".join(label): cv_cache_key(_data_key(camp, cfg, seed), coef, fs, points, train,
+                                         cfg.preset_settings["cv"])
+           for label, coef, fs, points in cv_jobs(camp, cfg.comparisons)}
+    assert got == GOLDEN["thesis_cv"][str(seed)]
+
+
+def test_a_spec_owns_its_key_and_a_seed_label_does_not_change_it():
+    cfg = RunConfig.from_preset("quick")
+    camp = campaign_preset("reduced")
+    (s,) = [x for x in model_specs(camp, ("features",), {"d": 1}, dict(cfg.training, seed=0),
+                                   ("fs1",)) if x.coefficient == "CD"]
+    assert isinstance(s, ModelSpec) and len(s.key) == 16
+    assert s.with_seed(3).key == s.key and s.with_seed(3).label == "features CD long_fs1 s3"
+    other = model_specs(camp, ("features",), {"d": 2}, dict(cfg.training, seed=0), ("fs1",))
+    assert s.key not in {x.key for x in other}
+
+
+def test_run_config_validates_once_and_names_the_bad_setting(tmp_path):
+    with pytest.raises(CompareError, match="unknown run settings \\['foo'\\]"):
+        RunConfig.from_preset("quick", foo=1)
+    with pytest.raises(CompareError, match="unknown preset 'huge'"):
+        RunConfig.from_preset("huge")
+    with pytest.raises(CompareError, match="fidelity must be one of hifi, lofi"):
+        RunConfig.from_preset("quick", fidelity="medium")
+    with pytest.raises(CompareError, match="epochs must be a positive integer"):
+        RunConfig.from_preset("quick", epochs=0)
+    with pytest.raises(CompareError, match="--address belongs to --engine ray"):
+        RunConfig.from_preset("quick", address="10.0.0.1:6379")
+    cfg = RunConfig.from_preset("quick", seeds=[2, 3], epochs=5)
+    assert cfg.seeds == (2, 3) and cfg.training["epochs"] == 5 and cfg.sensors == "flight_test"
+    assert cfg.replace(quiet=True).quiet and not cfg.quiet
+    with pytest.raises(Exception):
+        cfg.seeds = (1,)                      # frozen
+    path = tmp_path / "run.toml"
+    path.write_text('preset = "thesis"\nseeds = [0, 1]\nfeature_sets = ["fs2", "phys"]\n')
+    got = RunConfig.from_toml(path, quiet=True)
+    assert (got.preset, got.seeds, got.feature_sets, got.quiet, got.sensors) == (
+        "thesis", (0, 1), ("fs2", "phys"), True, "ideal")
+    path.write_text('preset = "thesis"\nsensor = "ideal"\n')
+    with pytest.raises(CompareError, match="unknown run settings \\['sensor'\\]"):
+        RunConfig.from_toml(path)
+
+
+def test_the_command_line_and_the_api_build_the_same_config(tmp_path):
+    from sysid.compare.cli import config_from_args, parser
+
+    args = parser().parse_args(["features", "--preset", "thesis", "--seeds", "0", "1",
+                                "--no-checks", "--epochs", "3", "--quiet"])
+    assert config_from_args(args) == RunConfig.from_preset(
+        "thesis", comparison="features", seeds=(0, 1), checks=False, epochs=3, quiet=True)
+    path = tmp_path / "run.toml"
+    path.write_text('preset = "thesis"\nseeds = [4]\nepochs = 2\n')
+    args = parser().parse_args(["--config", str(path), "--epochs", "7"])
+    cfg = config_from_args(args)
+    assert (cfg.preset, cfg.seeds, cfg.epochs) == ("thesis", (4,), 7)
