@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _timing import best_time_s  # noqa: E402
 
+import f16_model.aero as aero_mod  # noqa: E402
 import f16_model.dynamics as plant_mod  # noqa: E402
 from f16_model import nlplant  # noqa: E402
 from tests.f16_model.reference_impl import hifi_reference, lofi_reference  # noqa: E402
@@ -69,15 +70,17 @@ def naive_nlplant(xu):
     Runs the batched kernel (``_nlplant_batch``) for every batch size, with its table
     build-ups replaced by the reference ones.
     """
-    orig_hifi, orig_lofi = plant_mod.hifi_coefficients, plant_mod._lofi_kernel
-    plant_mod.hifi_coefficients = lambda a, b, dh, ail, rud, lef, ph, qh, rh, *_: \
+    # The hi-fi build-up is called through f16_model.aero.coefficients_flat, the lo-fi
+    # kernel directly by the plant: patch each where it is looked up.
+    orig_hifi, orig_lofi = aero_mod.hifi_coefficients, plant_mod.lofi_kernel
+    aero_mod.hifi_coefficients = lambda a, b, dh, ail, rud, lef, ph, qh, rh, *_: \
         hifi_reference(a, b, dh, ail, rud, lef, ph, qh, rh)
-    plant_mod._lofi_kernel = lambda a, b, el, ail, rud, ph, qh, rh, *_: \
+    plant_mod.lofi_kernel = lambda a, b, el, ail, rud, ph, qh, rh, *_: \
         lofi_reference(a, b, el, ail, rud, ph, qh, rh)
     try:
         return plant_mod._nlplant_batch(np.asarray(xu, float))
     finally:
-        plant_mod.hifi_coefficients, plant_mod._lofi_kernel = orig_hifi, orig_lofi
+        aero_mod.hifi_coefficients, plant_mod.lofi_kernel = orig_hifi, orig_lofi
 
 
 def _timing_plan(n):

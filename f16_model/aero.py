@@ -15,9 +15,10 @@ column per point), so that the corner blend runs over long contiguous rows; its
 alpha-only tables are gathered once per alpha cell and blended with the same four
 weights (the same arithmetic, hence the same bits, as the packed layout).
 
-``_hifi_point`` and ``_lofi_point`` evaluate one point in Python floats with the same
-operations in the same order (bit-identical); :func:`f16_model.dynamics.nlplant` uses
-them for a single evaluation.
+:func:`hifi_point` and :func:`lofi_point` evaluate one point in Python floats with the
+same operations in the same order (bit-identical); :func:`f16_model.dynamics.nlplant`
+uses them for a single evaluation. :func:`coefficients_flat` dispatches the rows of a
+mixed-fidelity batch (:func:`fidelity_mask`) to the two build-ups.
 """
 
 import bisect
@@ -32,7 +33,9 @@ from .errors import InputError, OutOfTableRangeError
 
 __all__ = [
     "HIFI_RANGE_DEG", "LOFI_ABS_BETA_MAX_DEG", "hifi_coefficients", "lofi_coefficients",
-    "check_range", "interp_hifi_table",
+    "check_range", "interp_hifi_table", "fidelity_mask", "coefficients_flat",
+    "packed_hifi_tables", "packed_lofi_tables", "LOFI_WORK_ROWS", "lofi_kernel",
+    "lofi_point", "hifi_point",
 ]
 
 #: Usable hi-fi range (deg), set by the ALPHA2, BETA1 and DH1 grids.
@@ -113,7 +116,7 @@ class _PackedHifi:
         self.ar2 = np.arange(n2, dtype=float)
         self.ar_alpha = np.arange(na, dtype=float)
         self.ar_beta = np.arange(nb, dtype=float)
-        # One-point evaluation (_hifi_point): breakpoints as lists, corners as (4, nchan).
+        # One-point evaluation (hifi_point): breakpoints as lists, corners as (4, nchan).
         self.alpha_list = self.alpha.tolist()
         self.beta_list = self.beta.tolist()
         self.dh1_list = self.dh1.tolist()
@@ -188,11 +191,20 @@ def _resolve_key(data_dir, _env_value):
     return str(resolve_data_dir(data_dir).resolve())
 
 
-def _get_hifi(data_dir):
+def packed_hifi_tables(data_dir=None):
+    """The hi-fi tables of ``data_dir`` packed for the kernels (cached per folder).
+
+    The argument the point kernel :func:`hifi_point` takes as ``pk``; ``data_dir`` is
+    resolved as in :func:`~f16_model.data.resolve_data_dir`.
+    """
     return _packed_hifi(_folder_key(data_dir))
 
 
-def _get_lofi(data_dir):
+def packed_lofi_tables(data_dir=None):
+    """The lo-fi tables of ``data_dir`` packed for the kernels (cached per folder).
+
+    The argument the point kernel :func:`lofi_point` takes as ``pk``.
+    """
     return _packed_lofi(_folder_key(data_dir))
 
 
@@ -328,7 +340,7 @@ def interp_hifi_table(alpha_deg, beta_deg, out_of_range="raise", data_dir=None):
 
     Returns an array ``(n, nchan)`` in the packed channel order.
     """
-    pk = _get_hifi(data_dir)
+    pk = packed_hifi_tables(data_dir)
     a = check_range("alpha_deg", np.asarray(alpha_deg, float).ravel(),
                     *HIFI_RANGE_DEG["alpha_deg"], out_of_range)
     b = check_range("beta_deg", np.asarray(beta_deg, float).ravel(),
@@ -342,7 +354,7 @@ def _hifi_totals(rest, b, aileron_deg, rudder_deg, lef_deg, phat, qhat, rhat,
                  cx, cz, cm, cn, cl, eta, cx0, cz0, cm0, cn0, cl0):
     """The hi-fi build-up of the totals from the interpolated tables.
 
-    Shared by :func:`hifi_coefficients` (arrays) and :func:`_hifi_point` (floats): the
+    Shared by :func:`hifi_coefficients` (arrays) and :func:`hifi_point` (floats): the
     same expressions in the same order. ``rest``: the channels after the elevator
     tables, in the packed order.
     """
@@ -406,7 +418,7 @@ def hifi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg
     -------
     cx, cy, cz, cl, cm_ref, cn_ref : ndarray, shape (n,)
     """
-    pk = _get_hifi(data_dir)
+    pk = packed_hifi_tables(data_dir)
     a = check_range("alpha_deg", alpha_deg, *HIFI_RANGE_DEG["alpha_deg"], out_of_range)
     b = check_range("beta_deg", beta_deg, *HIFI_RANGE_DEG["beta_deg"], out_of_range)
     dh = check_range("elevator_deg", elevator_deg, *HIFI_RANGE_DEG["elevator_deg"],
@@ -438,23 +450,91 @@ def lofi_coefficients(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg
     ``|beta|`` must stay below 30 deg (``out_of_range='clamp'`` clamps it to 30).
     Arguments and returns as :func:`hifi_coefficients` (no flap input: lo-fi ignores it).
     """
-    return _lofi_kernel(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
-                        phat, qhat, rhat, out_of_range, data_dir)
+    return lofi_kernel(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
+                       phat, qhat, rhat, out_of_range, data_dir)
 
 
-#: Scratch rows :func:`_lofi_kernel` uses (``work``).
+def fidelity_mask(fidelity, shape):
+    """Normalise a fidelity argument to a boolean array (True = hi-fi) or a bool.
+
+    ``'hifi'``/``'lofi'`` give a Python bool; an array of booleans or of 1/0 flags
+    is broadcast to ``shape``.
+    """
+    if isinstance(fidelity, str):
+        if fidelity not in ("hifi", "lofi"):
+            raise InputError(f"fidelity must be 'hifi', 'lofi' or an array of flags, got {fidelity!r}.")
+        return fidelity == "hifi"
+    if isinstance(fidelity, (bool, np.bool_)):
+        return bool(fidelity)
+    flags = np.asarray(fidelity)
+    if flags.dtype != bool:
+        flags = np.trunc(flags.astype(float))
+        if not np.isin(flags, (0.0, 1.0)).all():
+            raise InputError("fi_flag must be 1 (hi-fi) or 0 (lo-fi); the reference "
+                             "model is undefined for any other value.")
+        flags = flags == 1.0
+    try:
+        return np.broadcast_to(flags, shape).ravel()
+    except ValueError:
+        raise InputError(f"fidelity flags of shape {flags.shape} do not broadcast to the "
+                         f"batch shape {shape}.") from None
+
+
+def coefficients_flat(alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat, hifi,
+                      out_of_range, data_dir):
+    """Reference-point coefficients of flat arrays, hi-fi and lo-fi rows mixed.
+
+    Parameters
+    ----------
+    alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat : ndarray, shape (n,)
+        As :func:`hifi_coefficients` takes them (lo-fi rows ignore ``lef``).
+    hifi : bool or ndarray of bool, shape (n,)
+        :func:`fidelity_mask`'s result: one build-up for all rows, or a mask.
+    out_of_range : {'raise', 'clamp'}
+    data_dir : path or None
+
+    Returns
+    -------
+    cx, cy, cz, cl, cm_ref, cn_ref : ndarray, shape (n,)
+        An :class:`OutOfTableRangeError` names the row of the whole batch.
+    """
+    if hifi is True:
+        return hifi_coefficients(alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
+                                 out_of_range, data_dir)
+    if hifi is False:
+        return lofi_coefficients(alpha_deg, beta_deg, el, ail, rud, phat, qhat, rhat,
+                                 out_of_range, data_dir)
+    out = np.empty((6, alpha_deg.shape[0]))
+    for mask, is_hifi in ((hifi, True), (~hifi, False)):
+        rows = np.flatnonzero(mask)
+        if rows.size == 0:
+            continue
+        args = [v[rows] for v in (alpha_deg, beta_deg, el, ail, rud)]
+        rates = [v[rows] for v in (phat, qhat, rhat)]
+        try:
+            if is_hifi:
+                out[:, rows] = hifi_coefficients(*args, lef[rows], *rates,
+                                                 out_of_range, data_dir)
+            else:
+                out[:, rows] = lofi_coefficients(*args, *rates, out_of_range, data_dir)
+        except OutOfTableRangeError as err:
+            raise err.with_context(err.context, (rows[err.index[0]],)) from None
+    return tuple(out)
+
+
+#: Scratch rows :func:`lofi_kernel` uses (``work``).
 LOFI_WORK_ROWS = 64
 
 
-def _lofi_kernel(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
-                 phat, qhat, rhat, out_of_range, data_dir, out=None, work=None):
+def lofi_kernel(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
+                phat, qhat, rhat, out_of_range, data_dir, out=None, work=None):
     """:func:`lofi_coefficients` writing into ``out`` (6, n) with scratch ``work``.
 
     ``work``: None or an array of at least ``(LOFI_WORK_ROWS, n)``, C-contiguous rows;
     its contents are overwritten. Returns the six rows of ``out`` in the order of
     :func:`lofi_coefficients`.
     """
-    pk = _get_lofi(data_dir)
+    pk = packed_lofi_tables(data_dir)
     if np.isnan(alpha_deg.max() + elevator_deg.max()):
         raise InputError("alpha_deg or elevator_deg is NaN in a lo-fi evaluation.")
     n = alpha_deg.shape[0]
@@ -538,11 +618,12 @@ def _lofi_kernel(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
     return out[0], out[5], out[4], out[3], out[1], out[2]
 
 
-def _lofi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
-                phat, qhat, rhat, pk):
+def lofi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
+               phat, qhat, rhat, pk):
     """:func:`lofi_coefficients` for one point of Python floats, bit for bit.
 
-    Returns None where the batched kernel must decide (``|beta| >= 30``).
+    ``pk`` is :func:`packed_lofi_tables`. Returns None where the batched kernel must
+    decide (``|beta| >= 30``).
     """
     b = beta_deg
     absb = abs(b)
@@ -567,11 +648,12 @@ def _lofi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg,
     return cx_t, cy_t, cz_t, cl_t, cm_ref, cn_ref
 
 
-def _hifi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg, lef_deg,
-                phat, qhat, rhat, pk):
+def hifi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg, lef_deg,
+               phat, qhat, rhat, pk):
     """:func:`hifi_coefficients` for one point of Python floats, bit for bit.
 
-    Returns None where the batched kernel must decide (outside the tables).
+    ``pk`` is :func:`packed_hifi_tables`. Returns None where the batched kernel must
+    decide (outside the tables).
     """
     a, b, dh = alpha_deg, beta_deg, elevator_deg
     for x, (low, high) in ((a, HIFI_RANGE_DEG["alpha_deg"]), (b, HIFI_RANGE_DEG["beta_deg"]),
@@ -607,3 +689,12 @@ def _hifi_point(alpha_deg, beta_deg, elevator_deg, aileron_deg, rudder_deg, lef_
     cn0, cl0 = v[i1 + k2], v[i1 + n2 + k2]
     return _hifi_totals(v[pk.i2:], b, aileron_deg, rudder_deg, lef_deg, phat, qhat, rhat,
                         cx, cz, cm, cn, cl, eta, cx0, cz0, cm0, cn0, cl0)
+
+
+# The former private names, kept so that existing callers (tests, benchmarks, notebooks)
+# go on working; modules of the package import the public names above.
+_get_hifi = packed_hifi_tables
+_get_lofi = packed_lofi_tables
+_lofi_kernel = lofi_kernel
+_lofi_point = lofi_point
+_hifi_point = hifi_point

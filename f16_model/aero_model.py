@@ -8,8 +8,8 @@ that :func:`~f16_model.dynamics.plant`, :func:`~f16_model.dynamics.nlplant` and
 :func:`~f16_model.simulate.simulate` call (argument ``aero_model=``) instead of the
 table build-up. See ``docs/aero-model.md`` for the full contract; in short:
 
-* ``state`` is a :class:`~f16_model.dynamics.State` and ``controls`` a
-  :class:`~f16_model.dynamics.Controls` whose fields are **1-D arrays of one length n**
+* ``state`` is a :class:`~f16_model.state.State` and ``controls`` a
+  :class:`~f16_model.state.Controls` whose fields are **1-D arrays of one length n**
   (the plant flattens the caller's batch axes, C order) in the plant's units: ft, rad,
   ft/s, rad/s for the state (``vt_fps`` as given, not floored), lbf and deg for the
   controls (``lef_deg`` is the flap the plant sees: 0 on lo-fi rows in ``simulate``).
@@ -30,12 +30,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .aero import coefficients_flat, fidelity_mask
 from .errors import AeroModelError, InputError
+from .state import Controls, State
 from .units import RAD2DEG
 
 __all__ = [
     "AERO_OUTPUT_NAMES", "AeroContext", "TableAeroModel",
-    "table_aero_model", "nondimensional_rates",
+    "table_aero_model", "nondimensional_rates", "evaluate_aero_model",
 ]
 
 #: Columns of an aerodynamic model's output, in order.
@@ -100,8 +102,6 @@ class TableAeroModel:
                 f"out_of_range={self.out_of_range!r}, data_dir={self.data_dir!r})")
 
     def __call__(self, state, controls, ctx):
-        from .dynamics import _coefficients_flat, fidelity_mask
-
         alpha = np.asarray(state.alpha_rad, float)
         n = alpha.shape[0]
         hifi = ctx.hifi if self.fidelity is None else fidelity_mask(self.fidelity, (n,))
@@ -109,7 +109,7 @@ class TableAeroModel:
         data_dir = ctx.data_dir if self.data_dir is None else self.data_dir
         phat, qhat, rhat = nondimensional_rates(state, ctx.params)
         c = controls
-        coef = _coefficients_flat(
+        coef = coefficients_flat(
             alpha * RAD2DEG, state.beta_rad * RAD2DEG, c.elevator_deg, c.aileron_deg,
             c.rudder_deg, c.lef_deg, phat, qhat, rhat, hifi, mode, data_dir)
         return np.stack(coef, axis=-1)
@@ -148,8 +148,6 @@ def evaluate_aero_model(aero_model, x, u, hifi, p, out_of_range, data_dir, mach,
     Returns the six flat coefficient arrays ``(cx, cy, cz, cl, cm_ref, cn_ref)``.
     Raises :class:`AeroModelError` (flat batch index) for a bad output.
     """
-    from .dynamics import Controls, State
-
     n = x[0].shape[0]
     ctx = AeroContext(params=p, hifi=hifi, out_of_range=out_of_range, data_dir=data_dir,
                       mach=mach, qbar_psf=qbar)

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Atmosphere", "atmosphere", "TROPOPAUSE_FT"]
+__all__ = ["Atmosphere", "atmosphere", "atmos", "speed_of_sound_fps", "TROPOPAUSE_FT"]
 
 #: Altitude above which the temperature is frozen at 390 deg R (density is not).
 TROPOPAUSE_FT = 35000.0
@@ -34,7 +34,21 @@ class Atmosphere:
     temp_degr: np.ndarray
 
 
-def _atmos(alt_ft, vt_fps):
+def atmos(alt_ft, vt_fps):
+    """The reference model's ``atmos``: air data as a plain tuple, for the kernels.
+
+    :func:`atmosphere` without the conversion of the inputs and the container (the
+    plant, trim and simulation call it on flat arrays every step).
+
+    Parameters
+    ----------
+    alt_ft, vt_fps : ndarray or float
+        Altitude (ft) and true airspeed (ft/s), broadcast together.
+
+    Returns
+    -------
+    mach, qbar_psf, ps_psf, rho_slugft3, temp_degr : ndarray
+    """
     tfac = 1.0 - 0.703e-5 * alt_ft
     temp = np.where(alt_ft >= TROPOPAUSE_FT, 390.0, 519.0 * tfac)
     rho = 2.377e-3 * tfac ** 4.14
@@ -61,7 +75,7 @@ def atmosphere(alt_ft, vt_fps):
     """
     alt_ft = np.asarray(alt_ft, dtype=float)
     vt_fps = np.asarray(vt_fps, dtype=float)
-    return Atmosphere(*_atmos(alt_ft, vt_fps))
+    return Atmosphere(*atmos(alt_ft, vt_fps))
 
 
 def speed_of_sound_fps(alt_ft):
@@ -71,4 +85,6 @@ def speed_of_sound_fps(alt_ft):
     return np.sqrt(1.4 * 1716.3 * temp)
 
 
-__all__.append("speed_of_sound_fps")
+# The former private name, kept so that existing callers go on working; modules of the
+# package import atmos.
+_atmos = atmos

@@ -20,13 +20,26 @@ import numpy as np
 from .errors import DataFolderError
 
 __all__ = [
-    "ENV_VAR", "resolve_data_dir", "read_numbers", "RawHifiTables", "RawLofiTables",
-    "load_hifi_tables", "load_lofi_tables", "HIFI_FILES",
+    "ENV_VAR", "REPO_ROOT", "default_data_dir", "resolve_data_dir", "read_numbers",
+    "RawHifiTables", "RawLofiTables", "load_hifi_tables", "load_lofi_tables", "HIFI_FILES",
 ]
 
 ENV_VAR = "F16_AERO_DATA"
-_REPO_ROOT = Path(__file__).resolve().parent.parent
-_DEFAULT_DIR = _REPO_ROOT.parent / "shared" / "f16_aero"
+#: The folder that holds the package: the repository root of a source checkout.
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def default_data_dir():
+    """The last step of the resolution order: ``../shared/f16_aero`` next to the repository.
+
+    Returns
+    -------
+    Path
+        ``REPO_ROOT.parent / 'shared' / 'f16_aero'``, whether it exists or not. Built at
+        call time from :data:`REPO_ROOT`, so that tests can place the repository root in
+        a temporary folder.
+    """
+    return REPO_ROOT.parent / "shared" / "f16_aero"
 
 #: name -> (file stem, axes, fastest first). Axes: a1 = ALPHA1, a2 = ALPHA2, b = BETA1,
 #: d1 = DH1, d2 = DH2.
@@ -110,7 +123,7 @@ def resolve_data_dir(data_dir=None):
     elif os.environ.get(ENV_VAR):
         candidates = [(f"environment variable {ENV_VAR}", Path(os.environ[ENV_VAR]))]
     else:
-        candidates = [("default location", _DEFAULT_DIR)]
+        candidates = [("default location", default_data_dir())]
     for source, path in candidates:
         tried.append(f"{source}: {path}")
         if path.is_dir():

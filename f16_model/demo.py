@@ -11,7 +11,8 @@ import numpy as np
 
 from .errors import F16Error
 from .manoeuvres import three_two_one_one
-from .simulate import simulate
+from .simulate import COMMAND_NAMES, simulate
+from .state import ControlIndex
 from .trim import trim
 from .units import RAD2DEG
 
@@ -24,8 +25,9 @@ def run_demo(vt_fps=500.0, alt_ft=10000.0, amplitude_deg=1.0, pulse_width_s=0.5,
     tr = trim(vt_fps, alt_ft, fidelity=fidelity)
     dt = 0.01
     t = np.arange(int(round(duration_s / dt)) + 1) * dt
-    cmd = np.repeat(tr.controls.to_array()[None, :4], t.size, axis=0)
-    cmd[:, 1] += three_two_one_one(t, amplitude_deg, pulse_width_s, start_s=5.0)
+    cmd = np.repeat(tr.controls.to_array()[None, :len(COMMAND_NAMES)], t.size, axis=0)
+    cmd[:, ControlIndex.elevator_deg] += three_two_one_one(t, amplitude_deg, pulse_width_s,
+                                                           start_s=5.0)
     sim = simulate(tr.state.to_array()[None], cmd[None], dt_s=dt, fidelity=fidelity)
     return tr, sim
 
@@ -41,9 +43,11 @@ def main(argv=None):
                     help="3-2-1-1 elevator amplitude, deg (1)")
     ap.add_argument("--pulse-width-s", type=float, default=0.5, help="unit pulse width, s (0.5)")
     ap.add_argument("--duration-s", type=float, default=15.0, help="flight length, s (15)")
-    ap.add_argument("--fidelity", choices=("hifi", "lofi"), default="hifi")
+    ap.add_argument("--fidelity", choices=("hifi", "lofi"), default="hifi",
+                    help="aerodynamic tables: hifi = NASA TP-1538, lofi = Stevens & "
+                         "Lewis (hifi)")
     ap.add_argument("--plot", default="demo_output/demo_3211.png",
-                    help="where to save the plot ('' for none)")
+                    help="where to save the plot, '' for none (demo_output/demo_3211.png)")
     args = ap.parse_args(argv)
     try:
         tr, sim = run_demo(args.vt_fps, args.alt_ft, args.amplitude_deg, args.pulse_width_s,
@@ -59,11 +63,15 @@ def main(argv=None):
     print(f"  aileron {float(co.aileron_deg):8.5f} deg   rudder {float(co.rudder_deg):8.5f} deg"
           f"   bank {float(st.phi_rad) * RAD2DEG:8.5f} deg   lef {float(co.lef_deg):7.4f} deg")
     print(f"  largest force/moment derivative: {float(tr.max_residual):.2e}")
+    elev = sim.control("elevator_deg")[0]
+    alpha_deg = sim.state("alpha_rad")[0] * RAD2DEG
+    q_dps = sim.state("q_rps")[0] * RAD2DEG
+    vt = sim.state("vt_fps")[0]
     print("\n   t [s]  elev [deg]  alpha [deg]  q [deg/s]    Nz [g]   V [ft/s]")
     for k in range(0, sim.t_s.size, 50):
-        print(f"  {sim.t_s[k]:6.2f}  {sim.u[0, k, 1]:10.4f}  {sim.x[0, k, 7] * RAD2DEG:11.4f}"
-              f"  {sim.x[0, k, 10] * RAD2DEG:9.4f}  {sim.outputs['nz_g'][0, k]:8.4f}"
-              f"  {sim.x[0, k, 6]:9.3f}")
+        print(f"  {sim.t_s[k]:6.2f}  {elev[k]:10.4f}  {alpha_deg[k]:11.4f}"
+              f"  {q_dps[k]:9.4f}  {sim.outputs['nz_g'][0, k]:8.4f}"
+              f"  {vt[k]:9.3f}")
     if args.plot:
         import matplotlib
         matplotlib.use("Agg")
@@ -71,13 +79,14 @@ def main(argv=None):
 
         fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
         t = sim.t_s
-        axes[0].plot(t, sim.u_cmd[0, :, 1], "--", label="commanded")
-        axes[0].plot(t, sim.u[0, :, 1], label="actual")
+        axes[0].plot(t, sim.control("elevator_deg", commanded=True)[0], "--",
+                     label="commanded")
+        axes[0].plot(t, elev, label="actual")
         axes[0].set_ylabel("elevator [deg]")
         axes[0].legend()
-        axes[1].plot(t, sim.x[0, :, 7] * RAD2DEG)
+        axes[1].plot(t, alpha_deg)
         axes[1].set_ylabel("alpha [deg]")
-        axes[2].plot(t, sim.x[0, :, 10] * RAD2DEG)
+        axes[2].plot(t, q_dps)
         axes[2].set_ylabel("q [deg/s]")
         axes[3].plot(t, sim.outputs["nz_g"][0])
         axes[3].set_ylabel("Nz [g]")

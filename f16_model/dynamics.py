@@ -1,123 +1,51 @@
-"""State and control containers, equations of motion and the reference-compatible kernel.
+"""Equations of motion, the plant on flat arrays and the reference-compatible kernel.
 
-Shape convention (used throughout the package): samples or time first, channels last,
-batches as leading axes. A container's fields are arrays of one common batch shape
-(scalars broadcast); its :meth:`to_array` stacks them on a last axis.
+The containers (:class:`State`, :class:`Controls`, :class:`Coefficients`) and the
+vector layouts live in :mod:`f16_model.state`; they are re-exported here, where they
+have always been importable from. Shape convention: see :mod:`f16_model.state`.
 """
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
 from .aero import (
     LOFI_WORK_ROWS,
-    _get_hifi,
-    _get_lofi,
-    _hifi_point,
-    _lofi_kernel,
-    _lofi_point,
-    hifi_coefficients,
-    lofi_coefficients,
+    coefficients_flat,
+    fidelity_mask,
+    hifi_point,
+    lofi_kernel,
+    lofi_point,
+    packed_hifi_tables,
+    packed_lofi_tables,
 )
 from .aero_model import evaluate_aero_model
 from .atmosphere import TROPOPAUSE_FT
 from .errors import AeroModelError, InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
+from .state import (
+    CONTROL_NAMES,
+    N_STATES,
+    N_XU,
+    OUTPUT_NAMES,
+    STATE_NAMES,
+    XU_CONTROLS,
+    XU_FI_FLAG,
+    XU_STATES,
+    Coefficients,
+    Controls,
+    OutputIndex,
+    State,
+    StateIndex,
+)
 from .units import G_DYNAMICS_FPS2, G_LOAD_FACTOR_FPS2, RAD2DEG
 
 __all__ = [
     "State", "Controls", "Coefficients", "PlantOutput", "STATE_NAMES", "CONTROL_NAMES",
-    "OUTPUT_NAMES", "plant", "aero_coefficients", "nlplant", "fidelity_mask",
+    "OUTPUT_NAMES", "plant", "plant_flat", "aero_coefficients", "nlplant", "fidelity_mask",
 ]
-
-
-class _Vector:
-    """Mixin: a frozen dataclass of equally shaped arrays, stackable on a last axis."""
-
-    @classmethod
-    def names(cls):
-        return tuple(f.name for f in fields(cls))
-
-    @classmethod
-    def from_array(cls, arr):
-        """Build from an array whose last axis holds the fields in order."""
-        arr = np.asarray(arr, dtype=float)
-        n = len(fields(cls))
-        if arr.shape[-1:] != (n,):
-            raise InputError(f"{cls.__name__}.from_array needs a last axis of {n}, got "
-                             f"shape {arr.shape}.")
-        return cls(*np.moveaxis(arr, -1, 0))
-
-    def to_array(self):
-        """Stack the fields on a new last axis: shape ``batch + (n_fields,)``."""
-        vals = np.broadcast_arrays(*[np.asarray(getattr(self, n), float) for n in self.names()])
-        return np.stack(vals, axis=-1)
-
-    @property
-    def shape(self):
-        return np.broadcast_shapes(*[np.shape(getattr(self, n)) for n in self.names()])
-
-    def __getitem__(self, key):
-        arr = self.to_array()
-        return type(self).from_array(arr[key])
-
-    def replace(self, **changes):
-        from dataclasses import replace
-        return replace(self, **changes)
-
-
-@dataclass(frozen=True, eq=False)
-class State(_Vector):
-    """The 12 states of the plant (order of the reference state vector)."""
-
-    npos_ft: np.ndarray = 0.0
-    epos_ft: np.ndarray = 0.0
-    alt_ft: np.ndarray = 0.0
-    phi_rad: np.ndarray = 0.0
-    theta_rad: np.ndarray = 0.0
-    psi_rad: np.ndarray = 0.0
-    vt_fps: np.ndarray = 500.0
-    alpha_rad: np.ndarray = 0.0
-    beta_rad: np.ndarray = 0.0
-    p_rps: np.ndarray = 0.0
-    q_rps: np.ndarray = 0.0
-    r_rps: np.ndarray = 0.0
-
-
-@dataclass(frozen=True, eq=False)
-class Controls(_Vector):
-    """Control inputs of the plant: thrust and surface deflections (lef is an input)."""
-
-    thrust_lbf: np.ndarray = 0.0
-    elevator_deg: np.ndarray = 0.0
-    aileron_deg: np.ndarray = 0.0
-    rudder_deg: np.ndarray = 0.0
-    lef_deg: np.ndarray = 0.0
-
-
-@dataclass(frozen=True, eq=False)
-class Coefficients(_Vector):
-    """Total aerodynamic coefficients; ``cm`` and ``cn`` about the c.g.
-
-    ``cm_ref`` and ``cn_ref`` are the same moments about the reference point
-    ``xcg_ref``: ``cm = cm_ref + cz*(xcg_ref - xcg)`` and
-    ``cn = cn_ref - cy*(xcg_ref - xcg)*cbar/b``.
-    """
-
-    cx: np.ndarray
-    cy: np.ndarray
-    cz: np.ndarray
-    cl: np.ndarray
-    cm: np.ndarray
-    cn: np.ndarray
-    cm_ref: np.ndarray
-    cn_ref: np.ndarray
-
-
-STATE_NAMES = State.names()
-CONTROL_NAMES = Controls.names()
-OUTPUT_NAMES = ("nx_g", "ny_g", "nz_g", "mach", "qbar_psf", "ps_psf")
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,61 +83,8 @@ class PlantOutput:
     coefficients: Coefficients
 
 
-def fidelity_mask(fidelity, shape):
-    """Normalise a fidelity argument to a boolean array (True = hi-fi) or a bool.
-
-    ``'hifi'``/``'lofi'`` give a Python bool; an array of booleans or of 1/0 flags
-    is broadcast to ``shape``.
-    """
-    if isinstance(fidelity, str):
-        if fidelity not in ("hifi", "lofi"):
-            raise InputError(f"fidelity must be 'hifi', 'lofi' or an array of flags, got {fidelity!r}.")
-        return fidelity == "hifi"
-    if isinstance(fidelity, (bool, np.bool_)):
-        return bool(fidelity)
-    flags = np.asarray(fidelity)
-    if flags.dtype != bool:
-        flags = np.trunc(flags.astype(float))
-        if not np.isin(flags, (0.0, 1.0)).all():
-            raise InputError("fi_flag must be 1 (hi-fi) or 0 (lo-fi); the reference "
-                             "model is undefined for any other value.")
-        flags = flags == 1.0
-    try:
-        return np.broadcast_to(flags, shape).ravel()
-    except ValueError:
-        raise InputError(f"fidelity flags of shape {flags.shape} do not broadcast to the "
-                         f"batch shape {shape}.") from None
-
-
-def _coefficients_flat(alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat, hifi,
-                       out_of_range, data_dir):
-    """Reference-point coefficients for flat arrays; hifi is a bool or a bool mask."""
-    if hifi is True:
-        return hifi_coefficients(alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
-                                 out_of_range, data_dir)
-    if hifi is False:
-        return lofi_coefficients(alpha_deg, beta_deg, el, ail, rud, phat, qhat, rhat,
-                                 out_of_range, data_dir)
-    out = np.empty((6, alpha_deg.shape[0]))
-    for mask, is_hifi in ((hifi, True), (~hifi, False)):
-        rows = np.flatnonzero(mask)
-        if rows.size == 0:
-            continue
-        args = [v[rows] for v in (alpha_deg, beta_deg, el, ail, rud)]
-        rates = [v[rows] for v in (phat, qhat, rhat)]
-        try:
-            if is_hifi:
-                out[:, rows] = hifi_coefficients(*args, lef[rows], *rates,
-                                                 out_of_range, data_dir)
-            else:
-                out[:, rows] = lofi_coefficients(*args, *rates, out_of_range, data_dir)
-        except OutOfTableRangeError as err:
-            raise err.with_context(err.context, (rows[err.index[0]],)) from None
-    return tuple(out)
-
-
 def _air_data(alt, vt, mach, qbar, ps, work):
-    """:func:`~f16_model.atmosphere._atmos` on flat arrays, into ``mach``, ``qbar``, ``ps``.
+    """:func:`~f16_model.atmosphere.atmos` on flat arrays, into ``mach``, ``qbar``, ``ps``.
 
     The same operations in the same order (bit-identical); ``work``: 3 scratch rows.
     """
@@ -231,25 +106,55 @@ def _air_data(alt, vt, mach, qbar, ps, work):
         np.copyto(ps, 1715.0, where=ps == 0.0)
 
 
-# Scratch rows of _evaluate: 0 V, then 1-5 the aerodynamic inputs and the lo-fi
+# plant_flat's result rows by name (the states' derivatives, then OUTPUT_NAMES), as
+# plain ints: an enum member lookup costs more than the row view it selects, and the
+# kernel runs at every RK4 stage of a simulation.
+_ROW = SimpleNamespace(**{i.name: int(i) for i in (*StateIndex, *OutputIndex)})
+
+# Scratch rows of plant_flat: 0 V, then 1-5 the aerodynamic inputs and the lo-fi
 # kernel's rows; once the coefficients are known, 1-31 the equations of motion.
 _EVAL_ROWS_EOM = 32
 _EVAL_ROWS_LOFI = max(6 + LOFI_WORK_ROWS, _EVAL_ROWS_EOM)
 
 
-def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
-              aero_model=None, res=None, extras=True):
-    """The plant on flat arrays.
+def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
+               aero_model=None, res=None, extras=True):
+    """The plant on flat arrays: the kernel behind :func:`plant`, ``nlplant``, trim and
+    simulation.
 
-    x : 12 arrays (n,), u : 5 arrays (n,), hifi : bool or (n,) mask,
-    p : dict from :meth:`AircraftParams.broadcast_flat`; aero_model : None (tables) or
-    a callable (see :mod:`f16_model.aero_model`); res : optional (18, n) array for the
-    results (rows as :func:`nlplant`'s outputs); extras : False leaves the body
-    accelerations, specific forces and coefficients out of the result (``full``).
-    Inputs are never written to.
-    Returns a dict of flat arrays (derivatives as ``xdot``, shape (12, n): rows of
-    ``res``).
+    Parameters
+    ----------
+    x : sequence of 12 ndarray, shape (n,)
+        The states, in :data:`STATE_NAMES` order.
+    u : sequence of 5 ndarray, shape (n,)
+        The controls, in :data:`CONTROL_NAMES` order.
+    hifi : bool or ndarray of bool, shape (n,)
+        :func:`fidelity_mask`'s result.
+    p : dict
+        :meth:`AircraftParams.broadcast_flat` of the batch.
+    out_of_range : {'raise', 'clamp'}
+    data_dir : path, optional
+    full : bool
+        False: the derivatives only (``xdot``).
+    aero_model : callable, optional
+        None (tables) or a callable (see :mod:`f16_model.aero_model`).
+    res : ndarray, shape (18, n), optional
+        Where the results go, rows as :func:`nlplant`'s outputs
+        (:class:`~f16_model.state.OutputIndex`).
+    extras : bool
+        False leaves the body accelerations, specific forces and coefficients out of a
+        ``full`` result.
 
+    Returns
+    -------
+    dict of str -> ndarray
+        Flat arrays: ``xdot`` (12, n) (rows of ``res``) and, when ``full``, the
+        :data:`OUTPUT_NAMES` and (``extras``) the :class:`PlantOutput` fields, with
+        ``coefficients`` a tuple of the eight :class:`Coefficients` rows. Inputs are
+        never written to.
+
+    Notes
+    -----
     The arithmetic is :func:`_evaluate_point`'s (the reference model's expressions),
     evaluated in place: every product and sum is the same, in the same order. The
     temporaries are rows of one scratch block (one allocation, reused rows: fewer
@@ -261,7 +166,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     shape = np.broadcast(alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr,
                          thrust).shape
     if res is None:
-        res = np.empty((18,) + shape)
+        res = np.empty((N_XU,) + shape)
     lofi = hifi is False and aero_model is None
     rows = _EVAL_ROWS_LOFI if lofi else _EVAL_ROWS_EOM
     # ext: body accelerations, specific forces, cm, cn and the six table coefficients;
@@ -273,7 +178,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     # products V*sin(alpha), V*cos(alpha) double as V_raw*sin(alpha), V_raw*cos(alpha).
     floored = not vt_raw.min() >= 0.01
     vt = np.maximum(vt_raw, 0.01, out=work[0]) if floored else vt_raw
-    mach, qbar, ps = res[15], res[16], res[17]
+    mach, qbar, ps = res[_ROW.mach], res[_ROW.qbar_psf], res[_ROW.ps_psf]
     _air_data(alt, vt, mach, qbar, ps, work[1:4])
 
     b_ft, cbar = p["b_ft"], p["cbar_ft"]
@@ -287,11 +192,11 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
         alpha_deg = mul(alpha, RAD2DEG, out=work[4])
         beta_deg = mul(beta, RAD2DEG, out=work[5])
         if lofi:
-            cx, cy, cz, cl, cm_ref, cn_ref = _lofi_kernel(
+            cx, cy, cz, cl, cm_ref, cn_ref = lofi_kernel(
                 alpha_deg, beta_deg, el, ail, rud, phat, qhat, rhat, out_of_range,
                 data_dir, ext[8:14], work[6:_EVAL_ROWS_LOFI])
         else:
-            cx, cy, cz, cl, cm_ref, cn_ref = _coefficients_flat(
+            cx, cy, cz, cl, cm_ref, cn_ref = coefficients_flat(
                 alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
                 hifi, out_of_range, data_dir)
     else:
@@ -333,7 +238,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     mul(cphi, spsi, out=cs)
     mul(cphi, cpsi, out=cc)
     mul(cphi, sth, out=ct)
-    npos_dot = mul(uc, cpsi, out=res[0])          # ub*cth*cpsi
+    npos_dot = mul(uc, cpsi, out=res[_ROW.npos_ft])  # ub*cth*cpsi
     mul(sc, sth, out=t)
     t -= cs
     t *= vb                                       # + vb*(sphi*cpsi*sth - cphi*spsi)
@@ -342,7 +247,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     t += ss
     t *= wb                                       # + wb*(cphi*sth*cpsi + sphi*spsi)
     npos_dot += t
-    epos_dot = mul(uc, spsi, out=res[1])          # ub*cth*spsi
+    epos_dot = mul(uc, spsi, out=res[_ROW.epos_ft])  # ub*cth*spsi
     mul(ss, sth, out=t)
     t += cc
     t *= vb                                       # + vb*(sphi*spsi*sth + cphi*cpsi)
@@ -351,7 +256,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     t -= sc
     t *= wb                                       # + wb*(cphi*sth*spsi - sphi*cpsi)
     epos_dot += t
-    alt_dot = mul(ub, sth, out=res[2])            # ub*sth - vb*sphi*cth - wb*cphi*cth
+    alt_dot = mul(ub, sth, out=res[_ROW.alt_ft])  # ub*sth - vb*sphi*cth - wb*cphi*cth
     mul(vb, sphi, out=t)
     t *= cth
     alt_dot -= t
@@ -361,13 +266,13 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     qs_r = mul(qr, sphi, out=uc)                  # qr*sphi + rr*cphi
     mul(rr, cphi, out=t)
     qs_r += t
-    phi_dot = div(sth, cth, out=res[3])           # pr + (sth/cth)*qs_r
+    phi_dot = div(sth, cth, out=res[_ROW.phi_rad])  # pr + (sth/cth)*qs_r
     phi_dot *= qs_r
     phi_dot += pr
-    theta_dot = mul(qr, cphi, out=res[4])         # qr*cphi - rr*sphi
+    theta_dot = mul(qr, cphi, out=res[_ROW.theta_rad])  # qr*cphi - rr*sphi
     mul(rr, sphi, out=t)
     theta_dot -= t
-    div(qs_r, cth, out=res[5])                    # psi_dot = qs_r/cth
+    div(qs_r, cth, out=res[_ROW.psi_rad])         # psi_dot = qs_r/cth
 
     # Forces. Products shared with the load factors: qr*wb, rr*vb, pr*wb, rr*ub, ...
     mul(qbar, p["s_ft2"], out=qS)
@@ -394,20 +299,20 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     mul(gcth, cphi, out=t)
     wdot += t
     wdot += az
-    vt_dot = mul(ub, udot, out=res[6])            # (ub*udot + vb*vdot + wb*wdot)/vt
+    vt_dot = mul(ub, udot, out=res[_ROW.vt_fps])  # (ub*udot + vb*vdot + wb*wdot)/vt
     mul(vb, vdot, out=t)
     vt_dot += t
     mul(wb, wdot, out=t)
     vt_dot += t
     vt_dot /= vt
-    alpha_dot = mul(ub, wdot, out=res[7])         # (ub*wdot - wb*udot)/(ub*ub + wb*wb)
+    alpha_dot = mul(ub, wdot, out=res[_ROW.alpha_rad])  # (ub*wdot - wb*udot)/(ub*ub + wb*wb)
     mul(wb, udot, out=t)
     alpha_dot -= t
     mul(ub, ub, out=d)
     mul(wb, wb, out=t)
     d += t
     alpha_dot /= d
-    beta_dot = mul(vdot, vt, out=res[8])          # (vdot*vt - vb*vt_dot)/(vt*vt*cb)
+    beta_dot = mul(vdot, vt, out=res[_ROW.beta_rad])  # (vdot*vt - vb*vt_dot)/(vt*vt*cb)
     mul(vb, vt_dot, out=t)
     beta_dot -= t
     mul(vt, vt, out=t)
@@ -431,7 +336,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     mul(qr, rr, out=qr_)
     pr_ = mul(pr, rr, out=d)
     # p_dot = (jz*roll + jxz*yaw - k_qr*qr_ + k_pq*pq + jxz*qr*heng)/den
-    p_dot = mul(roll, jz, out=res[9])
+    p_dot = mul(roll, jz, out=res[_ROW.p_rps])
     mul(yaw, jxz, out=t)
     p_dot += t
     mul(qr_, k_qr, out=t)
@@ -443,7 +348,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     p_dot += t
     p_dot /= den
     # q_dot = (pitch + (jz - jx)*pr_ - jxz*(pr*pr - rr*rr) - rr*heng)/jy
-    q_dot = mul(pr_, jz - jx, out=res[10])
+    q_dot = mul(pr_, jz - jx, out=res[_ROW.q_rps])
     q_dot += pitch
     mul(pr, pr, out=t)
     t -= mul(rr, rr, out=pitch)
@@ -453,7 +358,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     q_dot -= t
     q_dot /= jy
     # r_dot = (jx*yaw + jxz*roll + k_pq_r*pq - k_pq*qr_ + jx*qr*heng)/den
-    r_dot = mul(yaw, jx, out=res[11])
+    r_dot = mul(yaw, jx, out=res[_ROW.r_rps])
     mul(roll, jxz, out=t)
     r_dot += t
     mul(pq, k_pq_r, out=t)
@@ -465,7 +370,7 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     r_dot += t
     r_dot /= den
 
-    out = {"xdot": res[:12]}
+    out = {"xdot": res[XU_STATES]}
     if not full:
         return out
     # Load factors: body accelerations rebuilt from the wind-axis rates with the raw V.
@@ -499,16 +404,16 @@ def _evaluate(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     grav = G_LOAD_FACTOR_FPS2
     udot_r += qw                                  # nx = (udot_r + qr*wb - rr*vb)/grav + sth
     udot_r -= rv
-    nx = div(udot_r, grav, out=res[12])
+    nx = div(udot_r, grav, out=res[_ROW.nx_g])
     nx += sth
     vdot_r += ru                                  # ny = (vdot_r + rr*ub - pr*wb)/grav - cth*sphi
     vdot_r -= pw
-    ny = div(vdot_r, grav, out=res[13])
+    ny = div(vdot_r, grav, out=res[_ROW.ny_g])
     ny -= mul(cth, sphi, out=t)
     wdot_r += pv                                  # nz = -(wdot_r + pr*vb - qr*ub)/grav + cth*cphi
     wdot_r -= qu
     np.negative(wdot_r, out=wdot_r)
-    nz = div(wdot_r, grav, out=res[14])
+    nz = div(wdot_r, grav, out=res[_ROW.nz_g])
     nz += mul(cth, cphi, out=t)
     out.update(nx_g=nx, ny_g=ny, nz_g=nz, mach=mach, qbar_psf=qbar, ps_psf=ps)
     if extras:
@@ -522,14 +427,14 @@ def _evaluate_point(v, p, hifi, data_dir):
     """One nlplant row in Python floats; None where the batched kernel must decide.
 
     ``v``: the 18 inputs as floats; ``p``: :meth:`AircraftParams._scalars`. The
-    expressions are the reference model's, as :func:`_evaluate` evaluates them in
+    expressions are the reference model's, as :func:`plant_flat` evaluates them in
     place: the results are bit-identical (sin, cos, sqrt and + - * / are the same
     IEEE operations on floats; the power law of the atmosphere is numpy's own).
     """
-    _, _, alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr = v[:12]
-    thrust, el, ail, rud, lef = v[12:17]
+    _, _, alt, phi, theta, psi, vt_raw, alpha, beta, pr, qr, rr = v[XU_STATES]
+    thrust, el, ail, rud, lef = v[XU_CONTROLS]
     vt = max(vt_raw, 0.01)
-    # Atmosphere (_atmos).
+    # Atmosphere (atmosphere.atmos).
     tfac = 1.0 - 0.703e-5 * alt
     temp = 390.0 if alt >= TROPOPAUSE_FT else 519.0 * tfac
     rho = 2.377e-3 * float(np.power(tfac, 4.14))
@@ -543,11 +448,11 @@ def _evaluate_point(v, p, hifi, data_dir):
     half_v = 0.5 / vt
     rates = (pr * (b_ft * half_v), qr * (cbar * half_v), rr * (b_ft * half_v))
     if hifi:
-        coef = _hifi_point(alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, lef, *rates,
-                           _get_hifi(data_dir))
+        coef = hifi_point(alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, lef, *rates,
+                          packed_hifi_tables(data_dir))
     else:
-        coef = _lofi_point(alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, *rates,
-                           _get_lofi(data_dir))
+        coef = lofi_point(alpha * RAD2DEG, beta * RAD2DEG, el, ail, rud, *rates,
+                          packed_lofi_tables(data_dir))
     if coef is None:
         return None
     cx, cy, cz, cl, cm_ref, cn_ref = coef
@@ -662,12 +567,12 @@ def plant(state, controls, params=None, fidelity="hifi", out_of_range="raise",
     """
     shape, x, u, hifi, p = _flatten(state, controls, params, fidelity)
     try:
-        o = _evaluate(x, u, hifi, p, out_of_range, data_dir, aero_model=aero_model)
+        o = plant_flat(x, u, hifi, p, out_of_range, data_dir, aero_model=aero_model)
     except (OutOfTableRangeError, AeroModelError) as err:
         raise _reraise(err, shape) from None
     rs = lambda a: np.reshape(a, shape)  # noqa: E731
     return PlantOutput(
-        xdot=np.stack(o["xdot"], axis=-1).reshape(shape + (12,)),
+        xdot=np.stack(o["xdot"], axis=-1).reshape(shape + (N_STATES,)),
         coefficients=Coefficients(*[rs(c) for c in o["coefficients"]]),
         **{k: rs(o[k]) for k in ("nx_g", "ny_g", "nz_g", "mach", "qbar_psf", "ps_psf",
                                  "udot_fps2", "vdot_fps2", "wdot_fps2",
@@ -705,16 +610,16 @@ def nlplant(xu, params=None, out_of_range="raise", data_dir=None, aero_model=Non
         The 12 state derivatives, then Nx, Ny, Nz (g), Mach, qbar, ps (lbf/ft^2).
     """
     xu = np.asarray(xu, dtype=float)
-    if xu.shape[-1:] != (18,):
+    if xu.shape[-1:] != (N_XU,):
         raise InputError(f"nlplant needs an array whose last axis has 18 entries, got "
                          f"shape {xu.shape}.")
     shape = xu.shape[:-1]
-    if xu.size == 18 and aero_model is None:
+    if xu.size == N_XU and aero_model is None:
         # One evaluation: in Python floats, bit-identical to the batched kernel (see
         # _evaluate_point) and free of numpy's per-call overhead.
         row = _nlplant_point(xu.ravel().tolist(), params, data_dir)
         if row is not None:
-            return np.array(row).reshape(shape + (18,))
+            return np.array(row).reshape(shape + (N_XU,))
     return _nlplant_batch(xu, params, out_of_range, data_dir, aero_model)
 
 
@@ -725,7 +630,7 @@ def _nlplant_point(v, params, data_dir):
     other than exactly 0 or 1, non-finite inputs, per-row parameters, points outside
     the tables (errors and clamping) and floating-point exceptions.
     """
-    flag = v[17]
+    flag = v[XU_FI_FLAG]
     if flag != 1.0 and flag != 0.0:
         return None
     total = sum(v)
@@ -746,8 +651,8 @@ def _nlplant_batch(xu, params=None, out_of_range="raise", data_dir=None, aero_mo
     shape = xu.shape[:-1]
     # One transposing copy makes every column contiguous: a strided read of one column
     # streams the whole input through the cache, the copy does so once.
-    cols = np.ascontiguousarray(xu.reshape(-1, 18).T)
-    flags = cols[17]
+    cols = np.ascontiguousarray(xu.reshape(-1, N_XU).T)
+    flags = cols[XU_FI_FLAG]
     fmin, fmax = flags.min(), flags.max()
     if fmin == 1.0 and fmax == 1.0:
         hifi = True
@@ -756,11 +661,16 @@ def _nlplant_batch(xu, params=None, out_of_range="raise", data_dir=None, aero_mo
     else:
         hifi = fidelity_mask(flags, flags.shape)
     p = (DEFAULT_PARAMS if params is None else params).broadcast_flat(shape)
-    x, u = tuple(cols[:12]), tuple(cols[12:17])
-    res = np.empty((18, cols.shape[1]))
+    x, u = tuple(cols[XU_STATES]), tuple(cols[XU_CONTROLS])
+    res = np.empty((N_XU, cols.shape[1]))
     try:
-        _evaluate(x, u, hifi, p, out_of_range, data_dir,
-                  aero_model=aero_model, res=res, extras=False)
+        plant_flat(x, u, hifi, p, out_of_range, data_dir,
+                   aero_model=aero_model, res=res, extras=False)
     except (OutOfTableRangeError, AeroModelError) as err:
         raise _reraise(err, shape) from None
-    return res.T.reshape(shape + (18,))
+    return res.T.reshape(shape + (N_XU,))
+
+
+# The former private name, kept so that existing callers (tests, benchmarks) go on
+# working; modules of the package use plant_flat.
+_evaluate = plant_flat

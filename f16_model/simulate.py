@@ -10,26 +10,42 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actuators import DEFAULT_ACTUATORS, DEFAULT_LEF, lef_dynamics, lef_static_deg
-from .atmosphere import _atmos
-from .dynamics import (
-    CONTROL_NAMES,
-    STATE_NAMES,
-    Coefficients,
-    State,
-    _evaluate,
-    fidelity_mask,
-)
+from .aero import fidelity_mask
+from .atmosphere import atmos
+from .dynamics import plant_flat
 from .errors import AeroModelError, InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
+from .state import (
+    CONTROL_NAMES,
+    N_CONTROLS,
+    N_SIM_ROWS,
+    N_STATES,
+    SIM_LEF,
+    SIM_LEF_FILTER,
+    SIM_PLANT,
+    SIM_SURFACES,
+    STATE_NAMES,
+    SURFACES,
+    Coefficients,
+    ControlIndex,
+    State,
+    StateIndex,
+)
 from .units import RAD2DEG
 
 __all__ = ["SimResult", "simulate", "COMMAND_NAMES", "OUTPUT_CHANNELS"]
 
-#: Commanded inputs, in order: thrust and the three surfaces.
-COMMAND_NAMES = ("thrust_lbf", "elevator_deg", "aileron_deg", "rudder_deg")
+#: Commanded inputs, in order: thrust and the three surfaces (the first four controls).
+COMMAND_NAMES = CONTROL_NAMES[:SURFACES.stop]
 #: Scalar outputs logged per sample, beside states, controls and coefficients.
 OUTPUT_CHANNELS = ("nx_g", "ny_g", "nz_g", "mach", "qbar_psf", "ps_psf",
                    "udot_fps2", "vdot_fps2", "wdot_fps2", "ax_fps2", "ay_fps2", "az_fps2")
+
+# Rows of the states the flap laws read, in the augmented state (the plant's first), and
+# of a command sample (thrust, the surfaces, the flap with lef='commanded'); plain ints,
+# since the right-hand side indexes with them at every RK4 stage.
+_ALT, _VT, _ALPHA = int(StateIndex.alt_ft), int(StateIndex.vt_fps), int(StateIndex.alpha_rad)
+_THRUST, _LEF_CMD = int(ControlIndex.thrust_lbf), int(ControlIndex.lef_deg)
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,14 +205,14 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     """
     x0 = x0.to_array() if isinstance(x0, State) else np.asarray(x0, float)
     x0 = np.atleast_2d(x0)
-    if x0.shape[-1] != 12 or x0.ndim != 2:
-        raise InputError(f"x0 must have shape (B, 12), got {x0.shape}.")
+    if x0.shape[-1] != N_STATES or x0.ndim != 2:
+        raise InputError(f"x0 must have shape (B, {N_STATES}), got {x0.shape}.")
     nb = x0.shape[0]
     cmd = np.asarray(commands, float)
     if cmd.ndim == 2:
         cmd = np.broadcast_to(cmd, (nb,) + cmd.shape)
     commanded_lef = isinstance(lef, str) and lef == "commanded"
-    ncol = 5 if commanded_lef else 4
+    ncol = N_CONTROLS if commanded_lef else len(COMMAND_NAMES)
     if cmd.ndim != 3 or cmd.shape[0] != nb or cmd.shape[2] != ncol:
         what = " (lef='commanded': thrust, three surfaces, flap)" if commanded_lef else ""
         raise InputError(f"commands must have shape (B, T, {ncol}) with B = {nb}{what}, "
@@ -242,31 +258,32 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     lef_mask = hifi_rows.astype(float)
 
     def static_lef(alt, vt, alpha, mask):
-        _, qbar, ps, _, _ = _atmos(alt, np.maximum(vt, 0.01))
+        _, qbar, ps, _, _ = atmos(alt, np.maximum(vt, 0.01))
         return lef_static_deg(alpha * RAD2DEG, qbar, ps) * mask
 
     def held_flap(y, c, mask):
         """The flap the plant sees when no flap law is integrated (rows as in ``y``)."""
         if commanded_lef:
-            return c[4] * mask
+            return c[_LEF_CMD] * mask
         if lef == "static":
-            return static_lef(y[2], y[6], y[7], mask)
-        return y[15]
+            return static_lef(y[_ALT], y[_VT], y[_ALPHA], mask)
+        return y[SIM_LEF]
 
-    # Augmented state rows: 0-11 plant, 12-14 surfaces, 15 flap, 16 lead-lag state.
-    y = np.zeros((17, nb))
-    y[:12] = x0.T
+    # Augmented state: the plant's 12, the surface actuators, the flap and its lead-lag
+    # filter state (rows named in f16_model.state: SIM_PLANT ... SIM_LEF_FILTER).
+    y = np.zeros((N_SIM_ROWS, nb))
+    y[SIM_PLANT] = x0.T
     if pres_idx:
         y[pres_idx] = cmd_t[ncol:, :, 0]
-    y[12:15] = np.clip(cmd_t[1:4, :, 0], -plim, plim) if actuators is not None \
-        else cmd_t[1:4, :, 0]
+    y[SIM_SURFACES] = np.clip(cmd_t[SURFACES, :, 0], -plim, plim) if actuators is not None \
+        else cmd_t[SURFACES, :, 0]
     if commanded_lef:
-        y[15] = cmd_t[4, :, 0] * lef_mask
+        y[SIM_LEF] = cmd_t[_LEF_CMD, :, 0] * lef_mask
     elif isinstance(lef, str):
-        y[15] = static_lef(y[2], y[6], y[7], lef_mask)
+        y[SIM_LEF] = static_lef(y[_ALT], y[_VT], y[_ALPHA], lef_mask)
     else:
-        y[15] = float(lef) * lef_mask
-    y[16] = y[7] * RAD2DEG
+        y[SIM_LEF] = float(lef) * lef_mask
+    y[SIM_LEF_FILTER] = y[_ALPHA] * RAD2DEG
 
     def rhs(y, c):
         if pres_idx:
@@ -274,27 +291,29 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
             y[pres_idx] = c[ncol:]
         dy = np.empty_like(y)
         if actuators is not None:
-            surf = y[12:15]
-            dy[12:15] = np.clip(gain * (np.clip(c[1:4], -plim, plim) - surf), -rlim, rlim)
+            surf = y[SIM_SURFACES]
+            dy[SIM_SURFACES] = np.clip(gain * (np.clip(c[SURFACES], -plim, plim) - surf),
+                                       -rlim, rlim)
         else:
-            surf = c[1:4]
-            dy[12:15] = 0.0
+            surf = c[SURFACES]
+            dy[SIM_SURFACES] = 0.0
         if dynamic_lef:
-            _, qbar, ps, _, _ = _atmos(y[2], np.maximum(y[6], 0.01))
-            lef_dot, z_dot, _ = lef_dynamics(y[15], y[16], y[7] * RAD2DEG, qbar, ps, lef_spec)
-            dy[15] = lef_dot * lef_mask
-            dy[16] = z_dot
-            flap = y[15]
+            _, qbar, ps, _, _ = atmos(y[_ALT], np.maximum(y[_VT], 0.01))
+            lef_dot, z_dot, _ = lef_dynamics(y[SIM_LEF], y[SIM_LEF_FILTER],
+                                             y[_ALPHA] * RAD2DEG, qbar, ps, lef_spec)
+            dy[SIM_LEF] = lef_dot * lef_mask
+            dy[SIM_LEF_FILTER] = z_dot
+            flap = y[SIM_LEF]
         else:
-            dy[15:17] = 0.0
+            dy[SIM_LEF] = dy[SIM_LEF_FILTER] = 0.0
             flap = held_flap(y, c, lef_mask)
-        out = _evaluate(tuple(y[:12]), (c[0], surf[0], surf[1], surf[2], flap), hifi, p,
-                        out_of_range, None, full=False, aero_model=aero_model)
-        dy[:12] = out["xdot"]
+        out = plant_flat(tuple(y[SIM_PLANT]), (c[_THRUST], *surf, flap), hifi, p,
+                         out_of_range, None, full=False, aero_model=aero_model)
+        dy[SIM_PLANT] = out["xdot"]
         return dy
 
     linear = hold == "linear"
-    hist = np.empty((nt, 17, nb))
+    hist = np.empty((nt, N_SIM_ROWS, nb))
     hist[0] = y
     bar = _Progress(progress, nt - 1)
     k = 0
@@ -329,27 +348,27 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         raise err.with_context(when) from None
 
     # Outputs of every logged sample in one vectorised evaluation.
-    hist = np.moveaxis(hist, 0, -1)                       # (17, B, T)
-    flat = hist.reshape(17, -1)
+    hist = np.moveaxis(hist, 0, -1)                       # (N_SIM_ROWS, B, T)
+    flat = hist.reshape(N_SIM_ROWS, -1)
     c_flat = cmd_t[:ncol].reshape(ncol, -1)
     if actuators is not None:
-        surf = flat[12:15]
+        surf = flat[SIM_SURFACES]
     else:
-        surf = c_flat[1:4]
+        surf = c_flat[SURFACES]
     mask_flat = np.repeat(lef_mask, nt)
-    flap = flat[15] if dynamic_lef else held_flap(flat, c_flat, mask_flat)
+    flap = flat[SIM_LEF] if dynamic_lef else held_flap(flat, c_flat, mask_flat)
     # Flap command of the dynamic law, logged as the commanded flap.
     if dynamic_lef:
-        _, qbar, ps, _, _ = _atmos(flat[2], np.maximum(flat[6], 0.01))
-        flap_cmd = lef_dynamics(flat[15], flat[16], flat[7] * RAD2DEG, qbar, ps,
-                                lef_spec)[2] * mask_flat
+        _, qbar, ps, _, _ = atmos(flat[_ALT], np.maximum(flat[_VT], 0.01))
+        flap_cmd = lef_dynamics(flat[SIM_LEF], flat[SIM_LEF_FILTER], flat[_ALPHA] * RAD2DEG,
+                                qbar, ps, lef_spec)[2] * mask_flat
     else:
         flap_cmd = flap
     hifi_flat = hifi if isinstance(hifi, bool) else np.repeat(hifi, nt)
     p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()}
     try:
-        out = _evaluate(tuple(flat[:12]), (c_flat[0], surf[0], surf[1], surf[2], flap),
-                        hifi_flat, p_flat, "clamp", None, full=True, aero_model=aero_model)
+        out = plant_flat(tuple(flat[SIM_PLANT]), (c_flat[_THRUST], *surf, flap),
+                         hifi_flat, p_flat, "clamp", None, full=True, aero_model=aero_model)
     except AeroModelError as err:
         if not err.index:
             raise
@@ -357,15 +376,15 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         raise err.with_context(f"flight {flight} at t = {sample * dt_s:.3f} s, logging pass",
                                (flight,)) from None
     shape = (nb, nt)
-    u = np.stack([c_flat[0], surf[0], surf[1], surf[2], flap], axis=-1).reshape(shape + (5,))
-    u_cmd = np.stack([c_flat[0], c_flat[1], c_flat[2], c_flat[3], flap_cmd],
-                     axis=-1).reshape(shape + (5,))
+    u = np.stack([c_flat[_THRUST], *surf, flap], axis=-1).reshape(shape + (N_CONTROLS,))
+    u_cmd = np.stack([c_flat[_THRUST], *c_flat[SURFACES], flap_cmd],
+                     axis=-1).reshape(shape + (N_CONTROLS,))
     return SimResult(
         t_s=np.arange(nt) * dt_s,
-        x=np.moveaxis(hist[:12], 0, -1).copy(),
+        x=np.moveaxis(hist[SIM_PLANT], 0, -1).copy(),
         u_cmd=u_cmd,
         u=u,
-        xdot=np.stack(out["xdot"], axis=-1).reshape(shape + (12,)),
+        xdot=np.stack(out["xdot"], axis=-1).reshape(shape + (N_STATES,)),
         outputs={k: out[k].reshape(shape) for k in OUTPUT_CHANNELS},
         coefficients=Coefficients(*[c.reshape(shape) for c in out["coefficients"]]),
         fidelity=hifi_rows.copy(),

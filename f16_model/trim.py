@@ -26,18 +26,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actuators import lef_static_deg
-from .aero import HIFI_RANGE_DEG
-from .atmosphere import _atmos, speed_of_sound_fps
-from .dynamics import Controls, State, _coefficients_flat, _evaluate, fidelity_mask
+from .aero import HIFI_RANGE_DEG, coefficients_flat, fidelity_mask
+from .atmosphere import atmos, speed_of_sound_fps
+from .dynamics import plant_flat
 from .errors import InputError, TrimError
 from .params import DEFAULT_PARAMS
+from .state import N_STATES, ControlIndex, Controls, State, StateIndex
 from .units import DEG2RAD, G_DYNAMICS_FPS2, RAD2DEG
 
 __all__ = ["TrimResult", "trim", "theta_for_gamma", "REFERENCE_TRIM_WEIGHTS"]
 
 #: Weights of the reference trim cost on the 12 state derivatives.
 REFERENCE_TRIM_WEIGHTS = np.array([0, 0, 5, 10, 10, 10, 2, 10, 10, 10, 10, 10], float)
-_FORCE_MOMENT = [6, 7, 8, 9, 10, 11]
+# Short names of the layouts (f16_model.state) for the row lists below and the checks.
+_S, _C = StateIndex, ControlIndex
+# Rows of xdot a trim drives to zero: all six force and moment derivatives (V_dot ...
+# r_dot), or, where no row is hi-fi (symmetric lo-fi trims), the longitudinal three.
+_FORCE_MOMENT = [_S.vt_fps, _S.alpha_rad, _S.beta_rad, _S.p_rps, _S.q_rps, _S.r_rps]
+_LONGITUDINAL = [_S.vt_fps, _S.alpha_rad, _S.q_rps]
+# The reference cost's rows: from alt_dot on, or its longitudinal part.
+_REFERENCE_ROWS = slice(int(_S.alt_ft), N_STATES)
+_REFERENCE_LONGITUDINAL = [_S.alt_ft, _S.theta_rad, _S.vt_fps, _S.alpha_rad, _S.q_rps]
 _AILERON_LIMIT_DEG = 21.5
 _RUDDER_LIMIT_DEG = 30.0
 
@@ -52,8 +61,8 @@ class TrimResult:
     controls : Controls
         Thrust, surfaces and the (static-schedule) flap.
     residual : ndarray, batch + (12,)
-        State derivatives at the operating point. ``residual[..., 2]`` is the climb
-        rate ``V sin(gamma)``, not an error.
+        State derivatives at the operating point. ``residual[..., StateIndex.alt_ft]``
+        (row 2) is the climb rate ``V sin(gamma)``, not an error.
     cost : ndarray
         The reference trim's weighted cost at the point (``alt_dot`` excluded when
         gamma is not zero, since a climb is intended).
@@ -100,7 +109,7 @@ class _Problem:
         self.method = method
         self.free_gamma = thrust is not None
         self.lateral = lateral
-        mach, qbar, ps, _, _ = _atmos(alt, vt)
+        mach, qbar, ps, _, _ = atmos(alt, vt)
         self.mach, self.qbar, self.ps = mach, qbar, ps
         # Unknown vector: [thrust lbf | gamma deg, elevator, alpha, (aileron, rudder, phi) deg]
         if method == "reference":
@@ -165,16 +174,17 @@ class _Problem:
         Tables are clamped while iterating; the final point is checked against them.
         """
         x, u, hifi, _ = self.unpack(z)
-        xdot = np.array(_evaluate(x, u, hifi, self.tiled_params(z.shape[0] // self.n),
-                                  "clamp", None, full=False)["xdot"])
+        xdot = np.array(plant_flat(x, u, hifi, self.tiled_params(z.shape[0] // self.n),
+                                   "clamp", None, full=False)["xdot"])
         if self.method == "reference":
             w = np.sqrt(REFERENCE_TRIM_WEIGHTS)
             r = w[:, None] * xdot
             # A climb is intended, not a residual.
-            r[2] = np.where(np.tile(self.gamma_zero(), z.shape[0] // self.n), r[2], 0.0)
-            r = r[2:] if self.lateral else r[[2, 4, 6, 7, 10]]
+            r[_S.alt_ft] = np.where(np.tile(self.gamma_zero(), z.shape[0] // self.n),
+                                    r[_S.alt_ft], 0.0)
+            r = r[_REFERENCE_ROWS] if self.lateral else r[_REFERENCE_LONGITUDINAL]
         else:
-            r = xdot[_FORCE_MOMENT] if self.lateral else xdot[[6, 7, 10]]
+            r = xdot[_FORCE_MOMENT] if self.lateral else xdot[_LONGITUDINAL]
         return r.T, xdot
 
     def gamma_zero(self):
@@ -193,8 +203,8 @@ def _initial_guess(prob):
     z[:, 0] = 0.0 if prob.free_gamma else 5000.0
     _, u, hifi, _ = prob.unpack(z)
     zero = np.zeros(n * na)
-    cx, _, cz, _, _, _ = _coefficients_flat(z[:, 2], zero, zero, zero, zero, u[4],
-                                            zero, zero, zero, hifi, "clamp", None)
+    cx, _, cz, _, _, _ = coefficients_flat(z[:, 2], zero, zero, zero, zero, u[_C.lef_deg],
+                                           zero, zero, zero, hifi, "clamp", None)
     qs = np.tile(prob.qbar * prob.p["s_ft2"], na)
     weight = np.broadcast_to(prob.tiled_params(na)["mass_slug"] * G_DYNAMICS_FPS2, (n * na,))
     gamma = np.zeros(n * na) if prob.free_gamma else np.tile(prob.gamma, na)
@@ -373,11 +383,13 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
 
     # Final evaluation, without clamping, and the verdicts.
     x, u, hifi_f, gamma = prob.unpack(z)
-    out = _evaluate(x, u, hifi_f, p, "clamp", None, full=False)
+    out = plant_flat(x, u, hifi_f, p, "clamp", None, full=False)
     xdot = np.array(out["xdot"])
     reasons = np.full(prob.n, "", dtype=object)
-    fm = np.abs(xdot[_FORCE_MOMENT if lateral else [6, 7, 10]]).max(axis=0)
-    thrust = u[0]
+    fm = np.abs(xdot[_FORCE_MOMENT if lateral else _LONGITUDINAL]).max(axis=0)
+    thrust = u[_C.thrust_lbf]
+    el, ail, rud = u[_C.elevator_deg], u[_C.aileron_deg], u[_C.rudder_deg]
+    phi, beta = x[_S.phi_rad], x[_S.beta_rad]
     alpha_deg = z[:, 2]
     amax = np.where(hifi_rows, HIFI_RANGE_DEG["alpha_deg"][1], np.inf)
     if alpha_max_deg is not None:
@@ -392,14 +404,14 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
          lambda i: f"thrust {thrust[i]:.0f} lbf outside "
                    f"[{p_val(p, 'thrust_idle_lbf', prob.n)[i]:g}, "
                    f"{p_val(p, 'thrust_max_lbf', prob.n)[i]:g}] lbf"),
-        (np.abs(u[1]) > 25.0, lambda i: f"elevator {u[1][i]:.2f} deg outside [-25, 25] deg"),
-        (np.abs(u[2]) > _AILERON_LIMIT_DEG,
-         lambda i: f"aileron {u[2][i]:.2f} deg outside [-21.5, 21.5] deg"),
-        (np.abs(u[3]) > _RUDDER_LIMIT_DEG,
-         lambda i: f"rudder {u[3][i]:.2f} deg outside [-30, 30] deg"),
-        (np.abs(x[3]) * RAD2DEG > 5.0, lambda i: f"bank angle {x[3][i] * RAD2DEG:.2f} deg needed to "
-                                               "balance the side force exceeds 5 deg"),
-        (np.abs(x[8]) * RAD2DEG > 5.0, lambda i: f"sideslip {x[8][i] * RAD2DEG:.2f} deg needed to "
+        (np.abs(el) > 25.0, lambda i: f"elevator {el[i]:.2f} deg outside [-25, 25] deg"),
+        (np.abs(ail) > _AILERON_LIMIT_DEG,
+         lambda i: f"aileron {ail[i]:.2f} deg outside [-21.5, 21.5] deg"),
+        (np.abs(rud) > _RUDDER_LIMIT_DEG,
+         lambda i: f"rudder {rud[i]:.2f} deg outside [-30, 30] deg"),
+        (np.abs(phi) * RAD2DEG > 5.0, lambda i: f"bank angle {phi[i] * RAD2DEG:.2f} deg needed to "
+                                              "balance the side force exceeds 5 deg"),
+        (np.abs(beta) * RAD2DEG > 5.0, lambda i: f"sideslip {beta[i] * RAD2DEG:.2f} deg needed to "
                                                "balance the side force exceeds 5 deg"),
     ]
     if method == "exact":
@@ -413,11 +425,11 @@ def trim(vt_fps=None, alt_ft=0.0, *, mach=None, gamma_deg=0.0, thrust_lbf=None,
     success = reasons == ""
     w = REFERENCE_TRIM_WEIGHTS.copy()
     wx = w[:, None] * xdot ** 2
-    wx[2] = np.where(prob.gamma_zero(), wx[2], 0.0)
+    wx[_S.alt_ft] = np.where(prob.gamma_zero(), wx[_S.alt_ft], 0.0)
     result = TrimResult(
         state=State(*[np.reshape(c, shape) for c in x]),
         controls=Controls(*[np.reshape(c, shape) for c in u]),
-        residual=xdot.T.reshape(shape + (12,)),
+        residual=xdot.T.reshape(shape + (N_STATES,)),
         cost=wx.sum(axis=0).reshape(shape),
         gamma_rad=gamma.reshape(shape),
         mach=prob.mach.reshape(shape),

@@ -6,7 +6,8 @@
 checks), :mod:`~sysid.compare.epochs` (grouped-CV epoch choice),
 :mod:`~sysid.compare.scores` (typed scores, seed aggregation, ``summary.json``),
 :mod:`~sysid.compare.pipeline` (:func:`run`: the stages in order),
-:mod:`~sysid.compare.cli` (``python -m sysid.compare``), :mod:`~sysid.compare.engine`
+:mod:`~sysid.compare.cli` (the command line; ``python -m sysid.compare`` runs
+:mod:`~sysid.compare.__main__`), :mod:`~sysid.compare.engine`
 (local or Ray training jobs), :mod:`~sysid.compare.checks` (baselines and proof of
 match), :mod:`~sysid.compare.diagnosis` (envelope coverage),
 :mod:`~sysid.compare.reconstruction` (scoring the compatibility check),

@@ -19,22 +19,29 @@ from f16_model.actuators import DEFAULT_ACTUATORS
 from f16_model.aero import HIFI_RANGE_DEG
 from f16_model.errors import TrimError
 from f16_model.manoeuvres import manoeuvre_duration_s, one_two_one, three_two_one_one
-from f16_model.simulate import simulate
+from f16_model.simulate import COMMAND_NAMES, simulate
+from f16_model.state import SURFACES, ControlIndex, StateIndex
 from f16_model.trim import trim
 from f16_model.units import RAD2DEG
 
 from ..errors import CampaignError, FlightLogError
 from ..kinematics import accelerometer_reading
 from .campaign import MANOEUVRE_TYPES, REQUIREMENTS
+from .campaign_store import CampaignStore
 from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
 from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
-from .storage import CampaignStore
 
 __all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "flight_of", "SizingResult", "size_inputs",
            "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S", "DEFAULT_BATCH_SIZE"]
 
-_CONTROL_INDEX = {"elevator_deg": 1, "aileron_deg": 2, "rudder_deg": 3}
-_RESPONSE_INDEX = {"alpha": 7, "phi": 3, "beta": 8}
+#: Control array position of each surface a manoeuvre excites (f16_model.state).
+_CONTROL_INDEX = {name: int(ControlIndex[name])
+                  for name in ("elevator_deg", "aileron_deg", "rudder_deg")}
+#: State array position of each response a manoeuvre's requirement is judged on.
+_RESPONSE_INDEX = {"alpha": int(StateIndex.alpha_rad), "phi": int(StateIndex.phi_rad),
+                   "beta": int(StateIndex.beta_rad)}
+_S, _C = StateIndex, ControlIndex
+_RATES = slice(int(StateIndex.p_rps), int(StateIndex.r_rps) + 1)
 _FIRST_GUESS_DEG = {"short_period": 1.0, "bank_to_bank": 3.0, "dutch_roll": 3.0}
 #: In sizing runs the input starts this long after the (trimmed) start.
 INPUT_START_S = 0.5
@@ -57,7 +64,7 @@ def _input_shape(point, t_s, amplitude, start_s):
 
 
 def _commands(points, tr, amplitudes, t_s, start_s):
-    cmd = np.repeat(tr.controls.to_array()[:, None, :4], t_s.size, axis=1)
+    cmd = np.repeat(tr.controls.to_array()[:, None, :len(COMMAND_NAMES)], t_s.size, axis=1)
     for i, p in enumerate(points):
         cmd[i, :, _CONTROL_INDEX[p.control]] += _input_shape(p, t_s, amplitudes[i], start_s)
     return cmd
@@ -116,7 +123,8 @@ def size_inputs(points, tr, fidelity, params, iterations=6, dt_s=0.01):
     fixed = np.array([p.amplitude is not None for p in points])
     lims = DEFAULT_ACTUATORS.as_arrays()[1]
     trim_u = tr.controls.to_array()
-    travel = np.array([lims[_CONTROL_INDEX[p.control] - 1]
+    # the actuator limits are listed per surface, from the elevator on
+    travel = np.array([lims[_CONTROL_INDEX[p.control] - SURFACES.start]
                        - abs(trim_u[i, _CONTROL_INDEX[p.control]]) for i, p in enumerate(points)])
     amp = np.array([p.amplitude if p.amplitude is not None else _FIRST_GUESS_DEG[p.manoeuvre]
                     for p in points], float)
@@ -214,10 +222,11 @@ def _fly_prepared(points, campaign, tr, fidelity, sensors, seed, params, accel_p
         x, u = sim.x[i], sim.u[i]
         met, desired = requirement_met(p, float(peak[i]))
         # The flight was clamped at the table edges somewhere (hi-fi only).
-        alpha_deg = x[:, 7] * RAD2DEG
+        alpha_deg = x[:, _S.alpha_rad] * RAD2DEG
         ranges_left = fidelity == "hifi" and bool(
             (alpha_deg < a_lo).any() or (alpha_deg > a_hi).any()
-            or (np.abs(x[:, 8] * RAD2DEG) > b_hi).any() or (np.abs(u[:, 1]) > e_hi).any())
+            or (np.abs(x[:, _S.beta_rad] * RAD2DEG) > b_hi).any()
+            or (np.abs(u[:, _C.elevator_deg]) > e_hi).any())
         meta = {
             "campaign": campaign.name, "test_point": p.name, "manoeuvre": p.manoeuvre,
             "region": p.region, "role": p.role, "mach": p.mach, "alt_ft": p.alt_ft,
@@ -295,16 +304,20 @@ def _log(sim, i, preset, rng, accel_pos_ft, mass, meta, error_rng=None):
     t = np.asarray(sim.t_s, float)
     x, u, xd = sim.x[i], sim.u[i], sim.xdot[i]
     a_cg = np.stack([sim.outputs[k][i] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
-    a_s = accelerometer_reading(a_cg, x[:, 9:12], xd[:, 9:12], accel_pos_ft)
+    a_s = accelerometer_reading(a_cg, x[:, _RATES], xd[:, _RATES], accel_pos_ft)
+
+    def st(*names):
+        return {n: x[:, StateIndex[n]] for n in names}
+
+    # (the order of the keys is the order of the log's columns)
     true = {
-        "alpha_rad": x[:, 7], "beta_rad": x[:, 8], "vt_fps": x[:, 6],
-        "mach": sim.outputs["mach"][i], "alt_ft": x[:, 2],
+        **st("alpha_rad", "beta_rad", "vt_fps"),
+        "mach": sim.outputs["mach"][i], **st("alt_ft"),
         "qbar_psf": sim.outputs["qbar_psf"][i],
-        "phi_rad": x[:, 3], "theta_rad": x[:, 4], "psi_rad": x[:, 5],
-        "p_rps": x[:, 9], "q_rps": x[:, 10], "r_rps": x[:, 11],
+        **st("phi_rad", "theta_rad", "psi_rad", "p_rps", "q_rps", "r_rps"),
         "ax_fps2": a_s[:, 0], "ay_fps2": a_s[:, 1], "az_fps2": a_s[:, 2],
-        "elevator_deg": u[:, 1], "aileron_deg": u[:, 2], "rudder_deg": u[:, 3],
-        "lef_deg": u[:, 4], "thrust_lbf": u[:, 0],
+        **{n: u[:, ControlIndex[n]] for n in ("elevator_deg", "aileron_deg", "rudder_deg",
+                                               "lef_deg", "thrust_lbf")},
     }
     drawn = {}
     meas = apply_sensors(true, preset, rng, t, errors=drawn, error_rng=error_rng)
@@ -314,9 +327,10 @@ def _log(sim, i, preset, rng, accel_pos_ft, mass, meta, error_rng=None):
     truth = dict(true)
     truth.update({
         "ax_cg_fps2": a_cg[:, 0], "ay_cg_fps2": a_cg[:, 1], "az_cg_fps2": a_cg[:, 2],
-        "pdot_rps2": xd[:, 9], "qdot_rps2": xd[:, 10], "rdot_rps2": xd[:, 11],
-        "elevator_cmd_deg": sim.u_cmd[i, :, 1], "aileron_cmd_deg": sim.u_cmd[i, :, 2],
-        "rudder_cmd_deg": sim.u_cmd[i, :, 3], "lef_cmd_deg": sim.u_cmd[i, :, 4],
+        "pdot_rps2": xd[:, _S.p_rps], "qdot_rps2": xd[:, _S.q_rps],
+        "rdot_rps2": xd[:, _S.r_rps],
+        **{n.replace("_deg", "_cmd_deg"): sim.u_cmd[i, :, ControlIndex[n]]
+           for n in ("elevator_deg", "aileron_deg", "rudder_deg", "lef_deg")},
     })
     for name in ("cx", "cy", "cz", "cl", "cm", "cn", "cm_ref", "cn_ref"):
         truth[name] = getattr(sim.coefficients, name)[i]
@@ -348,7 +362,7 @@ def fly_campaign(campaign, folder=None, fidelity="hifi", sensors="ideal", seed=0
     campaign : Campaign
     folder : str or path-like, optional
         ``None``: fly every test point in one batch and return the logs. Otherwise a
-        campaign folder (:class:`~sysid.flighttest.storage.CampaignStore`): only the
+        campaign folder (:class:`~sysid.flighttest.campaign_store.CampaignStore`): only the
         test points not done yet are flown, in chunks of ``batch_size``, each chunk saved
         as soon as it is flown, and the logs are read back from the folder.
     fidelity, sensors, seed, params, accel_pos_ft

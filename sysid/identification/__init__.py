@@ -1,10 +1,24 @@
 """Identification of the aerodynamic coefficients from preprocessed data.
 
-:mod:`~sysid.identification.features` (feature sets: the thesis' tables and safe user
-expressions), :mod:`~sysid.identification.datasets` (per-coefficient training and
-validation sets), :mod:`~sysid.identification.regressor` (the Keras coefficient
-regressor), :mod:`~sysid.identification.metrics` (MSE, MAE, R², Theil U...) and
-:mod:`~sysid.identification.baselines` (OLS, stepwise and orthogonal-function models).
+Data: :mod:`~sysid.identification.datasets` (per-coefficient training and validation
+sets), :mod:`~sysid.identification.features` (feature sets: the thesis' tables and safe
+user expressions) and :mod:`~sysid.identification.validation` (the one validator of
+feature matrices and targets).
+
+Estimators, all on :mod:`~sysid.identification.base` (scikit-learn's rules:
+``get_params``/``set_params``, :func:`clone`, :func:`check_is_fitted`):
+:mod:`~sysid.identification.regressor` (the Keras coefficient regressor, with
+:mod:`~sysid.identification.networks` and :mod:`~sysid.identification.stacked`: several
+networks trained as one computation) and :mod:`~sysid.identification.baselines` (OLS,
+stepwise and orthogonal-function models).
+
+Selection: :mod:`~sysid.identification.candidates` (candidate term libraries),
+:mod:`~sysid.identification.forward` (the one forward-selection loop),
+:mod:`~sysid.identification.selection` (feature-set selection by grouped CV) and
+:mod:`~sysid.identification.crossval` (grouped CV of the epoch count).
+
+Scoring: :mod:`~sysid.identification.metrics` (MSE, MAE, R², Theil U...) and
+:mod:`~sysid.identification.simulation` (proof of match: the models flown).
 """
 
 from .baselines import (
@@ -13,6 +27,7 @@ from .baselines import (
                         StepwiseRegressor,
                         predicted_squared_error,
 )
+from .base import BaseRegressor, check_is_fitted, clone
 from .datasets import COEFFICIENTS, CoefficientData, coefficient_data
 from .features import FEATURE_SETS, FeatureSet, custom, feature_set
 from .metrics import METRICS, score
@@ -21,4 +36,5 @@ from .regressor import CoefficientRegressor, ModelError, build_network
 __all__ = ["COEFFICIENTS", "CoefficientData", "coefficient_data", "FEATURE_SETS",
            "FeatureSet", "custom", "feature_set", "METRICS", "score",
            "CoefficientRegressor", "ModelError", "build_network", "OLSRegressor",
-           "StepwiseRegressor", "MOFRegressor", "predicted_squared_error"]
+           "StepwiseRegressor", "MOFRegressor", "predicted_squared_error", "BaseRegressor",
+           "clone", "check_is_fitted"]

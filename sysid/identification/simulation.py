@@ -33,7 +33,8 @@ from f16_model import AircraftParams
 from f16_model.aero import HIFI_RANGE_DEG
 from f16_model.aero_model import nondimensional_rates
 from f16_model.errors import F16Error
-from f16_model.simulate import simulate
+from f16_model.simulate import COMMAND_NAMES, simulate
+from f16_model.state import CONTROL_NAMES, StateIndex
 from f16_model.units import RAD2DEG
 
 from ..coefficients.preprocess import RATE_COLUMNS
@@ -64,10 +65,14 @@ FLAP_SOURCES = ("law", "logged")
 #: ``fly_logs`` modes: all six degrees of freedom flown, or one axis with the other's
 #: logged states as inputs.
 MODES = ("free", "decoupled")
-#: State vector index of each compared channel (f16_model.dynamics.STATE_NAMES).
-_STATE_INDEX = {"alt_ft": 2, "phi_rad": 3, "theta_rad": 4, "psi_rad": 5, "vt_fps": 6,
-                "alpha_rad": 7, "beta_rad": 8, "p_rps": 9, "q_rps": 10, "r_rps": 11}
-_INPUTS = ("thrust_lbf", "elevator_deg", "aileron_deg", "rudder_deg", "lef_deg")
+#: State vector index of each compared or prescribed channel (f16_model.state).
+_STATE_INDEX = {name: int(StateIndex[name]) for name in
+                ("alt_ft", "phi_rad", "theta_rad", "psi_rad", "vt_fps", "alpha_rad",
+                 "beta_rad", "p_rps", "q_rps", "r_rps")}
+_ALPHA, _BETA, _VT = (int(StateIndex.alpha_rad), int(StateIndex.beta_rad),
+                      int(StateIndex.vt_fps))
+#: Inputs fed to the plant: the commands (thrust and the surfaces), and the flap.
+_INPUTS = CONTROL_NAMES
 _MASS = (("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"),
          ("iyy_slugft2", "jy_slugft2"), ("izz_slugft2", "jz_slugft2"),
          ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))
@@ -116,14 +121,14 @@ class DivergenceLimits:
         -------
         list of (int or None, str or None)
         """
-        alpha = x[..., 7] * RAD2DEG
-        beta = x[..., 8] * RAD2DEG
+        alpha = x[..., _ALPHA] * RAD2DEG
+        beta = x[..., _BETA] * RAD2DEG
         tests = (
             (~np.isfinite(x).all(axis=-1), "the state became non-finite"),
             (alpha < self.alpha_deg[0], f"alpha fell below {self.alpha_deg[0]:g} deg"),
             (alpha > self.alpha_deg[1], f"alpha exceeded {self.alpha_deg[1]:g} deg"),
             (np.abs(beta) > self.beta_abs_deg, f"|beta| exceeded {self.beta_abs_deg:g} deg"),
-            (x[..., 6] < self.min_vt_fraction * vt0[:, None],
+            (x[..., _VT] < self.min_vt_fraction * vt0[:, None],
              f"the airspeed fell below {self.min_vt_fraction:g} of its initial value"),
         )
         out = []
@@ -382,7 +387,7 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     out = [None] * len(logs)
     for (_, dt, fid, pres), idx in groups.items():
         x0 = np.stack([_initial_state(cols[i], init_window_s) for i in idx])
-        inputs = _INPUTS if flap == "logged" else _INPUTS[:4]
+        inputs = _INPUTS if flap == "logged" else COMMAND_NAMES
         cmd = np.stack([np.stack([cols[i][c] for c in inputs], -1) for i in idx])
         params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
         kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
@@ -431,7 +436,7 @@ def _record(log, cols, i, sim, row, err, x0, limits, pres):
         return FlownRecord(name, manoeuvre, t, flown, logged, None, True, None,
                            f"the model failed: {err}", goal, pres)
     flown = pd.DataFrame({ch: sim.x[row, :, _STATE_INDEX[ch]] for ch in CHANNELS})
-    at, why = limits.first_violation(sim.x[row:row + 1], x0[None, 6])[0]
+    at, why = limits.first_violation(sim.x[row:row + 1], x0[None, _VT])[0]
     if at is not None:
         return FlownRecord(name, manoeuvre, t, flown, logged, None, True,
                            float(t[at] - t[0]), why, goal, pres)

@@ -3,8 +3,9 @@
 Modules, in import order: :mod:`~sysid.weight_balance.physics` (weight from Cz, c.g.
 from Cm_ref/Cz), :mod:`~sysid.weight_balance.data` (trim grids and envelopes),
 :mod:`~sysid.weight_balance.lm` (Levenberg-Marquardt on Keras weights),
-:mod:`~sysid.weight_balance.models` (WNN, XNN, WXNN), :mod:`~sysid.weight_balance.
-neutral_point`, :mod:`~sysid.weight_balance.inflight` (steady segments of flight logs),
+:mod:`~sysid.weight_balance.models` (WNN, XNN, WXNN),
+:mod:`~sysid.weight_balance.neutral_point` (the neutral point from the models),
+:mod:`~sysid.weight_balance.inflight` (steady segments of flight logs),
 :mod:`~sysid.weight_balance.report` (``python -m sysid.compare weight-balance``) and
 :mod:`~sysid.weight_balance.estimate` (``python -m sysid.wb_estimate``).
 """

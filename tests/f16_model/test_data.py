@@ -17,15 +17,60 @@ from f16_model.data import (
 from f16_model.errors import DataFolderError
 
 
-def test_resolution_order(tmp_path, monkeypatch, data_dir):
-    fake = tmp_path / "aero"
-    fake.mkdir()
-    (fake / "ALPHA1.dat").write_text("0")
-    monkeypatch.setenv(ENV_VAR, str(fake))
-    assert resolve_data_dir() == fake                         # env beats the default
-    assert resolve_data_dir(data_dir) == Path(data_dir)       # argument beats env
-    monkeypatch.delenv(ENV_VAR)
-    assert resolve_data_dir() == data._DEFAULT_DIR            # default last
+def _table_folder(path):
+    """A folder that passes for a data folder (resolution only looks for ALPHA1.dat)."""
+    path.mkdir(parents=True)
+    (path / "ALPHA1.dat").write_text("0")
+    return path
+
+
+@pytest.fixture
+def clone(tmp_path, monkeypatch):
+    """A repository root in a temporary folder, F16_AERO_DATA unset.
+
+    The real folders (wherever this clone sits, whatever the environment says) must not
+    decide the outcome of the resolution tests.
+    """
+    root = tmp_path / "somewhere" / "repo"
+    root.mkdir(parents=True)
+    monkeypatch.setattr(data, "REPO_ROOT", root)
+    monkeypatch.delenv(ENV_VAR, raising=False)
+    return root
+
+
+def test_resolution_order(tmp_path, monkeypatch, clone):
+    """Explicit argument, then F16_AERO_DATA, then ../shared/f16_aero next to the root."""
+    default = clone.parent / "shared" / "f16_aero"
+    assert data.default_data_dir() == default
+    _table_folder(default)
+    assert resolve_data_dir() == default                      # default last
+    monkeypatch.setenv(ENV_VAR, "")
+    assert resolve_data_dir() == default                      # an empty variable is unset
+    env = _table_folder(tmp_path / "from_env")
+    monkeypatch.setenv(ENV_VAR, str(env))
+    assert resolve_data_dir() == env                          # env beats the default
+    arg = _table_folder(tmp_path / "from_arg")
+    assert resolve_data_dir(arg) == arg                       # argument beats env
+    assert resolve_data_dir(str(arg)) == arg
+
+
+def test_a_missing_choice_does_not_fall_through(tmp_path, monkeypatch, clone):
+    """A given folder that does not exist is an error, not a step down the order."""
+    _table_folder(clone.parent / "shared" / "f16_aero")
+    monkeypatch.setenv(ENV_VAR, str(tmp_path / "nowhere"))
+    with pytest.raises(DataFolderError, match="environment variable"):
+        resolve_data_dir()
+    with pytest.raises(DataFolderError, match="argument data_dir"):
+        resolve_data_dir(tmp_path / "nowhere")
+
+
+def test_no_folder_anywhere_message(clone):
+    """With none of the three, the error names the default it tried and all three ways."""
+    with pytest.raises(DataFolderError) as ei:
+        resolve_data_dir()
+    msg = str(ei.value)
+    assert str(clone.parent / "shared" / "f16_aero") in msg
+    assert "data_dir" in msg and ENV_VAR in msg and "../shared/f16_aero" in msg
 
 
 def test_missing_folder_message(tmp_path, monkeypatch):

@@ -97,7 +97,7 @@ def test_lofi_rows_equal_the_batch_bit_for_bit(rng):
 
 def _lofi_packed(a, b, el, ail, rud, ph, qh, rh):
     """The previous lo-fi kernel: one packed row gather per grid, einsum over corners."""
-    pk = aero._get_lofi(None)
+    pk = aero.packed_lofi_tables(None)
     ia, fa = aero._cell_weights((a - pk.a0) / pk.da, pk.na - 1)
     ie, fe = aero._cell_weights((el - pk.e0) / pk.de, pk.ne - 1)
     ib, fb = aero._cell_weights((np.abs(b) - pk.b0) / pk.db, pk.nb - 1)
@@ -138,7 +138,7 @@ def test_lofi_kernel_equals_the_packed_formulation_bit_for_bit(rng, n):
 
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 64, 1000])
 def test_blends_sum_the_corners_in_order(rng, n):
-    pk = aero._get_lofi(None)
+    pk = aero.packed_lofi_tables(None)
     ia = rng.integers(0, pk.na - 1, n)
     cell = ia * (pk.nb - 1) + rng.integers(0, pk.nb - 1, n)
     w = aero._corner_weights(rng.uniform(-0.5, 1.5, n), rng.uniform(0, 1, n))
@@ -151,7 +151,7 @@ def test_blends_sum_the_corners_in_order(rng, n):
 
 
 @pytest.mark.parametrize("fidelity", [True, False])
-def test_evaluate_does_not_write_to_aliased_inputs(rng, fidelity):
+def test_plant_flat_does_not_write_to_aliased_inputs(rng, fidelity):
     n = 50
     xu = _rows(rng, n, float(fidelity))
     zero = np.zeros(n)
@@ -161,9 +161,9 @@ def test_evaluate_does_not_write_to_aliased_inputs(rng, fidelity):
     u = [xu[:, 12].copy(), xu[:, 13].copy(), zero, zero, xu[:, 16].copy()]
     before = [v.copy() for v in x + u]
     p = DEFAULT_PARAMS.broadcast_flat((n,))
-    out = dyn._evaluate(x, u, fidelity, p)
+    out = dyn.plant_flat(x, u, fidelity, p)
     assert all(np.array_equal(v, w) for v, w in zip(x + u, before))
-    fresh = dyn._evaluate([v.copy() for v in x], [v.copy() for v in u], fidelity, p)
+    fresh = dyn.plant_flat([v.copy() for v in x], [v.copy() for v in u], fidelity, p)
     for key in ("xdot", "nx_g", "nz_g", "udot_fps2", "az_fps2"):
         assert np.array_equal(out[key], fresh[key])
 

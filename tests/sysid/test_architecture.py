@@ -4,9 +4,9 @@ Every ``import`` and ``from ... import`` of every module under ``sysid/`` is rea
 :mod:`ast` (function-level imports included, since they run too), resolved to the module
 it loads and checked against the stage order of ``docs/architecture.md``::
 
-    base (errors, kinematics, differentiate, report, progress, backend)
-      -> flighttest -> compat -> coefficients -> identification -> compare
-      -> flighttest -> compat -> weight_balance ------------------> compare
+    base (errors, io, kinematics, differentiate, report, progress, backend)
+      -> flighttest -> reconstruction -> coefficients -> identification -> compare
+      -> flighttest -> reconstruction -> weight_balance ------------------> compare
 """
 
 import ast
@@ -22,13 +22,13 @@ ROOT = Path(__file__).resolve().parents[2]
 ALLOWED = {
     "base": set(),
     "flighttest": {"base"},
-    "compat": {"base", "flighttest"},
-    "coefficients": {"base", "flighttest", "compat"},
-    "identification": {"base", "flighttest", "compat", "coefficients"},
-    "weight_balance": {"base", "flighttest", "compat"},
-    "compare": {"base", "flighttest", "compat", "coefficients", "identification",
+    "reconstruction": {"base", "flighttest"},
+    "coefficients": {"base", "flighttest", "reconstruction"},
+    "identification": {"base", "flighttest", "reconstruction", "coefficients"},
+    "weight_balance": {"base", "flighttest", "reconstruction"},
+    "compare": {"base", "flighttest", "reconstruction", "coefficients", "identification",
                 "weight_balance"},
-    "commands": {"base", "flighttest", "compat", "coefficients", "identification",
+    "commands": {"base", "flighttest", "reconstruction", "coefficients", "identification",
                  "weight_balance", "compare"},
 }
 #: top-level modules of ``sysid`` that are command shims (``python -m sysid.fly``).
@@ -123,12 +123,12 @@ GRAPH = _graph(MODULES)
 
 
 def test_layout_has_the_stage_packages():
-    for pkg in ("flighttest", "compat", "coefficients", "identification", "compare",
+    for pkg in ("flighttest", "reconstruction", "coefficients", "identification", "compare",
                 "weight_balance"):
         assert f"sysid.{pkg}" in MODULES and MODULES[f"sysid.{pkg}"][1], pkg
     flat = [m for m in MODULES if m.count(".") == 1 and not MODULES[m][1]]
     assert sorted(flat) == ["sysid.backend", "sysid.differentiate", "sysid.errors", "sysid.fly",
-                            "sysid.kinematics", "sysid.progress",
+                            "sysid.io", "sysid.kinematics", "sysid.progress",
                             "sysid.report", "sysid.tune", "sysid.wb_estimate"]
 
 
@@ -161,8 +161,9 @@ def test_the_checks_can_fail(tmp_path):
 
 
 def test_storage_does_not_fly():
-    assert "sysid.flighttest.flight" not in GRAPH["sysid.flighttest.storage"]
-    assert "sysid.flighttest.storage" in GRAPH["sysid.flighttest.flight"]
+    for store in ("sysid.flighttest.logfiles", "sysid.flighttest.campaign_store"):
+        assert "sysid.flighttest.flight" not in GRAPH[store], store
+    assert "sysid.flighttest.campaign_store" in GRAPH["sysid.flighttest.flight"]
 
 
 @pytest.mark.parametrize("rel", KERNELS)
@@ -179,9 +180,56 @@ def test_numerical_kernels_do_no_io(rel):
 
 def test_every_module_imports_alone():
     """Each package imports in a fresh interpreter (an import cycle would fail here)."""
-    pkgs = ["sysid.flighttest", "sysid.compat", "sysid.coefficients", "sysid.identification",
-            "sysid.weight_balance", "sysid.compare", "sysid.fly", "sysid.wb_estimate"]
+    pkgs = ["sysid.flighttest", "sysid.reconstruction", "sysid.coefficients",
+            "sysid.identification", "sysid.weight_balance", "sysid.compare", "sysid.fly",
+            "sysid.wb_estimate"]
     code = "; ".join(f"import {p}" for p in pkgs)
     for p in pkgs:
         subprocess.run([sys.executable, "-c", f"import {p}"], check=True, cwd=ROOT)
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def _all_modules():
+    """Every module of ``sysid`` and ``f16_model`` (packages by their package name)."""
+    out = set(MODULES)
+    for path in sorted((ROOT / "f16_model").rglob("*.py")):
+        parts = list(path.relative_to(ROOT).with_suffix("").parts)
+        out.add(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
+    return out
+
+
+def _documented(text):
+    """The dotted module names written as ``code`` in a Markdown text."""
+    import re
+
+    return set(re.findall(r"`((?:sysid|f16_model)(?:\.[a-z_0-9]+)*)`", text))
+
+
+def test_every_module_is_in_the_architecture_doc():
+    """docs/architecture.md's module index names every module (with its one job)."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    index = text.split("## Modules", 1)
+    assert len(index) == 2, "docs/architecture.md has no '## Modules' section"
+    missing = sorted(_all_modules() - _documented(index[1]))
+    assert not missing, f"modules missing from docs/architecture.md's index: {missing}"
+    stale = sorted(_documented(index[1]) - _all_modules())
+    assert not stale, f"docs/architecture.md names modules that do not exist: {stale}"
+
+
+def test_the_doc_check_can_fail():
+    names = _documented("| `sysid.io` | atomic writes |\n| `f16_model.trim` | trim |")
+    assert names == {"sysid.io", "f16_model.trim"}
+    assert "sysid.compare.cli" in _all_modules() - names
+
+
+@pytest.mark.parametrize("pkg", sorted(m for m, (_, is_pkg) in MODULES.items() if is_pkg
+                                       and m != "sysid"))
+def test_package_docstrings_name_their_modules(pkg):
+    """A sub-package's docstring names each of its modules (``name`` or ``pkg.name``)."""
+    path, _ = MODULES[pkg]
+    doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+    subs = [m.rsplit(".", 1)[1] for m in MODULES if m.rsplit(".", 1)[0] == pkg]
+    import re
+
+    missing = [s for s in subs if not re.search(rf"[.`]{re.escape(s)}\b(?!\.)", doc)]
+    assert not missing, f"{pkg}'s docstring does not name {missing}"
