@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sysid.coefficients.preprocess import preprocess_logs  # noqa: E402
-from sysid.compat import (  # noqa: E402
+from sysid.reconstruction import (  # noqa: E402
     correct_logs,
     correction_error_deg,
     group_by_flight,

@@ -7,7 +7,7 @@ Trains (or loads from ``--models``) the in-flight networks of ``python -m sysid.
 --train`` (paper training set plus the 10-deg climb setting, LM, seed 0), flies the
 climb/cruise/descent records of the weight-and-balance report (25,300 lbf, c.g. 0.31)
 through each sensor preset and seed, corrects them as one flight with
-:func:`sysid.compat.reconstruct`, and prints per preset and seed the largest segment
+:func:`sysid.reconstruction.reconstruct`, and prints per preset and seed the largest segment
 errors of weight (lbf) and c.g. (% cbar), uncorrected and corrected (goals: 180 lbf and
 1 % cbar), and the compatibility check's wall time.
 """
@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sysid.compat import reconstruct  # noqa: E402
+from sysid.reconstruction import reconstruct  # noqa: E402
 from sysid.weight_balance.data import training_spec, wb_trims  # noqa: E402
 from sysid.weight_balance.inflight import (
     estimate_weight_balance,  # noqa: E402

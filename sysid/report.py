@@ -5,11 +5,11 @@ Blocks: ``("h", level, text)``, ``("p", text)``, ``("table", header, rows)``,
 """
 
 import html
-import os
 import platform
 from pathlib import Path
 
 from .backend import load_keras
+from .io import write_text
 
 __all__ = ["Report", "fmt", "versions", "subplots"]
 
@@ -129,7 +129,5 @@ class Report:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         for name, text in (("report.md", self.markdown()), ("report.html", self.html())):
-            tmp = folder / f".{name}.tmp"
-            tmp.write_text(text)
-            os.replace(tmp, folder / name)
+            write_text(folder / name, text)
         return folder / "report.md"

@@ -52,7 +52,7 @@ def test_python_m_help(module):
     assert out.stdout.startswith("usage:") and out.stderr == "", out.stderr
 
 
-@pytest.mark.parametrize("module", MODULES[:3])
+@pytest.mark.parametrize("module", MODULES[:4])
 def test_every_option_has_help(module):
     """Each option line of the help text carries a description."""
     out = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True,

@@ -185,7 +185,7 @@ def _compat_options(compat):
     if isinstance(compat, dict):
         return dict(compat)
     raise PreprocessingError(f"compat must be False, True or a dict of options of "
-                             f"sysid.compat.reconstruct, got {compat!r}.")
+                             f"sysid.reconstruction.reconstruct, got {compat!r}.")
 
 
 def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False,
@@ -203,7 +203,7 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False
         the simulator's truth in tests); the rates are then not differentiated.
     compat : bool or dict
         Correct the log first by the data compatibility check
-        (:func:`sysid.compat.reconstruct`; a dict gives its options). Off by default.
+        (:func:`sysid.reconstruction.reconstruct`; a dict gives its options). Off by default.
     **diff_options
         Passed to the differentiator (e.g. ``cutoff_hz``, ``window_s``).
 
@@ -222,7 +222,7 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False
         raise PreprocessingError(f"angular_accel_rps2 must have shape ({len(log.data)}, 3), "
                                  f"got {np.shape(angular_accel_rps2)}.")
     if compat is not False:
-        from ..compat import reconstruct
+        from ..reconstruction import reconstruct
         log = reconstruct(log, **_compat_options(compat)).logs[0]
     names, mat, used = _preprocess_batch([log], method, angular_accel_rps2, diff_options)
     res = pd.DataFrame(mat.T, columns=names, copy=False)
@@ -238,7 +238,7 @@ def preprocess_logs(logs, method=DEFAULT_METHOD, compat=False, **diff_options):
     that splits are made by manoeuvre, never by sample. Logs must agree on whether they
     carry truth. With ``compat`` (True or a dict of options), the logs are first
     corrected by the data compatibility check of their flights
-    (:func:`sysid.compat.correct_logs`).
+    (:func:`sysid.reconstruction.correct_logs`).
     """
     logs = list(logs)
     if not logs:
@@ -247,7 +247,7 @@ def preprocess_logs(logs, method=DEFAULT_METHOD, compat=False, **diff_options):
         if not isinstance(log, FlightLog):
             raise PreprocessingError(f"expected FlightLog objects, got {type(log).__name__}.")
     if compat is not False:
-        from ..compat import correct_logs
+        from ..reconstruction import correct_logs
         logs = correct_logs(logs, **_compat_options(compat))[0]
     groups = {}
     for i, log in enumerate(logs):

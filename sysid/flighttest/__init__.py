@@ -2,8 +2,9 @@
 
 Modules, in import order: :mod:`~sysid.flighttest.campaign` (campaigns as frozen
 dataclasses or TOML), :mod:`~sysid.flighttest.sensors` (sensor error presets),
-:mod:`~sysid.flighttest.flightlog` (the log schema), :mod:`~sysid.flighttest.storage`
-(Parquet, ``.mat`` and resumable campaign folders: reading and writing only) and
+:mod:`~sysid.flighttest.flightlog` (the log schema), :mod:`~sysid.flighttest.logfiles`
+(the Parquet and ``.mat`` files of one log), :mod:`~sysid.flighttest.campaign_store`
+(resumable campaign folders; both read and write only) and
 :mod:`~sysid.flighttest.flight` (trimming, sizing and flying campaigns, into a folder
 when asked). Command line: ``python -m sysid.fly`` (:mod:`~sysid.flighttest.fly`).
 """
@@ -17,17 +18,11 @@ from .campaign import (
                        quick_campaign,
                        thesis_campaign,
 )
+from .campaign_store import CampaignStore, export_mat
 from .flight import fly_campaign, fly_points, logs_from_simulation
 from .flightlog import FlightLog
+from .logfiles import read_mat, read_parquet, write_mat, write_parquet
 from .sensors import SENSOR_PRESETS, SensorPreset, sensor_preset
-from .storage import (
-                       CampaignStore,
-                       export_mat,
-                       read_mat,
-                       read_parquet,
-                       write_mat,
-                       write_parquet,
-)
 
 __all__ = ["Campaign", "TestPoint", "campaign_to_toml", "load_campaign", "preset",
            "quick_campaign", "thesis_campaign", "fly_campaign", "fly_points",

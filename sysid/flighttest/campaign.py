@@ -15,16 +15,19 @@ deflections are large. (This plant's tables do not depend on Mach, so "transonic
 means high dynamic pressure, not compressibility.) :func:`classify_region` is the rule.
 """
 
+import math
+import numbers
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from ..errors import CampaignError
+from ..errors import CampaignError, plain
 
 __all__ = [
     "MANOEUVRE_TYPES", "REGIONS", "ROLES", "TestPoint", "Campaign", "classify_region",
     "thesis_campaign", "reduced_campaign", "quick_campaign", "load_campaign",
     "campaign_to_toml", "preset", "REQUIREMENTS", "REDUCED_TRAIN", "REDUCED_VALIDATION",
+    "POINT_KEYS", "POINT_REQUIRED", "CAMPAIGN_KEYS", "FILE_TABLES",
 ]
 
 #: Manoeuvre type -> (excited control, input shape, measured response).
@@ -47,6 +50,67 @@ REQUIREMENTS = {
 }
 
 _DEFAULT_PULSE_S = {"short_period": 0.4, "bank_to_bank": 1.0, "dutch_roll": 0.75}
+
+#: The keys of a ``[[points]]`` entry of a campaign file (the fields of
+#: :class:`TestPoint`): key -> (kind, what is expected). Kinds: ``'string'``,
+#: ``'number'`` (a finite TOML integer or float), ``'integer'``.
+POINT_KEYS = {
+    "name": ("string", "a unique name, e.g. 'sp_m0.50_h10k'"),
+    "manoeuvre": ("string", f"one of {', '.join(MANOEUVRE_TYPES)}"),
+    "mach": ("number", "the Mach number, in (0.05, 1.2)"),
+    "alt_ft": ("number", "the altitude in ft, in [0, 50000]"),
+    "target": ("number", "the response target in deg, positive"),
+    "region": ("string", f"one of {', '.join(REGIONS)}; default: from the Mach number"),
+    "role": ("string", f"one of {', '.join(ROLES)}"),
+    "amplitude": ("number", "the input amplitude in deg; leave it out to size it "
+                            "automatically"),
+    "pulse_width_s": ("number", "the unit pulse width in s, positive; default: the "
+                                "manoeuvre's"),
+}
+#: The keys every ``[[points]]`` entry must have.
+POINT_REQUIRED = ("name", "manoeuvre", "mach", "alt_ft", "target", "role")
+#: The keys of a campaign file's ``[campaign]`` table (the settings of :class:`Campaign`).
+CAMPAIGN_KEYS = {
+    "name": ("string", "the campaign's name"),
+    "hold_s": ("number", "the trim hold in s, in [5, 10]"),
+    "record_s": ("number", "the record length in s, longer than hold_s"),
+    "log_rate_hz": ("number", "the log rate in Hz, positive"),
+    "substeps": ("integer", "the RK4 steps per logged sample, a positive integer"),
+}
+#: The top-level tables of a campaign file.
+FILE_TABLES = ("campaign", "cases", "points")
+
+
+def _kind_problem(key, value, kind, what):
+    """``None`` when ``value`` is of ``kind``, else the sentence saying what is wrong."""
+    if kind == "string":
+        ok = isinstance(value, str)
+    elif kind == "integer":
+        ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    else:
+        ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+              and math.isfinite(value))
+    if ok:
+        return None
+    hint = ""
+    if kind != "string" and isinstance(value, str):
+        try:
+            float(value)
+            hint = f" (in TOML, write numbers without quotes: {key} = {value})"
+        except ValueError:
+            pass
+    elif kind == "string" and not isinstance(value, str):
+        hint = f' (in TOML, quote strings: {key} = "{value}")'
+    article = {"string": "a string", "number": "a finite number", "integer": "an integer"}
+    return (f"{key} = {_shown(value)} ({type(value).__name__}): expected {article[kind]} "
+            f"({what}){hint}")
+
+
+def _field_problems(values, spec):
+    """The type problems of the present, non-``None`` keys of ``values`` (a dict)."""
+    return [p for key, (kind, what) in spec.items()
+            if values.get(key) is not None
+            and (p := _kind_problem(key, values[key], kind, what)) is not None]
 
 
 def classify_region(mach):
@@ -90,24 +154,21 @@ class TestPoint:
     pulse_width_s: float = None
 
     def __post_init__(self):
-        if self.manoeuvre not in MANOEUVRE_TYPES:
-            raise CampaignError(f"test point {self.name!r}: manoeuvre {self.manoeuvre!r} is not "
-                                f"one of {sorted(MANOEUVRE_TYPES)}.")
-        if self.region not in REGIONS:
-            raise CampaignError(f"test point {self.name!r}: region must be one of {REGIONS}.")
-        if self.role not in ROLES:
-            raise CampaignError(f"test point {self.name!r}: role must be one of {ROLES}.")
-        if not (0.05 < self.mach < 1.2):
-            raise CampaignError(f"test point {self.name!r}: Mach {self.mach} outside (0.05, 1.2).")
-        if not (0.0 <= self.alt_ft <= 50000.0):
-            raise CampaignError(f"test point {self.name!r}: altitude {self.alt_ft} ft outside "
-                                "[0, 50000] ft.")
+        bad = _field_problems(asdict(self), POINT_KEYS)
+        if bad:
+            raise CampaignError(f"test point {self.name!r}: " + "; ".join(bad) + ".")
+        checks = (("manoeuvre", self.manoeuvre in MANOEUVRE_TYPES),
+                  ("region", self.region in REGIONS), ("role", self.role in ROLES),
+                  ("mach", 0.05 < self.mach < 1.2), ("alt_ft", 0.0 <= self.alt_ft <= 50000.0),
+                  ("pulse_width_s", self.pulse_width_s is None or self.pulse_width_s > 0),
+                  ("target", self.target > 0))
+        for key, ok in checks:
+            if not ok:
+                raise CampaignError(f"test point {self.name!r}: {key} = "
+                                    f"{_shown(getattr(self, key))}: expected "
+                                    f"{POINT_KEYS[key][1]}.")
         if self.pulse_width_s is None:
             object.__setattr__(self, "pulse_width_s", _DEFAULT_PULSE_S[self.manoeuvre])
-        if self.pulse_width_s <= 0:
-            raise CampaignError(f"test point {self.name!r}: pulse_width_s must be positive.")
-        if not self.target > 0:
-            raise CampaignError(f"test point {self.name!r}: target must be positive.")
 
     @property
     def control(self):
@@ -143,7 +204,17 @@ class Campaign:
     cases: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        bad = _field_problems({k: getattr(self, k) for k in CAMPAIGN_KEYS}, CAMPAIGN_KEYS)
+        if bad:
+            raise CampaignError(f"campaign {self.name!r}: " + "; ".join(bad) + ".")
+        if self.substeps < 1:
+            raise CampaignError(f"campaign {self.name!r}: substeps = {self.substeps}: "
+                                "expected a positive integer (RK4 steps per logged sample).")
         object.__setattr__(self, "points", tuple(self.points))
+        strays = [plain(p) for p in self.points if not isinstance(p, TestPoint)]
+        if strays:
+            raise CampaignError(f"campaign {self.name!r}: points must be TestPoint objects, "
+                                f"got {strays}.")
         names = [p.name for p in self.points]
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
@@ -152,8 +223,12 @@ class Campaign:
             raise CampaignError(f"campaign {self.name!r} has no test points.")
         if not (5.0 <= self.hold_s <= 10.0):
             raise CampaignError(f"hold_s = {self.hold_s} s: the thesis holds trim 5-10 s.")
-        if self.log_rate_hz <= 0 or self.record_s <= self.hold_s:
-            raise CampaignError("log_rate_hz must be positive and record_s longer than hold_s.")
+        if self.log_rate_hz <= 0:
+            raise CampaignError(f"campaign {self.name!r}: log_rate_hz = "
+                                f"{_shown(self.log_rate_hz)}: expected a positive rate (Hz).")
+        if self.record_s <= self.hold_s:
+            raise CampaignError(f"campaign {self.name!r}: record_s = {_shown(self.record_s)} "
+                                f"s: expected more than hold_s = {_shown(self.hold_s)} s.")
         for case, members in self.cases.items():
             unknown = sorted(set(members) - set(names))
             if unknown:
@@ -310,26 +385,119 @@ def preset(name):
     return presets[name]()
 
 
+#: At most this many problems of a campaign file are listed in one error.
+_MAX_PROBLEMS = 20
+
+
+def _shown(value):
+    """A TOML value for a message: numbers plain, strings quoted, tables and arrays short."""
+    text = plain(value) if isinstance(value, (numbers.Number, list, tuple)) else repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _table_problems(where, table, spec, required=()):
+    """Unknown keys (with the valid ones), missing keys and wrong types of one table."""
+    out = [f"{where}: unknown key {k!r} = {_shown(v)}; valid keys: {', '.join(spec)}"
+           for k, v in table.items() if k not in spec]
+    missing = [k for k in required if k not in table]
+    if missing:
+        out.append(f"{where}: missing key(s) {', '.join(repr(k) for k in missing)} ("
+                   + "; ".join(f"{k}: {spec[k][1]}" for k in missing) + ")")
+    out += [f"{where}: {p}" for p in _field_problems(table, spec)]
+    return out
+
+
+def _point_label(i, raw):
+    name = raw.get("name") if isinstance(raw, dict) else None
+    return f"[[points]] #{i}" + (f" ({name!r})" if isinstance(name, str) else "")
+
+
+def _file_problems(doc):
+    """``(problems, settings, cases, points)`` of a parsed campaign file."""
+    problems = [f"unknown table {k!r}; valid tables: [campaign], [cases] and [[points]]"
+                for k in doc if k not in FILE_TABLES]
+    settings, cases, raw_points = (doc.get("campaign", {}), doc.get("cases", {}),
+                                   doc.get("points", []))
+    if isinstance(settings, dict):
+        problems += _table_problems("[campaign]", settings, CAMPAIGN_KEYS, ("name",))
+    else:
+        problems.append(f"campaign = {_shown(settings)}: expected a [campaign] table with "
+                        f"the keys {', '.join(CAMPAIGN_KEYS)}")
+    if isinstance(cases, dict):
+        problems += [f"[cases]: {k} = {_shown(v)}: expected a list of test-point names "
+                     "(strings)" for k, v in cases.items()
+                     if not (isinstance(v, list) and all(isinstance(m, str) for m in v))]
+    else:
+        problems.append(f"cases = {_shown(cases)}: expected a [cases] table of "
+                        "name = [test-point names]")
+    points = []
+    if not isinstance(raw_points, list):
+        problems.append(f"points = {_shown(raw_points)}: expected [[points]] tables, one "
+                        "per test point")
+        raw_points = []
+    for i, raw in enumerate(raw_points, start=1):
+        where = _point_label(i, raw)
+        if not isinstance(raw, dict):
+            problems.append(f"{where} = {_shown(raw)}: expected a table of the keys "
+                            f"{', '.join(POINT_KEYS)}")
+            continue
+        bad = _table_problems(where, raw, POINT_KEYS, POINT_REQUIRED)
+        if bad:
+            problems += bad
+            continue
+        raw = dict(raw)
+        raw.setdefault("region", classify_region(raw["mach"]))
+        try:
+            points.append(TestPoint(**raw))
+        except CampaignError as err:         # a value outside its range
+            text = str(err).removeprefix(f"test point {raw['name']!r}: ")
+            problems.append(f"{where}: {text.rstrip('.')}")
+    return problems, settings, cases, points
+
+
 def load_campaign(path):
-    """Read a campaign from a TOML file (see :func:`campaign_to_toml` for the layout)."""
+    """Read a campaign from a TOML file (see :func:`campaign_to_toml` for the layout).
+
+    The file holds a ``[campaign]`` table (the keys of :data:`CAMPAIGN_KEYS`; ``name``
+    required), an optional ``[cases]`` table (case name = list of test-point names) and
+    one ``[[points]]`` table per test point (the keys of :data:`POINT_KEYS`; those of
+    :data:`POINT_REQUIRED` required, ``region`` from the Mach number when left out).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    Campaign
+
+    Raises
+    ------
+    CampaignError
+        The file cannot be read or is not TOML, or it breaks the layout: an unknown
+        table or key (the message lists the valid keys), a missing key, a value of the
+        wrong type (a quoted number, say) or outside its range. Every problem of the
+        file is listed (up to 20), each naming the table or the point (its number,
+        counted from 1, and its name), the key, the value and what is expected.
+    """
     path = Path(path)
     try:
         doc = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as err:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
         raise CampaignError(f"cannot read campaign file {path}: {err}") from None
+    problems, settings, cases, points = _file_problems(doc)
+    if len(problems) == 1:
+        raise CampaignError(f"campaign file {path}: {problems[0]}.")
+    if problems:
+        more = len(problems) - _MAX_PROBLEMS
+        raise CampaignError(f"campaign file {path} has {len(problems)} problems:\n  "
+                            + "\n  ".join(problems[:_MAX_PROBLEMS])
+                            + (f"\n  ... and {more} more" if more > 0 else ""))
     try:
-        points = []
-        for raw in doc.get("points", []):
-            raw = dict(raw)
-            if "mach" in raw:
-                raw.setdefault("region", classify_region(raw["mach"]))
-            points.append(TestPoint(**raw))
-        settings = dict(doc.get("campaign", {}))
-        cases = {k: tuple(v) for k, v in doc.get("cases", {}).items()}
-        return Campaign(points=tuple(points), cases=cases, **settings)
-    except TypeError as err:
-        raise CampaignError(f"campaign file {path}: {err} (each [[points]] entry needs name, "
-                            "manoeuvre, mach, alt_ft, target and role)") from None
+        return Campaign(points=tuple(points), cases={k: tuple(v) for k, v in cases.items()},
+                        **settings)
+    except CampaignError as err:
+        raise CampaignError(f"campaign file {path}: {err}") from None
 
 
 def _toml_value(v):

@@ -12,7 +12,7 @@ from ..progress import say
 from .campaign import load_campaign, preset
 from .flight import DEFAULT_BATCH_SIZE, fly_campaign
 from .sensors import SENSOR_PRESETS
-from .storage import export_mat
+from .campaign_store import export_mat
 
 __all__ = ["main"]
 

@@ -21,7 +21,7 @@ Presets (:data:`SENSOR_PRESETS`):
     accelerometer biases of 0.05 ft/s^2, and the ``flight_test`` noise. These errors
     are drawn once per flight (``per_flight``: one instrumentation state for the
     records of a sortie), the noise per record. The data compatibility check
-    (:mod:`sysid.compat`) estimates them.
+    (:mod:`sysid.reconstruction`) estimates them.
 
 Every record's drawn errors are returned by :func:`apply_sensors` (``errors``) and
 stored in the log's ``meta['sensor_errors']``, so that estimates can be scored.

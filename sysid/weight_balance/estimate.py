@@ -9,15 +9,18 @@ and saved there. Every log is read and checked first (the channels of
 :data:`sysid.weight_balance.inflight.ESTIMATOR_COLUMNS`, finite values, time base, at
 least one steady segment: :func:`~sysid.weight_balance.inflight.check_estimator_log`),
 so that a bad log stops the command before any training. Logs are the project's Parquet
-or ``.mat`` files, or CSV files with those columns (units in the names, as the schema of
-``docs/flight-log.md``). One row per steady segment is printed, and written to ``FILE``
-(atomically) with ``--csv``. Stage lines and progress go to stderr.
+or ``.mat`` files, or plain tables with those columns (units in the names, as the schema
+of ``docs/flight-log.md``): CSV files, or Parquet files without the project's metadata
+(``pandas.DataFrame.to_parquet``), whose metadata come from the options, as a CSV
+file's do (:func:`read_any_log`). One row per steady segment is printed, and written to
+``FILE`` (atomically) with ``--csv``. Stage lines and progress go to stderr.
 
 With ``--compat`` the logs are first corrected by the data compatibility check
 (:func:`sysid.compat.reconstruct`), as the records of one flight (they share their
 sensor errors): vane, gyro and accelerometer biases and the vane scale factors. The
 check needs the channels of :data:`sysid.compat.ESTIMATOR_COLUMNS` and the accelerometer
-position (the log's ``meta['accel_pos_ft']``, or ``--accel-pos`` for CSV logs).
+position (the log's ``meta['accel_pos_ft']``, or ``--accel-pos`` for CSV and plain
+Parquet logs).
 """
 
 import argparse
@@ -31,9 +34,11 @@ from f16_model.errors import F16Error
 from f16_model.units import RAD2DEG
 
 from ..errors import FlightLogError, SysidError
-from ..flighttest.flightlog import FlightLog
-from ..flighttest.storage import atomic_write, read_mat, read_parquet
+from ..flighttest.flightlog import MEASURED_COLUMNS, FlightLog
+from ..flighttest.logfiles import META_KEY, read_mat, read_parquet
+from ..io import atomic_write
 from ..progress import Progress, say
+from .inflight import ESTIMATOR_COLUMNS
 
 __all__ = ["main", "read_any_log"]
 
@@ -41,19 +46,64 @@ __all__ = ["main", "read_any_log"]
 _MODELS_FILE = "wb_models.json"
 
 
-def read_any_log(path):
-    """A :class:`FlightLog` from a ``.parquet``, ``.mat`` or ``.csv`` file."""
+#: The estimator's channels with their units, for the help and the error messages.
+CHANNELS_HELP = ", ".join(f"{c} ({MEASURED_COLUMNS[c].split(' (')[0]})"
+                          for c in ESTIMATOR_COLUMNS)
+
+
+def _read_log(path):
+    """``(log, plain)``: the log of a file, and whether it is a plain table (a CSV file,
+    or a Parquet file without the project's metadata) whose metadata come from the
+    command's options."""
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix == ".parquet":
-        return read_parquet(path)
+    if suffix not in (".parquet", ".mat", ".csv"):
+        raise FlightLogError(f"{path}: unknown log format {suffix!r}; give .parquet, .mat "
+                             "or .csv.")
+    if not path.is_file():
+        kind = {".parquet": "Parquet", ".mat": "MATLAB", ".csv": "CSV"}[suffix]
+        raise FlightLogError(f"no such {kind} file: {path}")
     if suffix == ".mat":
-        return read_mat(path)
+        return read_mat(path), False
     if suffix == ".csv":
-        if not path.is_file():
-            raise FlightLogError(f"no such CSV file: {path}")
-        return FlightLog(pd.read_csv(path), {"test_point": path.stem})
-    raise FlightLogError(f"{path}: unknown log format {suffix!r}; give .parquet, .mat or .csv.")
+        return FlightLog(pd.read_csv(path), {"test_point": path.stem}), True
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        schema_meta = pq.read_schema(path).metadata or {}
+        if META_KEY in schema_meta:              # written by sysid.flighttest.logfiles
+            return read_parquet(path), False
+        df = pq.read_table(path).to_pandas().reset_index(drop=True)
+    except (OSError, pa.ArrowException, ValueError, TypeError) as err:
+        raise FlightLogError(f"cannot read Parquet file {path}: {err}") from None
+    return FlightLog(df, {"test_point": path.stem}), True
+
+
+def read_any_log(path):
+    """A :class:`FlightLog` from a ``.parquet``, ``.mat`` or ``.csv`` file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A log written by :mod:`sysid.flighttest.logfiles` (Parquet with its metadata, or
+        ``.mat``), or a plain table: a CSV file, or a Parquet file without the
+        project's metadata (``pandas.DataFrame.to_parquet``). Columns are named and
+        scaled as ``docs/flight-log.md`` (units in the names).
+
+    Returns
+    -------
+    FlightLog
+        A plain table's metadata is only its name (``test_point``, the file's stem): the
+        command's options give the rest (``--accel-pos``).
+
+    Raises
+    ------
+    FlightLogError
+        The file is missing or unreadable, or its suffix is not ``.parquet``, ``.mat``
+        or ``.csv``.
+    """
+    return _read_log(path)[0]
 
 
 def _parser():
@@ -64,7 +114,11 @@ def _parser():
                     "checked before the networks are trained or loaded; stage lines go "
                     "to stderr.")
     ap.add_argument("logs", nargs="+", metavar="LOG",
-                    help=".parquet, .mat or .csv log with the estimator's channels")
+                    help="flight log: .parquet, .mat or .csv file with the channels "
+                         f"{CHANNELS_HELP}, named and scaled as docs/flight-log.md "
+                         "(further columns are ignored). A .csv file or a plain Parquet "
+                         "file (pandas to_parquet, without the project's f16_sysid_meta "
+                         "metadata) has no metadata: the options give it (--accel-pos)")
     ap.add_argument("--models", required=True, metavar="DIR",
                     help="folder of networks saved by "
                          "sysid.weight_balance.models.save_wb_models")
@@ -94,7 +148,7 @@ def _parser():
 
 def _corrected(logs, paths, accel_pos):
     """The logs corrected by the compatibility check of one flight; stage lines."""
-    from ..compat import ESTIMATOR_COLUMNS, reconstruct
+    from ..reconstruction import ESTIMATOR_COLUMNS, reconstruct
 
     fixed = []
     for path, log in zip(paths, logs):
@@ -105,7 +159,8 @@ def _corrected(logs, paths, accel_pos):
         if "accel_pos_ft" not in log.meta:
             if accel_pos is None:
                 raise FlightLogError(f"{path}: --compat needs the accelerometer position: "
-                                     "the log's meta has no accel_pos_ft; pass --accel-pos "
+                                     "the log's metadata has no accel_pos_ft (CSV and plain "
+                                     "Parquet logs carry no metadata); pass --accel-pos "
                                      "X Y Z (ft from the c.g., body axes).")
             log = FlightLog(log.data, dict(log.meta, accel_pos_ft=list(accel_pos)))
         fixed.append(log)
@@ -127,7 +182,15 @@ def _checked_logs(paths):
 
     logs = []
     for path in paths:
-        log = read_any_log(path)
+        log, plain_table = _read_log(path)
+        missing = [c for c in ESTIMATOR_COLUMNS if c not in log.data.columns]
+        if missing:
+            raise FlightLogError(
+                f"{path}: log {log.name!r} lacks the column(s) {missing}. The estimator "
+                f"needs {CHANNELS_HELP}, named and scaled as docs/flight-log.md.")
+        if plain_table:
+            say(f"{path}: a plain table without the project's metadata: metadata from the "
+                "options, as for a CSV log")
         try:
             seg = check_estimator_log(log)
         except F16Error as err:          # the same error, naming the file
@@ -176,6 +239,26 @@ def _train(folder, seed):
     return models
 
 
+def _uncertainty_note(seg):
+    """What the standard-error columns hold, and the scatter across the segments."""
+    from .inflight import SE_BLOCK_S, segment_scatter
+
+    sc = segment_scatter(seg)
+    note = ("weight_se_lbf, xcg_se: standard errors of each segment mean from its own "
+            f"samples (sensor noise and unsteadiness inside the segment; overlapping batch "
+            f"means over {SE_BLOCK_S:g}-s blocks). "
+            "They leave out the networks' own error at each flight condition, usually much "
+            "larger (docs/weight-balance.md).")
+    if sc["n_segments"] < 2:
+        return note + (" With one segment there is no scatter across conditions to show "
+                       "the networks' error.")
+    return note + (f"\nAcross the {sc['n_segments']} segments, if flown at one weight and "
+                   f"c.g.: weight {sc['weight_lbf']:.6g} lbf, scatter (std) "
+                   f"{sc['weight_scatter_lbf']:.3g} lbf; c.g. {sc['xcg']:.6g} cbar, scatter "
+                   f"{sc['xcg_scatter']:.3g} cbar (the networks' error varies with the "
+                   "condition: this scatter measures it, not an error common to all).")
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
     from .inflight import estimate_weight_balance
@@ -214,6 +297,7 @@ def main(argv=None):
     seg = pd.concat(frames, ignore_index=True)
     seg = seg[["log"] + [c for c in seg.columns if c != "log"]]
     print(seg.to_string(index=False, float_format=lambda v: f"{v:.6g}"))
+    print(_uncertainty_note(seg))
     if args.csv:
         text = seg.to_csv(index=False).encode()
         atomic_write(args.csv, lambda f: f.write(text))

@@ -22,6 +22,21 @@ estimator therefore
    exact for wings-level flight without sideslip), checks each segment's mean
    condition against the training envelope, and averages per segment.
 
+Standard errors
+---------------
+``weight_se_lbf`` and ``xcg_se`` are the standard errors of a segment's mean from its
+own samples: what sensor noise and unsteadiness inside the segment leave in it, the
+scatter of the segment mean over repeated flights of the same record. They are
+computed by overlapping batch means (:func:`block_se`, blocks of
+:data:`SE_BLOCK_S` seconds), which stays right when the per-sample estimates are
+correlated in time, where ``std / sqrt(n)`` would be too small by the square root of
+the correlation time in samples. They do **not** contain the networks' own error
+(their approximation of Cz and Cm_ref at the segment's condition), which no sample of
+a segment can show and which is usually much larger (``docs/weight-balance.md``: c.g.
+standard errors of 1-5e-5 cbar against network errors of 1e-3). Where several
+segments were flown at one weight and c.g., :func:`segment_scatter` gives the scatter
+of their estimates across the conditions, a measure of that error.
+
 :func:`simulate_wb_flights` flies climb, cruise and descent records at a given weight
 and c.g., with an elevator and an aileron doublet in each (so that a log holds steady
 and unsteady parts), through the project's sensor model.
@@ -34,10 +49,12 @@ import pandas as pd
 
 from f16_model import AircraftParams
 from f16_model.manoeuvres import doublet
-from f16_model.simulate import simulate
+from f16_model.simulate import COMMAND_NAMES, simulate
+from f16_model.state import ControlIndex
 from f16_model.trim import trim
 from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
+from ..errors import plain
 from ..flighttest.flight import logs_from_simulation
 from ..flighttest.flightlog import FlightLog, checked_columns
 from ..flighttest.sensors import sensor_preset
@@ -46,11 +63,15 @@ from .models import S_FT2, XCG_REF, WBModelError
 
 __all__ = ["SteadyDetector", "NoSteadySegmentError", "WBEstimate", "estimate_weight_balance",
            "WBFlightPhase", "DEFAULT_PHASES", "fly_wb_phases", "wb_flight_logs",
-           "simulate_wb_flights", "ESTIMATOR_COLUMNS", "check_estimator_log"]
+           "simulate_wb_flights", "ESTIMATOR_COLUMNS", "check_estimator_log", "SE_BLOCK_S",
+           "block_se", "segment_scatter"]
 
 #: The log channels the estimator reads.
 ESTIMATOR_COLUMNS = ("t_s", "alpha_rad", "mach", "alt_ft", "qbar_psf", "phi_rad",
                      "theta_rad", "p_rps", "q_rps", "r_rps", "az_fps2", "elevator_deg")
+#: Block length of the segment standard errors' overlapping batch means, s
+#: (:func:`block_se`): correlation in time up to about this long is accounted for.
+SE_BLOCK_S = 1.0
 
 
 class NoSteadySegmentError(WBDataError):
@@ -128,6 +149,77 @@ def _rolling_mean(v, n):
     return out
 
 
+def block_se(v, block):
+    """Standard error of the mean of a time series whose errors may be correlated in time.
+
+    Overlapping batch means (Meketon & Schmeiser 1984; Welch's bias factor): with the
+    means ``m_j`` of all ``n - L + 1`` windows of ``L`` consecutive samples and the
+    overall mean ``m``,
+
+        se^2 = L / ((n - L + 1) (n - L)) * sum_j (m_j - m)^2,
+
+    the moving-block bootstrap's variance of the mean in closed form (its limit for
+    infinitely many resamples, so no random draws). Correlation over up to about ``L``
+    samples is accounted for; for uncorrelated samples it estimates
+    ``std / sqrt(n)``, and ``L = 1`` is exactly ``std(ddof=1) / sqrt(n)``.
+
+    Parameters
+    ----------
+    v : array_like, shape (n,)
+        The series, in its own units (per-sample weights in lbf, say).
+    block : int
+        Block length ``L`` in samples; at most ``n // 5`` is used (at least five
+        blocks' worth of samples).
+
+    Returns
+    -------
+    float
+        The standard error of ``mean(v)``, in the units of ``v``; NaN for ``n < 2``.
+    """
+    v = np.asarray(v, float)
+    n = v.size
+    if n < 2:
+        return float("nan")
+    L = int(max(1, min(int(block), n // 5)))
+    c = np.concatenate([[0.0], np.cumsum(v - v.mean())])
+    dev = (c[L:] - c[:-L]) / L                        # window means less the mean
+    return float(np.sqrt(L * np.dot(dev, dev) / ((n - L + 1) * (n - L))))
+
+
+def segment_scatter(segments):
+    """Scatter of segment estimates that share one weight and c.g., across conditions.
+
+    The segment standard errors (:func:`block_se`) hold the noise inside each segment
+    only; the networks' error depends on the flight condition and is common to all
+    samples of a segment. Where the segments were flown at one weight and c.g. (one
+    flight, fuel burn negligible between them), the standard deviation of their
+    estimates over the conditions measures that error: on the simulated records of
+    ``docs/weight-balance.md`` it is of the order of the segments' actual errors, and
+    much larger than their standard errors. It does not show an error common to every
+    condition.
+
+    Parameters
+    ----------
+    segments : pandas.DataFrame
+        Rows of :attr:`WBEstimate.segments` (of one log or several concatenated).
+
+    Returns
+    -------
+    dict
+        ``n_segments``; ``weight_lbf`` and ``xcg`` (mean of the segment estimates, lbf
+        and fraction of cbar); ``weight_scatter_lbf`` and ``xcg_scatter`` (their
+        standard deviation, ``ddof=1``; NaN for fewer than two segments).
+    """
+    n = len(segments)
+    w = np.asarray(segments["weight_lbf"], float)
+    x = np.asarray(segments["xcg"], float)
+    spread = (lambda v: float(np.std(v, ddof=1))) if n >= 2 else (lambda v: float("nan"))
+    return {"n_segments": n,
+            "weight_lbf": float(w.mean()) if n else float("nan"),
+            "weight_scatter_lbf": spread(w),
+            "xcg": float(x.mean()) if n else float("nan"), "xcg_scatter": spread(x)}
+
+
 @dataclass(frozen=True)
 class WBEstimate:
     """Result of :func:`estimate_weight_balance`.
@@ -138,7 +230,10 @@ class WBEstimate:
         One row per steady segment used: ``t_start_s, t_end_s, t_mid_s, n_samples``,
         the mean condition ``mach, alt_ft, alpha_deg, gamma_deg``, and the estimates
         ``weight_lbf, xcg`` (segment means) with their standard errors
-        ``weight_se_lbf, xcg_se`` (sample scatter / sqrt(n): white-noise assumption).
+        ``weight_se_lbf, xcg_se`` (lbf, fraction of cbar): the noise of each mean from
+        its own samples, by overlapping batch means (:func:`block_se`), correlation in
+        time included. They leave out the networks' own error, which is usually
+        larger (module docstring; :func:`segment_scatter`).
     samples : pandas.DataFrame
         Per-sample estimates inside the segments: ``t_s, segment, weight_lbf, xcg``.
     dropped : pandas.DataFrame
@@ -207,7 +302,7 @@ def check_estimator_log(log, detector=None):
 
 
 def estimate_weight_balance(log, models, detector=None, outside="raise",
-                            load_factor="measured"):
+                            load_factor="measured", se_block_s=SE_BLOCK_S):
     """Weight and c.g. estimates, with time stamps, from the steady segments of a log.
 
     Parameters
@@ -231,6 +326,10 @@ def estimate_weight_balance(log, models, detector=None, outside="raise",
         normal accelerations of a phugoid or a climb at fixed thrust (the accelerometer
         offset from the c.g. is neglected: its effect scales with the pitch rate and
         acceleration, which the detector bounds).
+    se_block_s : float
+        Block length of the segments' standard errors, s (:func:`block_se`; default
+        :data:`SE_BLOCK_S`): correlation of the per-sample estimates over up to
+        about this long is accounted for.
 
     Returns
     -------
@@ -249,8 +348,13 @@ def estimate_weight_balance(log, models, detector=None, outside="raise",
         raise WBModelError(f"outside must be 'raise' or 'drop', got {outside!r}.")
     if load_factor not in ("measured", "steady"):
         raise WBModelError(f"load_factor must be 'measured' or 'steady', got {load_factor!r}.")
+    if not (isinstance(se_block_s, (int, float, np.number)) and np.isfinite(se_block_s)
+            and se_block_s > 0):
+        raise WBModelError(f"se_block_s must be a positive number of seconds, got "
+                           f"{plain(se_block_s)}.")
     detector = SteadyDetector() if detector is None else detector
     col, t, seg = _steady_input(log, detector)
+    block = max(1, int(round(float(se_block_s) / float(t[1] - t[0]))))
     alpha_deg = col["alpha_rad"] * RAD2DEG
     gamma_deg = (col["theta_rad"] - col["alpha_rad"]) * RAD2DEG
     env = getattr(models, "envelope", None)
@@ -281,8 +385,8 @@ def estimate_weight_balance(log, models, detector=None, outside="raise",
         n = w.size
         rows.append({"t_start_s": s.t_start_s, "t_end_s": s.t_end_s,
                      "t_mid_s": 0.5 * (s.t_start_s + s.t_end_s), "n_samples": n, **cond,
-                     "weight_lbf": w.mean(), "weight_se_lbf": w.std(ddof=1) / np.sqrt(n),
-                     "xcg": x.mean(), "xcg_se": x.std(ddof=1) / np.sqrt(n)})
+                     "weight_lbf": w.mean(), "weight_se_lbf": block_se(w, block),
+                     "xcg": x.mean(), "xcg_se": block_se(x, block)})
         samples.append(pd.DataFrame({"t_s": t[sl], "segment": len(rows) - 1,
                                      "weight_lbf": w, "xcg": x}))
     seg_cols = ["t_start_s", "t_end_s", "t_mid_s", "n_samples", "mach", "alt_ft", "alpha_deg",
@@ -330,12 +434,12 @@ def fly_wb_phases(weight_lbf, xcg, phases=DEFAULT_PHASES, dt_s=0.01):
               balance="sideslip")
     nt = int(round(max(p.duration_s for p in phases) / dt_s)) + 1
     t = np.arange(nt) * dt_s
-    cmd = np.repeat(tr.controls.to_array()[:, None, :4], nt, axis=1)
+    cmd = np.repeat(tr.controls.to_array()[:, None, :len(COMMAND_NAMES)], nt, axis=1)
     for i, p in enumerate(phases):
         if p.elevator_doublet_s >= 0:
-            cmd[i, :, 1] += doublet(t, 1.0, 1.0, start_s=p.elevator_doublet_s)
+            cmd[i, :, ControlIndex.elevator_deg] += doublet(t, 1.0, 1.0, start_s=p.elevator_doublet_s)
         if p.aileron_doublet_s >= 0:
-            cmd[i, :, 2] += doublet(t, 2.0, 1.0, start_s=p.aileron_doublet_s)
+            cmd[i, :, ControlIndex.aileron_deg] += doublet(t, 2.0, 1.0, start_s=p.aileron_doublet_s)
     return simulate(tr.state, cmd, dt_s=dt_s, params=params), params
 
 

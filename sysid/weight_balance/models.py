@@ -546,7 +546,7 @@ def save_wb_models(models, folder):
     import json
     from pathlib import Path
 
-    from ..flighttest.storage import atomic_write
+    from ..io import atomic_write
 
     if isinstance(models, WBEnsemble):
         arrays, members = {}, []

@@ -11,14 +11,14 @@ network of the run seed (the ensemble's first member) is kept beside it.
 """
 
 import dataclasses
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import CompareError
-from ..progress import say
+from ..io import write_json
+from ..progress import StageTimer, say
 from ..report import Report, subplots, versions
 from .data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .inflight import estimate_weight_balance, fly_wb_phases, wb_flight_logs
@@ -150,7 +150,7 @@ def _inflight(models, seed, variants=("lm", "lm_climb"),
     again (key ``<preset>+compat``); ``compat`` holds its estimates against the drawn
     errors.
     """
-    from ..compat import correction_error_deg, reconstruct, sensor_error_table
+    from ..reconstruction import correction_error_deg, reconstruct, sensor_error_table
     from ..flighttest.sensors import sensor_preset
 
     w_true, x_true = INFLIGHT_TRUTH
@@ -291,110 +291,151 @@ def _row(stats):
     return [stats[k] * (100 if "xcg" in k else 1) for k in SPREAD_KEYS]
 
 
-def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
-           command=None):
-    """Generate the data, train (LM and Adam), evaluate and write the report folder."""
-    if preset not in WB_PRESETS:
-        raise CompareError(f"unknown weight-balance preset {preset!r}; valid: "
-                           f"{sorted(WB_PRESETS)}.")
-    cfg = WB_PRESETS[preset]
-    out = Path(out)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
-    show = not quiet
-    times = {}
-    t0 = time.perf_counter()
-    train_spec, eval_spec = cfg["specs"]()
-    say("generating the training trims", show)
-    train = wb_trims(train_spec, seed=seed)
-    times["training_data"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    say("generating the evaluation trims", show)
-    evald = wb_trims(eval_spec, seed=seed)
-    times["evaluation_data"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    say("generating the climb trims", show)
-    train_climb = wb_trims(train_spec.with_climbs(CLIMB_TRAIN_GAMMA_DEG), seed=seed)
-    climbd = wb_trims(_climb_eval(eval_spec, cfg["climb_n"]), seed=seed)
-    times["climb_data"] = time.perf_counter() - t0
+@dataclasses.dataclass
+class _Run:
+    """One run of :func:`run_wb`: its settings, and what each stage adds.
+
+    ``data``: ``train``, ``evald`` (evaluation), ``train_climb`` and ``climbd`` (climb
+    evaluation) trims; ``models``, ``results`` and ``errors`` (evaluation and training
+    errors of each variant) after the training; ``inflight`` and ``inflight_compat``
+    after the in-flight stage; ``np_results`` after the neutral points.
+    """
+
+    preset: str
+    cfg: dict
+    out: Path
+    seed: int
+    show: bool
+    command: str = None
+    timer: StageTimer = dataclasses.field(default_factory=StageTimer)
+    data: dict = None
+    models: dict = dataclasses.field(default_factory=dict)
+    results: dict = dataclasses.field(default_factory=dict)
+    errors: dict = dataclasses.field(default_factory=dict)
+    inflight: dict = None
+    inflight_compat: dict = None
+    np_results: dict = None
+
+    @property
+    def times(self):
+        """Wall time of each stage, s (in the order the stages ran)."""
+        return self.timer.times
+
+
+def _data_stage(run):
+    """Training, evaluation and climb trims (stages ``training_data``,
+    ``evaluation_data``, ``climb_data``)."""
+    timer, show, seed = run.timer, run.show, run.seed
+    with timer.stage("training_data", "generating the training trims", show):
+        train_spec, eval_spec = run.cfg["specs"]()
+        train = wb_trims(train_spec, seed=seed)
+    with timer.stage("evaluation_data", "generating the evaluation trims", show):
+        evald = wb_trims(eval_spec, seed=seed)
+    with timer.stage("climb_data", "generating the climb trims", show):
+        train_climb = wb_trims(train_spec.with_climbs(CLIMB_TRAIN_GAMMA_DEG), seed=seed)
+        climbd = wb_trims(_climb_eval(eval_spec, run.cfg["climb_n"]), seed=seed)
     say(f"data: {len(train)} training trims, {len(evald)} evaluation trims", show)
-    sets = {"paper": train, "climb": train_climb}
-    results, models, errors = {}, {}, {}
+    run.data = {"train": train, "evald": evald, "train_climb": train_climb,
+                "climbd": climbd}
+
+
+def _train_stage(run):
+    """Train and score every variant of :data:`VARIANTS` (stages ``train_<variant>``)."""
+    cfg, models, d = run.cfg, run.models, run.data
+    sets = {"paper": d["train"], "climb": d["train_climb"]}
     for method, trainer, how, which in VARIANTS:
-        t0 = time.perf_counter()
         extra = {"members": cfg["ensemble"]} if trainer is fit_wb_ensemble else {}
-        say(f"training {LABELS[method]}" + (f" ({cfg['ensemble']} members)" if extra else ""),
-            show)
-        if extra:
-            models[method] = _ensemble_from(models["lm"], sets[which], cfg["ensemble"], seed,
-                                            method=how, max_iter=cfg["lm_iter"])
-        else:
-            models[method] = trainer(sets[which], method=how, seed=seed,
-                                     max_iter=cfg["lm_iter"], epochs=cfg["adam_epochs"])
-        times[f"train_{method}"] = time.perf_counter() - t0
-        ew, ex = _errors(models[method], evald)
+        msg = f"training {LABELS[method]}" + (f" ({cfg['ensemble']} members)" if extra
+                                               else "")
+        with run.timer.stage(f"train_{method}", msg, run.show):
+            if extra:
+                models[method] = _ensemble_from(models["lm"], sets[which], cfg["ensemble"],
+                                                run.seed, method=how, max_iter=cfg["lm_iter"])
+            else:
+                models[method] = trainer(sets[which], method=how, seed=run.seed,
+                                         max_iter=cfg["lm_iter"], epochs=cfg["adam_epochs"])
+        ew, ex = _errors(models[method], d["evald"])
         tw, tx = _errors(models[method], sets[which])
-        errors[method] = (ew, ex, tw, tx)
-        cw, cx = _errors(models[method], climbd)
-        results[method] = {"training": models[method].results,
-                           "evaluation": _stats(ew, ex), "training_vs_truth": _stats(tw, tx),
-                           "climb_evaluation": _stats(cw, cx)}
+        run.errors[method] = (ew, ex, tw, tx)
+        cw, cx = _errors(models[method], d["climbd"])
+        res = run.results[method] = {
+            "training": models[method].results, "evaluation": _stats(ew, ex),
+            "training_vs_truth": _stats(tw, tx), "climb_evaluation": _stats(cw, cx)}
         if extra:
-            results[method]["members"], results[method]["spread"] = _member_stats(
-                models[method], {"evaluation": evald, "training_vs_truth": sets[which],
-                                 "climb_evaluation": climbd})
-        ev = results[method]["evaluation"]
+            res["members"], res["spread"] = _member_stats(
+                models[method], {"evaluation": d["evald"], "training_vs_truth": sets[which],
+                                 "climb_evaluation": d["climbd"]})
+        ev = res["evaluation"]
         say(f"  {method}: weight p99 {ev['weight_p99_lbf']:.0f} lbf, max "
             f"{ev['weight_max_lbf']:.0f} lbf, c.g. p99 {ev['xcg_p99'] * 100:.2f} % cbar "
-            f"({times[f'train_{method}']:.1f} s)", show)
-    t0 = time.perf_counter()
-    say("flying the in-flight records and estimating", show)
-    inflight, plots, inflight_compat = _inflight(models, seed,
-                                                 variants=(HEADLINE, "lm", "lm_climb"),
-                                                 sensors=cfg["in_flight_sensors"])
-    times["in_flight"] = time.perf_counter() - t0
-    _inflight_figure(plots, out / "figures" / "wb_in_flight.png")
-    ew, ex, tw, tx = errors[HEADLINE]
+            f"({run.times[f'train_{method}']:.1f} s)", run.show)
+
+
+def _in_flight_stage(run):
+    """The in-flight records and estimates (stage ``in_flight``) and their figure."""
+    with run.timer.stage("in_flight", "flying the in-flight records and estimating",
+                         run.show):
+        run.inflight, plots, run.inflight_compat = _inflight(
+            run.models, run.seed, variants=(HEADLINE, "lm", "lm_climb"),
+            sensors=run.cfg["in_flight_sensors"])
+    _inflight_figure(plots, run.out / "figures" / "wb_in_flight.png")
+
+
+def _error_figures(run):
+    """The headline variant's error maps and histograms."""
+    train, evald = run.data["train"], run.data["evald"]
+    ew, ex, tw, tx = run.errors[HEADLINE]
     noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
         (train["xcg_label"] - train["xcg"]).to_numpy()
-    _maps(evald, ew, ex, out / "figures" / "wb_error_maps.png")
-    _histograms((ew, ex), (tw, tx), noise, out / "figures" / "wb_error_histograms.png")
-    t0 = time.perf_counter()
-    say("neutral points", show)
-    npd = neutral_points(models[HEADLINE], evald)
-    np_results = {HEADLINE: _np_stats(npd),
-                  "lm": _np_stats(neutral_points(models["lm"], evald)),
-                  "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}
-    times["neutral_points"] = time.perf_counter() - t0
-    _np_figures(evald, npd, out / "figures" / "np_error_map.png",
-                out / "figures" / "np_error_histogram.png")
+    _maps(evald, ew, ex, run.out / "figures" / "wb_error_maps.png")
+    _histograms((ew, ex), (tw, tx), noise, run.out / "figures" / "wb_error_histograms.png")
 
-    rep = Report(f"Weight and balance identification ({preset} preset)")
+
+def _neutral_point_stage(run):
+    """Neutral points on the evaluation set (stage ``neutral_points``) and figures."""
+    evald, models = run.data["evald"], run.models
+    with run.timer.stage("neutral_points", "neutral points", run.show):
+        npd = neutral_points(models[HEADLINE], evald)
+        run.np_results = {HEADLINE: _np_stats(npd),
+                          "lm": _np_stats(neutral_points(models["lm"], evald)),
+                          "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}
+    _np_figures(evald, npd, run.out / "figures" / "np_error_map.png",
+                run.out / "figures" / "np_error_histogram.png")
+
+
+def _report_errors(rep, run):
+    """Introduction, wall times, and the errors on the evaluation set."""
+    train, evald, cfg, results = run.data["train"], run.data["evald"], run.cfg, run.results
     rep.p(f"Training set: {len(train)} trims ({train.attrs['conditions']} Mach/altitude "
           f"conditions, {train.attrs['failed']} of {train.attrs['requested']} grid points "
           "without a trim), label noise 200 lbf and 1.5 % cbar. Evaluation set: "
           f"{len(evald)} noise-free trims ({evald.attrs['conditions']} conditions). "
           "Networks: WNN and XNN, 7 tanh - 7 tanh - linear with fixed physics output "
           "layers, trained in sequence. Paper protocol (headline): the mean of an ensemble "
-          f"of {cfg['ensemble']} LM-trained pairs (seeds {_seeds(models[HEADLINE])}, the "
+          f"of {cfg['ensemble']} LM-trained pairs (seeds {_seeds(run.models[HEADLINE])}, the "
           "number of members fixed in advance), beside the single network of the run seed "
           "(the ensemble's first member). Regenerate with: "
-          + (command or f"python -m sysid.compare weight-balance --preset {preset} --out {out}"))
-    rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items()))
-    labels = LABELS
+          + (run.command or f"python -m sysid.compare weight-balance --preset {run.preset} "
+                            f"--out {run.out}"))
+    rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in run.times.items()))
     rows = []
     for method in ORDER:
         e = results[method]["evaluation"]
-        rows.append([labels[method], e["weight_p99_lbf"], e["weight_max_lbf"], e["xcg_p99"] * 100,
-                     e["xcg_max"] * 100])
+        rows.append([LABELS[method], e["weight_p99_lbf"], e["weight_max_lbf"],
+                     e["xcg_p99"] * 100, e["xcg_max"] * 100])
     rows.append(["target (paper, scaled)", TARGETS["weight_p99_lbf"], TARGETS["weight_max_lbf"],
                  TARGETS["xcg_p99"] * 100, TARGETS["xcg_max"] * 100])
     rep.h(1, "Errors on the evaluation set")
     rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
                "c.g. max [% cbar]"], rows)
+
+
+def _report_ensemble(rep, run):
+    """The ensemble and its members; the climb evaluation set."""
+    ens, cfg, results = run.results[HEADLINE], run.cfg, run.results
     rep.h(2, "The ensemble and its members")
-    ens = results[HEADLINE]
     rep.p(f"{cfg['ensemble']} WNN+XNN pairs trained by LM on the same training set and "
-          f"labels from the seeds {_seeds(models[HEADLINE])} (run seed + 1000 k; all "
+          f"labels from the seeds {_seeds(run.models[HEADLINE])} (run seed + 1000 k; all "
           "randomness follows from the run seed, no member is selected). The ensemble "
           "averages the members' implicit Cz and Cm_ref and applies the fixed layers to the "
           "means: its weight is the mean of the members' weights, its c.g. "
@@ -409,22 +450,26 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
                "c.g. max [% cbar]"], rows)
     rep.p("Climb evaluation set: the evaluation grid at fixed flight-path angles "
           f"{', '.join(c[6:] for c in CLIMB_EVAL_SETTINGS)} deg (thrust free; "
-          f"{len(climbd)} trims), none of which is a training setting. The paper's "
-          "idle/maximum/level settings give this aircraft (thrust above its weight) no "
-          "trims between level flight and the near-30-deg maximum-thrust climbs; the "
+          f"{len(run.data['climbd'])} trims), none of which is a training setting. The "
+          "paper's idle/maximum/level settings give this aircraft (thrust above its weight) "
+          "no trims between level flight and the near-30-deg maximum-thrust climbs; the "
           f"'+ 10-deg climbs' variant adds a fixed {CLIMB_TRAIN_GAMMA_DEG[0]:g}-deg climb "
-          f"setting to the training set ({len(train_climb)} trims).")
-    rows = [[labels[m]] + [results[m]["climb_evaluation"][k] * (100 if "xcg" in k else 1)
+          f"setting to the training set ({len(run.data['train_climb'])} trims).")
+    rows = [[LABELS[m]] + [results[m]["climb_evaluation"][k] * (100 if "xcg" in k else 1)
                            for k in ("weight_p99_lbf", "weight_max_lbf", "xcg_p99", "xcg_max")]
             for m in ORDER]
     rep.table(["training (climb evaluation)", "weight p99 [lbf]", "weight max [lbf]",
                "c.g. p99 [% cbar]", "c.g. max [% cbar]"], rows)
-    sp = results[HEADLINE]["spread"]["climb_evaluation"]
+    sp = ens["spread"]["climb_evaluation"]
     rep.p(f"Between the training settings the ensemble's members disagree: on the climb "
           f"evaluation set their weight p99 ranges from {sp['weight_p99_lbf']['min']:.0f} to "
           f"{sp['weight_p99_lbf']['max']:.0f} lbf and their c.g. p99 from "
           f"{sp['xcg_p99']['min'] * 100:.2f} to {sp['xcg_p99']['max'] * 100:.2f} % cbar "
           "(summary.json: results.lm_ensemble.members and .spread).")
+
+
+def _report_in_flight(rep, run):
+    """The in-flight estimates: largest errors per sensor preset and networks."""
     rep.h(1, "In flight: estimates from simulated flight logs")
     rep.p(f"Climb (Mach 0.6, 10,000 ft, +5 deg), cruise (Mach 0.75, 25,000 ft) and descent "
           f"(Mach 0.5, 15,000 ft, -3 deg), 90 s each, at {INFLIGHT_TRUTH[0]:.0f} lbf and c.g. "
@@ -435,9 +480,9 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           "the measured load factor n = -az/g or, as the paper's eq. (13), cos(theta). "
           "Largest absolute segment errors:")
     rows = []
-    for key, segs in inflight.items():
+    for key, segs in run.inflight.items():
         sens, v, lf = key.split("/")
-        rows.append([sens, labels[v], lf, len(segs),
+        rows.append([sens, LABELS[v], lf, len(segs),
                      max(abs(r["weight_error_lbf"]) for r in segs),
                      max(abs(r["xcg_error"]) for r in segs) * 100])
     rep.table(["sensors", "networks", "load factor", "segments",
@@ -450,8 +495,13 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
           "and 0.05 ft/s^2. '+compat': the same logs corrected first by the data "
           "compatibility check (`sysid.compat.reconstruct`, the three records as one "
           "flight; docs/compatibility.md).")
+    _report_compat(rep, run)
+
+
+def _report_compat(rep, run):
+    """The sensor errors the compatibility check estimated; the segments of one run."""
     rows = []
-    for sens, c in inflight_compat.items():
+    for sens, c in run.inflight_compat.items():
         for r in c["parameters"]:
             if r["parameter"] in ("alpha_rad", "beta_rad", "alpha_scale", "beta_scale",
                                   "q_rps", "az_fps2"):
@@ -469,45 +519,53 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     rep.p("Largest systematic error left in the corrected vanes: " + "; ".join(
         f"{sens}: alpha {c['vane_correction_error_deg']['alpha_rad']:.4f} deg, beta "
         f"{c['vane_correction_error_deg']['beta_rad']:.4f} deg ({c['wall_s']:.0f} s)"
-        for sens, c in inflight_compat.items()) + ". Segments (flight_test_noise, "
+        for sens, c in run.inflight_compat.items()) + ". Segments (flight_test_noise, "
         "+ 10-deg climbs):")
     rep.table(["phase", "t start [s]", "t end [s]", "weight [lbf]", "error [lbf]",
                "c.g. [cbar]", "error [% cbar]"],
               [[r["phase"], r["t_start_s"], r["t_end_s"], r["weight_lbf"],
                 r["weight_error_lbf"], r["xcg"], r["xcg_error"] * 100]
-               for r in inflight["flight_test_noise/lm_climb/measured"]])
+               for r in run.inflight["flight_test_noise/lm_climb/measured"]])
     rep.img("figures/wb_in_flight.png", "In-flight estimates (flight_test_noise, + 10-deg "
             "climbs): alpha with the detected steady segments, per-sample and segment-mean "
             "weight and c.g. against the hidden truth")
+
+
+def _report_training(rep, run):
+    """Iterations, stopping reasons, RMSEs and wall times of every trained network."""
     rep.h(1, "Training")
     rows = []
     for method in ORDER:
-        training = results[method]["training"]
+        training = run.results[method]["training"]
         if "members" in training:            # an ensemble: one block per member
-            nets = [(f"{labels[method]}, member {k} (seed {s})", net, tr)
+            nets = [(f"{LABELS[method]}, member {k} (seed {s})", net, tr)
                     for k, (s, res) in enumerate(zip(training["seeds"], training["members"]))
                     for net, tr in res.items()]
         else:
-            nets = [(labels[method], net, tr) for net, tr in training.items()]
+            nets = [(LABELS[method], net, tr) for net, tr in training.items()]
         for label, net, tr in nets:
             rows.append([label, net.upper(),
                          str(tr.get("iterations", tr.get("epochs"))), tr.get("reason", "epochs"),
                          tr["rmse_lbf"] if "rmse_lbf" in tr else "",
                          tr["rmse_cbar"] * 100 if "rmse_cbar" in tr else "",
-                         times[f"train_{method}"]])
+                         run.times[f"train_{method}"]])
     rep.table(["variant", "network", "iterations/epochs", "stop", "RMSE vs labels [lbf]",
                "RMSE vs labels [% cbar]", "variant wall [s]"], rows)
-    rep.p(f"The ensemble's member 0 is the '{labels['lm']}' variant (trained once); the "
+    rep.p(f"The ensemble's member 0 is the '{LABELS['lm']}' variant (trained once); the "
           "ensemble's wall time is that of its other members.")
     for method in ORDER:
-        tt = results[method]["training_vs_truth"]
-        rep.p(f"{labels[method]}: on the training set the RMSE against the truth is "
+        tt = run.results[method]["training_vs_truth"]
+        rep.p(f"{LABELS[method]}: on the training set the RMSE against the truth is "
               f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar "
               "(injected label noise 200 lbf, 1.5 % cbar).")
     rep.img("figures/wb_error_maps.png", "Maximum absolute errors per Mach/altitude cell "
-            f"({labels[HEADLINE]}, LM), the paper's Figs. 7 and 8")
+            f"({LABELS[HEADLINE]}, LM), the paper's Figs. 7 and 8")
     rep.img("figures/wb_error_histograms.png", "Error distributions: evaluation set (top) and "
             "training set against the injected noise (bottom), the paper's Figs. 5, 6 and 9")
+
+
+def _report_neutral_point(rep, run):
+    """Neutral points against the plant reference; the gamma term."""
     rep.h(1, "Neutral point on the evaluation set")
     rep.p("Reference: the plant's Cz and Cm_ref differentiated by central differences in "
           "alpha at constant Mach, altitude and elevator, leading-edge flap on its static "
@@ -520,35 +578,93 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     names = {"xn_ref_small": f"plant, {SMALL_STEP_DEG}-deg step",
              "xn_nn_fd_1deg": "networks, 1-deg differences",
              "xn_nn_autodiff": "networks, autodiff"}
-    for variant, st in np_results.items():
+    for variant, st in run.np_results.items():
         for col, label in names.items():
             if col == "xn_ref_small" and variant != HEADLINE:
                 continue
-            rows.append([label if col == "xn_ref_small" else f"{labels[variant]}: {label}",
+            rows.append([label if col == "xn_ref_small" else f"{LABELS[variant]}: {label}",
                          st[col]["within_5pct_mac"] * 100, st[col]["p99"] * 100,
                          st[col]["max"] * 100])
     rep.table(["estimate", "within 5 % MAC [%]", "p99 abs. error [% MAC]",
                "max abs. error [% MAC]"], rows)
-    g = np_results[HEADLINE]["gamma_term_per_rad"]
+    g = run.np_results[HEADLINE]["gamma_term_per_rad"]
     rep.p("The paper's eq. (17) gamma term, (1/Cz) dCm/dgamma, is the distance of the "
           "neutral point from the thrust axis (eq. A18): zero in this plant, whose thrust "
-          f"acts along body x through the c.g. The trained {labels[HEADLINE]} gives "
+          f"acts along body x through the c.g. The trained {LABELS[HEADLINE]} gives "
           f"|(1/Cz) dCm/dgamma| of {g['p50']:.2g} per rad at the median and {g['p99']:.2g} "
           "at the 99th percentile, so the term is left out.")
     rep.img("figures/np_error_map.png", "Maximum neutral-point error per Mach/altitude cell "
-            f"({labels[HEADLINE]}, 1-deg differences), the paper's Fig. 10")
+            f"({LABELS[HEADLINE]}, 1-deg differences), the paper's Fig. 10")
     rep.img("figures/np_error_histogram.png", "Distribution of the neutral-point error, "
             "the paper's Fig. 11")
-    rep.write(out)
-    results["neutral_point"] = np_results
-    results["in_flight"] = inflight
-    results["in_flight_compat"] = inflight_compat
-    summary = {"config": {"preset": preset, "seed": seed, "ensemble_members": cfg["ensemble"],
-                          "ensemble_seeds": list(models[HEADLINE].seeds)},
+
+
+def _write_report(run):
+    """``report.md`` and ``report.html`` (:class:`~sysid.report.Report`)."""
+    rep = Report(f"Weight and balance identification ({run.preset} preset)")
+    for section in (_report_errors, _report_ensemble, _report_in_flight, _report_training,
+                    _report_neutral_point):
+        section(rep, run)
+    rep.write(run.out)
+
+
+def _write_summary(run):
+    """``summary.json`` (atomically); returns the summary."""
+    results = run.results
+    results["neutral_point"] = run.np_results
+    results["in_flight"] = run.inflight
+    results["in_flight_compat"] = run.inflight_compat
+    train, evald = run.data["train"], run.data["evald"]
+    summary = {"config": {"preset": run.preset, "seed": run.seed,
+                          "ensemble_members": run.cfg["ensemble"],
+                          "ensemble_seeds": list(run.models[HEADLINE].seeds)},
                "versions": versions(),
-               "wall_times_s": times, "targets": TARGETS, "results": results,
+               "wall_times_s": run.times, "targets": TARGETS, "results": results,
                "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}
-    tmp = out / ".summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=1, default=float))
-    tmp.replace(out / "summary.json")
+    write_json(run.out / "summary.json", summary, indent=1, default=float)
     return summary
+
+
+def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
+           command=None):
+    """Generate the data, train (LM and Adam), evaluate and write the report folder.
+
+    Parameters
+    ----------
+    preset : {'quick', 'paper'}
+        :data:`WB_PRESETS`.
+    out : str or path-like
+        The report folder (created): ``report.md``, ``report.html``, ``figures/``,
+        ``summary.json``.
+    seed : int
+        Run seed: training labels, networks (the ensemble's members from it) and the
+        in-flight sensor draws.
+    quiet : bool
+        No stage lines on stderr.
+    command : str, optional
+        The command line quoted in the report (default: the ``python -m sysid.compare
+        weight-balance`` call of ``preset`` and ``out``).
+
+    Returns
+    -------
+    dict
+        The summary (as ``summary.json``); ``wall_times_s`` holds each stage's wall
+        time in seconds (:class:`~sysid.progress.StageTimer`).
+
+    Raises
+    ------
+    CompareError
+        ``preset`` is not one of :data:`WB_PRESETS`.
+    """
+    if preset not in WB_PRESETS:
+        raise CompareError(f"unknown weight-balance preset {preset!r}; valid: "
+                           f"{sorted(WB_PRESETS)}.")
+    run = _Run(preset, WB_PRESETS[preset], Path(out), seed, not quiet, command)
+    (run.out / "figures").mkdir(parents=True, exist_ok=True)
+    _data_stage(run)
+    _train_stage(run)
+    _in_flight_stage(run)
+    _error_figures(run)
+    _neutral_point_stage(run)
+    _write_report(run)
+    return _write_summary(run)

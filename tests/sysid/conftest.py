@@ -22,9 +22,11 @@ def noisy_logs(quick):
 
 
 @pytest.fixture(scope="session")
-def ray_local():
+def ray_local(ray_temp_dir):
     """One local Ray instance with 2 CPUs for every test that uses Ray (its workers, with
-    TensorFlow imported, are reused across tests); the engines leave it running."""
+    TensorFlow imported, are reused across tests); the engines leave it running. Its
+    files go into ``ray_temp_dir`` (``RAY_TMPDIR``, tests/conftest.py), removed after the
+    session."""
     ray = pytest.importorskip("ray")
     if not ray.is_initialized():
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,

@@ -86,3 +86,83 @@ def test_bad_definitions(tmp_path):
     bad.write_text("[[points]]\nname = 'a'\n")
     with pytest.raises(CampaignError, match="bad.toml"):
         load_campaign(bad)
+
+
+def _quick_file(tmp_path, name, edit):
+    """The quick campaign as a TOML file, with ``edit(text)`` applied."""
+    f = tmp_path / f"{name}.toml"
+    f.write_text(edit(campaign_to_toml(preset("quick"))))
+    return f
+
+
+def test_a_quoted_number_names_the_point_key_value_and_what_is_expected(tmp_path):
+    f = _quick_file(tmp_path, "quoted", lambda t: t.replace("mach = 0.5\n", 'mach = "0.5"\n', 1))
+    with pytest.raises(CampaignError) as info:
+        load_campaign(f)
+    msg = str(info.value)
+    assert "quoted.toml" in msg and "[[points]] #1 ('sp_m0.500_h20k_t4')" in msg
+    assert "mach = '0.5' (str): expected a finite number (the Mach number, in (0.05, 1.2))" in msg
+    assert "write numbers without quotes: mach = 0.5" in msg
+    assert "not supported" not in msg
+
+
+def test_an_unknown_key_lists_the_valid_keys(tmp_path):
+    f = _quick_file(tmp_path, "extra", lambda t: t.replace('role = "validation"\n',
+                                                           'role = "validation"\nfoo = 1\n', 1))
+    with pytest.raises(CampaignError) as info:
+        load_campaign(f)
+    msg = str(info.value)
+    assert "[[points]] #2 ('sp_m0.650_h30k_t4'): unknown key 'foo' = 1; valid keys: name, " \
+           "manoeuvre, mach, alt_ft, target, region, role, amplitude, pulse_width_s" in msg
+    assert "__init__" not in msg and "keyword argument" not in msg
+    f = _quick_file(tmp_path, "setting", lambda t: t.replace("[campaign]\n", "[campaign]\nrate = 2\n"))
+    with pytest.raises(CampaignError, match=r"\[campaign\]: unknown key 'rate' = 2; valid keys: "
+                                            "name, hold_s, record_s, log_rate_hz, substeps"):
+        load_campaign(f)
+    f = _quick_file(tmp_path, "table", lambda t: t + "\n[extras]\nx = 1\n")
+    with pytest.raises(CampaignError, match="unknown table 'extras'; valid tables"):
+        load_campaign(f)
+
+
+def test_every_problem_of_a_file_is_listed(tmp_path):
+    def edit(t):
+        t = t.replace("substeps = 2", "substeps = 2.5")
+        t = t.replace("alt_ft = 30000.0", "alt_ft = true", 1)           # point 2
+        return t.replace("target = 30.0", "target = -1.0", 1)            # point 3
+    with pytest.raises(CampaignError) as info:
+        load_campaign(_quick_file(tmp_path, "many", edit))
+    msg = str(info.value)
+    assert "has 3 problems" in msg
+    assert "[campaign]: substeps = 2.5 (float): expected an integer" in msg
+    assert "[[points]] #2 ('sp_m0.650_h30k_t4'): alt_ft = True (bool): expected a finite " \
+           "number (the altitude in ft, in [0, 50000])" in msg
+    assert "[[points]] #3 ('btb_m0.500_h20k_t30'): target = -1.0: expected the response " \
+           "target in deg, positive" in msg
+
+
+@pytest.mark.parametrize("edit, expected", [
+    (lambda t: t.replace('manoeuvre = "short_period"', 'manoeuvre = "loop"', 1),
+     "manoeuvre = 'loop': expected one of short_period, bank_to_bank, dutch_roll"),
+    (lambda t: t.replace("pulse_width_s = 0.4", "pulse_width_s = nan", 1),
+     "pulse_width_s = nan (float): expected a finite number"),
+    (lambda t: t.replace('name = "sp_m0.500_h20k_t4"', "name = 3", 1),
+     "[[points]] #1: name = 3 (int): expected a string"),
+    (lambda t: t.replace('sp_train = [', 'sp_train = "x"\nold = ['),
+     "[cases]: sp_train = 'x': expected a list of test-point names"),
+    (lambda t: t.replace('name = "quick"\n', ""),
+     "[campaign]: missing key(s) 'name'"),
+    (lambda t: t.replace("record_s = 15.0", "record_s = 4.0"),
+     "record_s = 4.0 s: expected more than hold_s = 5.0 s"),
+])
+def test_bad_values_are_named(tmp_path, edit, expected):
+    with pytest.raises(CampaignError) as info:
+        load_campaign(_quick_file(tmp_path, "bad", edit))
+    assert expected in str(info.value) and "bad.toml" in str(info.value)
+
+
+def test_test_points_check_their_types_in_python_too():
+    with pytest.raises(CampaignError, match=r"test point 'x': mach = '0\.5' \(str\)"):
+        TestPoint("x", "short_period", "0.5", 1e4, 4.0, "linear", "train")
+    with pytest.raises(CampaignError, match="substeps = 0: expected a positive integer"):
+        Campaign("c", (TestPoint("x", "short_period", 0.5, 1e4, 4.0, "linear", "train"),),
+                 substeps=0)

@@ -97,3 +97,64 @@ def test_error_messages_read_as_plain_numbers():
     assert "got [-1.0, 20000.0]." in messages[1]
     assert messages[2].endswith("must be a positive number, got -0.5.")
     assert not any("np." in m for m in messages), messages
+
+
+def _steady_parquet(path, **changes):
+    """The steady record of :func:`_steady_csv` as a plain Parquet file (pandas, without
+    the project's metadata)."""
+    csv = _steady_csv(path.with_suffix(".csv"), **changes)
+    pd.read_csv(csv).to_parquet(path)
+    csv.unlink()
+    return path
+
+
+def test_a_plain_parquet_log_is_read_as_a_csv_log(tmp_path, capsys, no_training):
+    plain = _steady_parquet(tmp_path / "plain.parquet")
+    log = estimate.read_any_log(plain)
+    csv = estimate.read_any_log(_steady_csv(tmp_path / "same.csv"))
+    assert log.meta == {"test_point": "plain"} and list(log.data.columns) == list(csv.data.columns)
+    for c in csv.data.columns:
+        np.testing.assert_array_equal(log.data[c].to_numpy(), csv.data[c].to_numpy())
+    # it passes the checks and reaches the networks, as a CSV log does
+    assert main([str(plain), "--models", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert "plain.parquet: a plain table without the project's metadata" in err
+    assert "plain.parquet: 2001 samples, 1 steady segment(s)" in err
+    assert "cannot load weight-and-balance networks" in err
+    assert "f16_sysid_meta" not in err
+
+
+def test_a_plain_parquet_log_names_what_is_missing(tmp_path, capsys, no_training):
+    bad = _steady_parquet(tmp_path / "no_q.parquet", q_rps=None, elevator_deg=None)
+    assert main([str(bad), "--models", str(tmp_path / "nets"), "--train"]) == 2
+    err = capsys.readouterr().err
+    assert "no_q.parquet" in err and "lacks the column(s) ['q_rps', 'elevator_deg']" in err
+    assert "q_rps (pitch rate, rad/s)" in err and "az_fps2 (specific force" in err
+    # --compat: the accelerometer position comes from --accel-pos, as for a CSV log
+    good = _steady_parquet(tmp_path / "good.parquet", vt_fps=620.0, beta_rad=0.0,
+                           psi_rad=0.0, ax_fps2=0.0, ay_fps2=0.0)
+    assert main([str(good), "--models", str(tmp_path / "nets"), "--train", "--compat"]) == 2
+    err = capsys.readouterr().err
+    assert "good.parquet: --compat needs the accelerometer position" in err
+    assert "CSV and plain Parquet logs carry no metadata" in err and "--accel-pos X Y Z" in err
+    assert not (tmp_path / "nets").exists()
+
+
+def test_an_unreadable_parquet_file_is_a_clear_error(tmp_path, capsys, no_training):
+    broken = tmp_path / "broken.parquet"
+    broken.write_bytes(b"not parquet")
+    assert main([str(broken), "--models", str(tmp_path / "nets")]) == 2
+    assert "cannot read Parquet file" in capsys.readouterr().err
+    assert main([str(tmp_path / "absent.parquet"), "--models", str(tmp_path / "nets")]) == 2
+    assert "no such Parquet file" in capsys.readouterr().err
+
+
+def test_the_log_help_lists_the_channels_with_units():
+    text = " ".join(estimate._parser().format_help().split())
+    for c in ESTIMATOR_COLUMNS:
+        assert f"{c} (" in text, c
+    for unit in ("time since the start of the record, s", "angle of attack, rad",
+                 "pressure altitude, ft", "dynamic pressure, lbf/ft^2", "pitch rate, rad/s",
+                 "ft/s^2", "elevator deflection, deg"):
+        assert unit in text, unit
+    assert "plain Parquet" in text and "--accel-pos" in text

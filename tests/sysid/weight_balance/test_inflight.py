@@ -157,7 +157,7 @@ def test_same_seed_same_result():
 def test_command_line_estimates_from_files(models, flights, tmp_path, capsys):
     import pandas as pd
 
-    from sysid.flighttest.storage import write_parquet
+    from sysid.flighttest.logfiles import write_parquet
     from sysid.weight_balance.estimate import main
     from sysid.weight_balance.inflight import ESTIMATOR_COLUMNS
     from sysid.weight_balance.models import save_wb_models
@@ -189,7 +189,7 @@ def test_command_line_train_announces_each_phase(models, flights, tmp_path, monk
     """``--train`` with the training itself replaced by the module's trained networks:
     each phase writes its stage line (plain lines: stderr is not a terminal here), the
     networks are saved, then used."""
-    from sysid.flighttest.storage import write_parquet
+    from sysid.flighttest.logfiles import write_parquet
     from sysid.weight_balance import data, estimate
     from sysid.weight_balance import models as models_module
 

@@ -1,4 +1,4 @@
-"""The data compatibility check (sysid.compat): recovery of known sensor errors,
+"""The data compatibility check (sysid.reconstruction): recovery of known sensor errors,
 standard errors, identifiability flags, batching and bad input."""
 
 import dataclasses
@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from sysid.coefficients.preprocess import preprocess_logs
-from sysid.compat import (
+from sysid.reconstruction import (
     INPUT_BIASES,
     correct_logs,
     correction_error_deg,

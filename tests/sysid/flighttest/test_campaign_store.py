@@ -1,66 +1,33 @@
-"""Tests of :mod:`sysid.flighttest.storage` (Parquet/.mat files, atomic writes, campaign
-folders), and of :func:`sysid.flighttest.flight.fly_campaign` flying into those folders.
+"""Tests of :mod:`sysid.flighttest.campaign_store` (campaign folders, their manifest and
+export), and of :func:`sysid.flighttest.flight.fly_campaign` flying into those folders.
 
-The quick campaign is flown once per module (``flown``, about 10 s); the resume test flies
-it again in two parts. Everything else reuses those logs (a stand-in for ``fly_points``
-returns them where a test only needs to know *which* points would be flown).
+The quick campaign is flown once per session (``flown``, tests/sysid/flighttest/conftest.py,
+about 10 s); the resume test flies it again in two parts. Everything else reuses those
+logs (a stand-in for ``fly_points`` returns them where a test only needs to know *which*
+points would be flown).
 """
 
 import json
-import os
 import shutil
-from types import SimpleNamespace
 
 import numpy as np
-import pandas as pd
 import pytest
-import scipy.io as sio
 
 from f16_model import AircraftParams
 from sysid.errors import FlightLogError
-from sysid.flighttest import flight, storage
-from sysid.flighttest.campaign import campaign_to_toml, preset, quick_campaign
-from sysid.flighttest.flight import fly_campaign
-from sysid.flighttest.flightlog import FlightLog
-from sysid.flighttest.storage import (
+from sysid.flighttest import campaign_store, flight
+from sysid.flighttest.campaign import campaign_to_toml, preset
+from sysid.flighttest.campaign_store import (
     FORMAT_VERSION,
     MANIFEST_NAME,
-    META_KEY,
     CampaignStore,
-    atomic_write,
     export_mat,
-    read_mat,
-    read_parquet,
-    write_mat,
-    write_parquet,
 )
+from sysid.flighttest.flight import fly_campaign
+from sysid.flighttest.flightlog import FlightLog
+from sysid.flighttest.logfiles import read_mat
 
-KW = dict(sensors="flight_test", seed=3)
-
-
-class Interrupted(Exception):
-    """Stands for a crash (Ctrl-C, a killed job) in the middle of a campaign."""
-
-
-@pytest.fixture(scope="module")
-def flown(tmp_path_factory):
-    """The quick campaign flown once into a folder; ``raw`` are the logs ``fly_points``
-    returned, ``logs`` those read back from the folder."""
-    camp = quick_campaign()
-    folder = tmp_path_factory.mktemp("campaign_a")
-    raw, calls = [], []
-    real = flight.fly_points
-
-    def recording(points, *args, **kwargs):
-        calls.append([p.name for p in points])
-        out = real(points, *args, **kwargs)
-        raw.extend(out)
-        return out
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(flight, "fly_points", recording)
-        logs = fly_campaign(camp, folder, **KW)
-    return SimpleNamespace(campaign=camp, folder=folder, logs=logs, raw=raw, calls=calls)
+from ._logs import KW, Interrupted, bits_equal, listing
 
 
 def _spy(monkeypatch, logs=None):
@@ -83,44 +50,6 @@ def _spy(monkeypatch, logs=None):
     return calls
 
 
-def _bits_equal(a, b):
-    """Columns, order, dtypes and every float bit pattern equal; meta equal."""
-    assert list(a.data.columns) == list(b.data.columns)
-    for c in a.data.columns:
-        x, y = a.data[c].to_numpy(), b.data[c].to_numpy()
-        assert x.dtype == y.dtype, c
-        if x.dtype.kind == "f":
-            assert np.array_equal(x.view(f"u{x.itemsize}"), y.view(f"u{y.itemsize}")), c
-        else:
-            assert np.array_equal(x, y), c
-    assert json.dumps(a.meta, sort_keys=True) == json.dumps(b.meta, sort_keys=True)
-    assert a.equals(b) and b.equals(a)
-
-
-def _synthetic():
-    n = 40
-    x = np.linspace(-1.0, 1.0, n)
-    x[:6] = [-0.0, 0.0, np.inf, -np.inf, 5e-324, 1.7976931348623157e308]
-    df = pd.DataFrame({
-        "t_s": np.arange(n) * 0.01,
-        "x_val": x,
-        "z_third": np.arange(n) / 3.0,
-        "count": np.arange(n, dtype=np.int64) - 7,
-        "flag": np.arange(n) % 3 == 0,
-        "single": np.linspace(0, 1, n, dtype=np.float32),
-    }, index=np.arange(100, 100 + n))
-    meta = {"test_point": "synthetic", "seed": 3, "ratio": 0.1 + 0.2, "ok": True,
-            "bad": False, "nothing": None, "name": "ünïcödé ✈",
-            "nested": {"list": [1.0, -2.5e-300, [True, {"deep": "x"}]], "empty": {},
-                       "also_empty": []},
-            "accel_pos_ft": [4.0, 0.5, -0.8]}
-    return FlightLog(df, meta)
-
-
-def _listing(folder):
-    return sorted(os.listdir(folder))
-
-
 # --------------------------------------------------------------------------------------
 # The flown folder
 # --------------------------------------------------------------------------------------
@@ -131,7 +60,7 @@ def test_flown_folder_manifest(flown):
     assert flown.calls == [names]                      # one batch, every point
     assert [log.name for log in flown.logs] == names
     for raw, loaded in zip(flown.raw, flown.logs):
-        _bits_equal(raw, loaded)
+        bits_equal(raw, loaded)
     m = json.loads((flown.folder / MANIFEST_NAME).read_text())
     assert m["format_version"] == FORMAT_VERSION
     assert m["campaign_toml"] == campaign_to_toml(camp)
@@ -143,153 +72,12 @@ def test_flown_folder_manifest(flown):
     for log in flown.logs:
         e = m["points"][log.name]
         assert e["status"] == "done" and e["rows"] == len(log.data)
-        assert e["sha256"] == storage._sha256_file(flown.folder / e["file"])
+        assert e["sha256"] == campaign_store._sha256_file(flown.folder / e["file"])
     store = CampaignStore(flown.folder)
     assert store.done() == set(names) and store.pending() == []
     assert store.campaign == camp
-    assert _listing(flown.folder) == sorted([MANIFEST_NAME] + [e["file"] for e in
+    assert listing(flown.folder) == sorted([MANIFEST_NAME] + [e["file"] for e in
                                                                m["points"].values()])
-
-
-# --------------------------------------------------------------------------------------
-# Round trips
-# --------------------------------------------------------------------------------------
-
-def test_parquet_round_trip_flown(flown, tmp_path):
-    for log in flown.raw:
-        path = write_parquet(log, tmp_path / f"{log.name}.parquet")
-        back = read_parquet(path)
-        _bits_equal(log, back)
-        assert all(back.data[c].dtype == np.float64 for c in back.data.columns)
-        assert not back.data.isna().to_numpy().any()
-
-
-def test_parquet_round_trip_synthetic(tmp_path):
-    log = _synthetic()
-    back = read_parquet(write_parquet(log, tmp_path / "s.parquet"))
-    _bits_equal(log, back)
-    assert back.meta["nested"]["list"][2] == [True, {"deep": "x"}]
-    assert back.meta["ok"] is True and back.meta["nothing"] is None
-    assert back.meta["name"] == "ünïcödé ✈"
-    assert isinstance(back.data.index, pd.RangeIndex)       # the index is not stored
-    import pyarrow.parquet as pq
-    md = pq.read_schema(tmp_path / "s.parquet").metadata
-    assert json.loads(md[META_KEY]) == json.loads(json.dumps(log.meta))
-
-
-def test_mat_round_trip_flown(flown, tmp_path):
-    for log in flown.raw:
-        path = write_mat(log, tmp_path / f"{log.name}.mat")
-        _bits_equal(log, read_mat(path))
-    # The MATLAB view: one double column vector per column, plus columns and meta_json.
-    log = flown.raw[0]
-    d = sio.loadmat(tmp_path / f"{log.name}.mat")
-    for c in log.data.columns:
-        assert d[c].shape == (len(log.data), 1) and d[c].dtype == np.float64
-    assert [str(e[0]) for e in d["columns"].ravel()] == list(log.data.columns)
-    assert json.loads(str(d["meta_json"][0])) == log.meta
-
-
-def test_mat_round_trip_synthetic(tmp_path):
-    log = _synthetic()
-    back = read_mat(write_mat(log, tmp_path / "s.mat"))
-    _bits_equal(log, back)
-    assert back.data["flag"].dtype == bool and back.data["count"].dtype == np.int64
-    assert back.meta["name"] == "ünïcödé ✈"
-
-
-@pytest.mark.parametrize("bad", ["1st", "alpha rad", "a-b", "_x", "end", "function",
-                                 "columns", "meta_json", "dtypes", "x" * 64, "ä"])
-def test_mat_invalid_column_names(tmp_path, bad):
-    log = FlightLog(pd.DataFrame({"t_s": [0.0, 1.0], bad: [1.0, 2.0]}), {"test_point": "b"})
-    with pytest.raises(FlightLogError, match="MATLAB|reserved|longer"):
-        write_mat(log, tmp_path / "b.mat")
-    assert _listing(tmp_path) == []
-
-
-def test_mat_non_numeric_column(tmp_path):
-    log = FlightLog(pd.DataFrame({"t_s": [0.0, 1.0], "label": ["a", "b"]}), {})
-    with pytest.raises(FlightLogError, match="numeric"):
-        write_mat(log, tmp_path / "b.mat")
-    assert _listing(tmp_path) == []
-
-
-def test_read_bad_files(tmp_path):
-    (tmp_path / "junk.parquet").write_bytes(b"not parquet at all")
-    (tmp_path / "junk.mat").write_bytes(b"not a mat file either")
-    for fn, name in ((read_parquet, "junk.parquet"), (read_mat, "junk.mat"),
-                     (read_parquet, "missing.parquet"), (read_mat, "missing.mat")):
-        with pytest.raises(FlightLogError):
-            fn(tmp_path / name)
-    # A Parquet file without the log metadata, a .mat file without the layout.
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-    pq.write_table(pa.table({"a": [1.0]}), tmp_path / "plain.parquet")
-    with pytest.raises(FlightLogError, match="f16_sysid_meta"):
-        read_parquet(tmp_path / "plain.parquet")
-    sio.savemat(tmp_path / "plain.mat", {"a": np.ones((3, 1))})
-    with pytest.raises(FlightLogError, match="columns"):
-        read_mat(tmp_path / "plain.mat")
-    with pytest.raises(FlightLogError, match="JSON"):
-        write_parquet(FlightLog(pd.DataFrame({"a": [1.0]}), {"x": object()}),
-                      tmp_path / "x.parquet")
-
-
-# --------------------------------------------------------------------------------------
-# Atomic writes
-# --------------------------------------------------------------------------------------
-
-def _failing_after_partial(*args, **kwargs):
-    f = args[1] if len(args) > 1 else kwargs.get("where")
-    f.write(b"PAR1" + b"\0" * 1000)        # half a file...
-    raise Interrupted("disk pulled mid-write")
-
-
-@pytest.mark.parametrize("fmt", ["parquet", "mat"])
-def test_atomic_write_failure_keeps_old_file(tmp_path, monkeypatch, fmt):
-    log, other = _synthetic(), FlightLog(pd.DataFrame({"t_s": [0.0, 1.0]}), {"v": 1})
-    write, read = (write_parquet, read_parquet) if fmt == "parquet" else (write_mat, read_mat)
-    target = tmp_path / f"log.{fmt}"
-    with monkeypatch.context() as mp:
-        if fmt == "parquet":
-            mp.setattr(storage.pq, "write_table", _failing_after_partial)
-        else:
-            mp.setattr(storage.sio, "savemat", lambda f, *a, **k: _failing_after_partial(None, f))
-        # No previous file: none afterwards, no temporary file left.
-        with pytest.raises(Interrupted):
-            write(log, target)
-        assert _listing(tmp_path) == []
-    write(other, target)
-    before = target.read_bytes()
-    with monkeypatch.context() as mp:
-        if fmt == "parquet":
-            mp.setattr(storage.pq, "write_table", _failing_after_partial)
-        else:
-            mp.setattr(storage.sio, "savemat", lambda f, *a, **k: _failing_after_partial(None, f))
-        with pytest.raises(Interrupted):
-            write(log, target)
-    # A previous file: unchanged, and still readable.
-    assert target.read_bytes() == before
-    assert _listing(tmp_path) == [target.name]
-    _bits_equal(read(target), other)
-
-
-def test_atomic_write_replace_failure(tmp_path, monkeypatch):
-    target = tmp_path / "a.bin"
-    target.write_bytes(b"old")
-
-    def no_replace(src, dst):
-        raise OSError("replace failed")
-
-    monkeypatch.setattr(storage.os, "replace", no_replace)
-    with pytest.raises(OSError, match="replace failed"):
-        atomic_write(target, lambda f: f.write(b"new content"))
-    monkeypatch.undo()
-    assert target.read_bytes() == b"old"
-    assert _listing(tmp_path) == ["a.bin"]
-    atomic_write(target, lambda f: f.write(b"new content"))
-    assert target.read_bytes() == b"new content"
-    assert _listing(tmp_path) == ["a.bin"]
 
 
 def test_manifest_failure_keeps_store_consistent(flown, tmp_path, monkeypatch):
@@ -299,15 +87,15 @@ def test_manifest_failure_keeps_store_consistent(flown, tmp_path, monkeypatch):
     store = CampaignStore.open(folder, flown.campaign, **KW)
     store.save(flown.logs[0])
     before = (folder / MANIFEST_NAME).read_bytes()
-    real = storage._write_json
+    real = campaign_store._write_json
 
     def crash(path, obj):
         raise Interrupted("crash before the manifest")
 
-    monkeypatch.setattr(storage, "_write_json", crash)
+    monkeypatch.setattr(campaign_store, "_write_json", crash)
     with pytest.raises(Interrupted):
         store.save(flown.logs[1])
-    monkeypatch.setattr(storage, "_write_json", real)
+    monkeypatch.setattr(campaign_store, "_write_json", real)
     assert (folder / MANIFEST_NAME).read_bytes() == before
     assert CampaignStore(folder).done() == {flown.logs[0].name}
 
@@ -348,7 +136,7 @@ def test_resumed_campaign_equals_uninterrupted(flown, tmp_path, monkeypatch, cap
     assert "saved 4 manoeuvres (6 of 6 done" in err and "\r" not in err
     assert [log.name for log in logs] == names
     for a, b in zip(flown.logs, logs):
-        _bits_equal(a, b)
+        bits_equal(a, b)
 
     calls.clear()
     again = fly_campaign(camp, folder, **KW)       # complete: nothing to fly
@@ -376,7 +164,7 @@ def test_corrupt_and_missing_files_are_reflown(flown, tmp_path, monkeypatch):
     logs = fly_campaign(flown.campaign, folder, **KW)
     assert calls == [[corrupt, missing]]
     for a, b in zip(flown.logs, logs):
-        _bits_equal(a, b)
+        bits_equal(a, b)
     assert CampaignStore(folder).done() == set(store.names)
 
 
@@ -394,7 +182,7 @@ def test_chunks_share_one_trim_and_sizing(flown, tmp_path, monkeypatch):
     logs = fly_campaign(flown.campaign, tmp_path / "c", batch_size=4, **KW)
     assert prepared == [[p.name for p in flown.campaign.points]]
     for a, b in zip(flown.raw, logs):
-        _bits_equal(a, b)
+        bits_equal(a, b)
 
 
 def test_batch_size_chunks(flown, tmp_path, monkeypatch):
@@ -533,7 +321,7 @@ def test_export_mat(flown, tmp_path):
     files = export_mat(flown.folder, tmp_path / "mat")
     assert [f.name for f in files] == [f"{log.name}.mat" for log in flown.logs]
     for f, log in zip(files, flown.logs):
-        _bits_equal(read_mat(f), log)
+        bits_equal(read_mat(f), log)
     files2 = export_mat(flown.logs[:2], tmp_path / "mat2")
     assert len(files2) == 2
     with pytest.raises(FlightLogError, match="share the name"):
