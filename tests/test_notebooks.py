@@ -23,7 +23,14 @@ def test_stored_without_outputs(path):
             assert not cell.outputs and cell.execution_count is None, path.name
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+#: Notebooks executed by the default run; the others (35-150 s each on a 2-core machine)
+#: run with ``-m slow``.
+DEFAULT_RUN = ("01_flight_data_and_manoeuvres.ipynb", "02_preprocessing.ipynb")
+
+
+@pytest.mark.parametrize("path", [p if p.name in DEFAULT_RUN else
+                                  pytest.param(p, marks=pytest.mark.slow)
+                                  for p in NOTEBOOKS], ids=lambda p: p.name)
 def test_runs_top_to_bottom(path, monkeypatch):
     monkeypatch.setenv("F16_SYSID_SMALL", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")

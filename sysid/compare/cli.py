@@ -38,8 +38,8 @@ def parser():
                     help="a run file: RunConfig fields (preset, seeds, sensors, epochs, "
                          "feature_sets, ...) as TOML keys; options given here win")
     ap.add_argument("--preset", choices=("quick", "thesis", "paper"),
-                    help="features/envelope/all: quick (a reduced protocol, about two "
-                         "minutes on 2 cores) or thesis (the thesis' 128-manoeuvre "
+                    help="features/envelope/all: quick (a reduced protocol, about 7 "
+                         "minutes on 2 cores from an empty folder) or thesis (the thesis' 128-manoeuvre "
                          "protocol); weight-balance: quick or paper (the paper's protocol) "
                          "(default: quick)")
     ap.add_argument("--out", help="report folder (default: reports/<preset>, or "

@@ -227,7 +227,9 @@ class RunConfig:
             raise CompareError(f"jobs must be a positive integer, got {self.jobs!r}.")
         put("seeds", _seed_tuple(self.seeds))
         _choice("fidelity", self.fidelity, _FIDELITIES)
-        _choice("engine", self.engine, _ENGINES)
+        if self.engine not in _ENGINES:
+            raise CompareError(f"unknown engine {self.engine!r}; valid: "
+                               f"{', '.join(_ENGINES)}.")
         if self.engine == "local" and self.address is not None:
             raise CompareError("--address belongs to --engine ray.")
         if self.epochs is not None and (isinstance(self.epochs, bool) or not isinstance(

@@ -25,7 +25,6 @@ The modelling data come from the same cached campaign as ``python -m sysid.compa
 import argparse
 import os
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -40,7 +39,7 @@ from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS
 from ..io import write_json, write_text
-from ..progress import say
+from ..progress import StageTimer, say
 from .config import PRESETS
 from .specs import FS_BY_GROUP
 from .stages import modelling_data
@@ -185,43 +184,45 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
     show = not quiet
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    md = modelling_data(campaign_preset(cfg_p["campaign"]), out / "cache", seed, fidelity,
-                        sensors, False, show)
-    train = coefficient_data(md.data, coefficient).train     # never the validation ones
-    # Ray Tune's boxed console output; its trial folders keep everything.
-    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
-    ray = _ray()
-    from ray import tune
-    from ray.tune.schedulers import ASHAScheduler
-    from ray.tune.search.basic_variant import BasicVariantGenerator
+    timer = StageTimer()
+    with timer.stage("data"):
+        md = modelling_data(campaign_preset(cfg_p["campaign"]), out / "cache", seed, fidelity,
+                            sensors, False, show)
+        train = coefficient_data(md.data, coefficient).train     # never the validation ones
+    with timer.stage("search"):
+        # Ray Tune's boxed console output; its trial folders keep everything.
+        os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+        ray = _ray()
+        from ray import tune
+        from ray.tune.schedulers import ASHAScheduler
+        from ray.tune.search.basic_variant import BasicVariantGenerator
 
-    engine = RayEngine(address, jobs)
-    engine._init()
-    try:
-        thesis = dict(THESIS_CONFIG, feature_set=doc["feature_set"][-1])
-        say(f"tuning {coefficient}: {samples} trials, {folds}-fold grouped CV over "
-            f"{train['test_point'].nunique()} training manoeuvres, up to {epochs} epochs "
-            f"(ASHA grace {grace}) on Ray", show)
-        trainable = tune.with_resources(
-            tune.with_parameters(_trial, data=train, coefficient=coefficient,
-                                 n_folds=folds, epochs=epochs, seed=seed), {"cpu": 1})
-        tuner = tune.Tuner(
-            trainable, param_space=_param_space(doc),
-            tune_config=tune.TuneConfig(
-                num_samples=samples,
-                scheduler=ASHAScheduler(metric="cv_mse", mode="min", max_t=epochs,
-                                        grace_period=grace, reduction_factor=3),
-                search_alg=BasicVariantGenerator(points_to_evaluate=[thesis],
-                                                 random_state=seed)),
-            run_config=tune.RunConfig(name="tune", storage_path=str(out / "ray_results"),
-                                      verbose=0))
-        grid = tuner.fit()
-        table = _summarise(grid, epochs)
-    finally:
-        engine.close()
-        del ray
-    wall = time.perf_counter() - t0
+        engine = RayEngine(address, jobs)
+        engine._init()
+        try:
+            thesis = dict(THESIS_CONFIG, feature_set=doc["feature_set"][-1])
+            say(f"tuning {coefficient}: {samples} trials, {folds}-fold grouped CV over "
+                f"{train['test_point'].nunique()} training manoeuvres, up to {epochs} epochs "
+                f"(ASHA grace {grace}) on Ray", show)
+            trainable = tune.with_resources(
+                tune.with_parameters(_trial, data=train, coefficient=coefficient,
+                                     n_folds=folds, epochs=epochs, seed=seed), {"cpu": 1})
+            tuner = tune.Tuner(
+                trainable, param_space=_param_space(doc),
+                tune_config=tune.TuneConfig(
+                    num_samples=samples,
+                    scheduler=ASHAScheduler(metric="cv_mse", mode="min", max_t=epochs,
+                                            grace_period=grace, reduction_factor=3),
+                    search_alg=BasicVariantGenerator(points_to_evaluate=[thesis],
+                                                     random_state=seed)),
+                run_config=tune.RunConfig(name="tune", storage_path=str(out / "ray_results"),
+                                          verbose=0))
+            grid = tuner.fit()
+            table = _summarise(grid, epochs)
+        finally:
+            engine.close()
+            del ray
+    wall = sum(timer.times.values())
     best_row = table.iloc[0]
     best = {"coefficient": coefficient,
             "network": {k: (best_row[k].item() if hasattr(best_row[k], "item")
@@ -230,6 +231,7 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
             "cv_mse": float(best_row["cv_mse"]), "folds": folds, "epochs": epochs,
             "grace": grace, "samples": samples, "preset": preset, "seed": seed,
             "sensors": sensors, "fidelity": fidelity, "wall_time_s": wall,
+            "wall_times_s": timer.times,
             "command": command or f"python -m sysid.tune --coefficient {coefficient} "
                                   f"--preset {preset} --samples {samples} --out {out}"}
     _write(out, table, best)

@@ -16,9 +16,9 @@ file's do (:func:`read_any_log`). One row per steady segment is printed, and wri
 ``FILE`` (atomically) with ``--csv``. Stage lines and progress go to stderr.
 
 With ``--compat`` the logs are first corrected by the data compatibility check
-(:func:`sysid.compat.reconstruct`), as the records of one flight (they share their
+(:func:`sysid.reconstruction.reconstruct`), as the records of one flight (they share their
 sensor errors): vane, gyro and accelerometer biases and the vane scale factors. The
-check needs the channels of :data:`sysid.compat.ESTIMATOR_COLUMNS` and the accelerometer
+check needs the channels of :data:`sysid.reconstruction.ESTIMATOR_COLUMNS` and the accelerometer
 position (the log's ``meta['accel_pos_ft']``, or ``--accel-pos`` for CSV and plain
 Parquet logs).
 """

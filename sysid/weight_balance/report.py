@@ -146,7 +146,7 @@ def _inflight(models, seed, variants=("lm", "lm_climb"),
     One simulation, logged through each sensor preset; with the first preset also the
     paper's steady load factor (``cos(theta)``) beside the measured one. The logs of
     every preset with sensor biases are also corrected by the data compatibility check
-    (:func:`sysid.compat.reconstruct`, the three records as one flight) and estimated
+    (:func:`sysid.reconstruction.reconstruct`, the three records as one flight) and estimated
     again (key ``<preset>+compat``); ``compat`` holds its estimates against the drawn
     errors.
     """
@@ -493,7 +493,7 @@ def _report_in_flight(rep, run):
           "weight directly through Cz(alpha); `flight_test_uncalibrated` has vane scale "
           "factors of 5-15 % (alpha) and 0-10 % (beta) and biases of 0.3 deg, 0.05 deg/s "
           "and 0.05 ft/s^2. '+compat': the same logs corrected first by the data "
-          "compatibility check (`sysid.compat.reconstruct`, the three records as one "
+          "compatibility check (`sysid.reconstruction.reconstruct`, the three records as one "
           "flight; docs/compatibility.md).")
     _report_compat(rep, run)
 

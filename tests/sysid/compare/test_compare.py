@@ -14,11 +14,14 @@ from sysid.compare import CompareError, main, run  # noqa: E402
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
+    """The whole quick preset at 2 epochs, checks included (280 s on a 2-core machine:
+    the tests that use it are slow; the default run has test_a_small_run_end_to_end)."""
     out = tmp_path_factory.mktemp("cmp") / "quick"
     summary = run("all", "quick", out, seed=0, fidelity="hifi", epochs=2, quiet=True)
     return out, summary
 
 
+@pytest.mark.slow          # uses quick_run (280 s)
 def test_quick_run_writes_a_complete_report(quick_run):
     out, summary = quick_run
     for name in ("report.md", "report.html", "summary.json"):
@@ -57,6 +60,7 @@ def test_quick_run_writes_a_complete_report(quick_run):
     assert "squares: thesis" not in md
 
 
+@pytest.mark.slow          # uses quick_run
 def test_quick_run_has_baselines_and_simulation(quick_run):
     """Every coefficient has the four methods with parameters and seconds; every
     validation manoeuvre is flown by every family (free; decoupled is the thesis
@@ -102,6 +106,7 @@ def test_quick_run_has_baselines_and_simulation(quick_run):
     assert {"baselines", "checks"} & set(summary["wall_times_s"]) == {"checks"}
 
 
+@pytest.mark.slow          # uses quick_run, 56 s more
 def test_rerun_uses_the_cache_and_gives_the_same_metrics(quick_run):
     out, summary = quick_run
     again = run("all", "quick", out, seed=0, fidelity="hifi", epochs=2, quiet=True)
@@ -131,6 +136,7 @@ def test_a_run_over_seeds_keeps_each_seed_and_reuses_the_cache(quick_run, tmp_pa
     assert "over 2 seeds" in md and " ± " in md
 
 
+@pytest.mark.slow          # 87 s
 def test_lofi_quick_run(tmp_path):
     s = run("all", "quick", tmp_path / "lofi", seed=1, fidelity="lofi", epochs=2, checks=False,
             feature_sets=("fs1", "fs2"), quiet=True)
@@ -139,6 +145,7 @@ def test_lofi_quick_run(tmp_path):
     assert (tmp_path / "lofi" / "report.html").is_file()
 
 
+@pytest.mark.slow          # uses quick_run
 def test_corrupt_cache_entry_is_a_clear_error(quick_run, capsys):
     out, summary = quick_run
     key = summary["results"]["features"]["CD"]["long_fs1"]["model_key"]
@@ -154,6 +161,28 @@ def test_corrupt_cache_entry_is_a_clear_error(quick_run, capsys):
     assert "corrupt cache entry" in err and "Delete the folder" in err
 
 
+def test_a_small_run_end_to_end(tmp_path):
+    """One coefficient, one feature set, one epoch, no checks: every stage of the
+    pipeline runs (campaign, preprocessing, epochs, training, evaluation, report), from
+    a RunConfig, and a re-run takes its model from the cache with the same metrics."""
+    from sysid.compare import RunConfig
+
+    cfg = RunConfig.from_preset("quick", comparison="features", out=tmp_path / "s",
+                                epochs=1, checks=False, feature_sets=("fs2",),
+                                coefficients=("Cm",), quiet=True)
+    first = run(cfg)
+    for name in ("report.md", "report.html", "summary.json"):
+        assert (tmp_path / "s" / name).is_file(), name
+    entry = first["results"]["features"]["Cm"]["long_fs2"]
+    assert entry["epochs_run"] == 1 and entry["n_validation_samples"] > 0
+    assert np.isfinite(entry["overall"]["mse"]) and entry["overall"]["mse"] > 0
+    assert first["models"] == {"total": 1, "from_cache": 0, "shared": 0}
+    assert first["config"]["coefficients"] == ["Cm"] and not first["config"]["checks"]
+    again = run(cfg)
+    assert again["models"]["from_cache"] == 1
+    assert again["results"]["features"] == first["results"]["features"]
+
+
 def test_bad_options():
     with pytest.raises(CompareError, match="comparison"):
         run("both")
@@ -163,6 +192,7 @@ def test_bad_options():
         main(["--help"])
 
 
+@pytest.mark.slow          # uses quick_run, 57 s more
 def test_parallel_jobs_give_the_same_models(quick_run, tmp_path):
     _, summary = quick_run
     par = run("envelope", "quick", tmp_path / "par", seed=0, fidelity="hifi", epochs=2,
@@ -170,6 +200,7 @@ def test_parallel_jobs_give_the_same_models(quick_run, tmp_path):
     assert par["results"]["envelope"] == summary["results"]["envelope"]
 
 
+@pytest.mark.slow          # uses quick_run, 137 s more
 def test_ray_engine_gives_the_same_models_and_fills_the_cache(quick_run, tmp_path, ray_local):
     from sysid.identification.regressor import CoefficientRegressor
 

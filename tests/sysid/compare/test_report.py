@@ -43,11 +43,18 @@ def _results(cases):
                                              for i, c in enumerate(cases)}}
 
 
+def _spec(case, key):
+    """An envelope model's spec: the fields the figures read (kind, case, key)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(kind="envelope", case=case, key=key)
+
+
 def _predictions(specs):
     t = np.arange(10) * 0.01
     frame = pd.DataFrame({"t_s": t, "cm_ref": np.sin(t), "prediction": np.sin(t) + 1e-3,
                           "test_point": "sp_a", "region": "linear"})
-    return {s["key"]: frame for s in specs}
+    return {s.key: frame for s in specs}
 
 
 def test_thesis_inconsistency_is_exactly_the_cl_fs2_mae():
@@ -68,7 +75,7 @@ def test_no_conclusion_from_a_single_case():
 
 
 def test_envelope_figure_only_draws_regions_with_data(tmp_path):
-    specs = [{"kind": "envelope", "case": "sp_train", "key": "k1e-05"}]
+    specs = [_spec("sp_train", "k1e-05")]
     figs = plot_envelope(specs, _results(["sp_train"]), _predictions(specs), tmp_path)
     (name, path, caption), _ = figs
     assert name == "bars" and path.is_file()
@@ -79,8 +86,7 @@ def test_envelope_figure_only_draws_regions_with_data(tmp_path):
 @pytest.mark.parametrize("protocol", ["reduced", "thesis"])
 def test_thesis_figures_only_under_the_thesis_protocol(tmp_path, protocol):
     cases = ["1_nonlinear_sparse", "2_nonlinear_dense"]
-    specs = [{"kind": "envelope", "case": c, "key": f"k{1e-5 * (i + 1)}"}
-             for i, c in enumerate(cases)]
+    specs = [_spec(c, f"k{1e-5 * (i + 1)}") for i, c in enumerate(cases)]
     results = _results(cases)
     figs = {"envelope": plot_envelope(specs, results, _predictions(specs), tmp_path,
                                       with_thesis=protocol == "thesis")}
@@ -102,7 +108,7 @@ def test_figures_leave_the_callers_matplotlib_alone(tmp_path):
 
     before = matplotlib.get_backend()
     n_open = len(plt.get_fignums())
-    specs = [{"kind": "envelope", "case": "sp_train", "key": "k1e-05"}]
+    specs = [_spec("sp_train", "k1e-05")]
     plot_envelope(specs, _results(["sp_train"]), _predictions(specs), tmp_path)
     assert matplotlib.get_backend() == before
     assert len(plt.get_fignums()) == n_open

@@ -26,6 +26,7 @@ def test_grouped_folds_hold_out_each_manoeuvre_once():
         grouped_folds(["a", "b"], 3)
 
 
+@pytest.mark.slow          # 76 s on Ray
 def test_tiny_tune_run_and_its_best_configuration_in_compare(tmp_path, ray_local):
     out = tmp_path / "tune"
     table, best = run_tune("Cm", "quick", out, "tiny", samples=3, folds=2, epochs=2,

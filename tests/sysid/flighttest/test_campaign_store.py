@@ -104,6 +104,7 @@ def test_manifest_failure_keeps_store_consistent(flown, tmp_path, monkeypatch):
 # Resuming
 # --------------------------------------------------------------------------------------
 
+@pytest.mark.slow          # 47-65 s
 def test_resumed_campaign_equals_uninterrupted(flown, tmp_path, monkeypatch, capsys):
     camp = flown.campaign
     names = [p.name for p in camp.points]
@@ -168,6 +169,7 @@ def test_corrupt_and_missing_files_are_reflown(flown, tmp_path, monkeypatch):
     assert CampaignStore(folder).done() == set(store.names)
 
 
+@pytest.mark.slow          # 47-65 s
 def test_chunks_share_one_trim_and_sizing(flown, tmp_path, monkeypatch):
     """Chunked flying trims and sizes every pending point once, then flies chunk by
     chunk; the logs are bit for bit those of one batch."""

@@ -58,6 +58,7 @@ def test_kinematics_against_hand_case():
     assert_allclose(a, [0.0, -2.0, 0.0], atol=1e-15)
 
 
+@pytest.mark.slow          # 63 s
 def test_same_seed_same_logs_and_subsets(quick, noisy_logs):
     again = fly_points(quick.points[1:3], quick, sensors="flight_test", seed=7)
     for a, b in zip(again, noisy_logs[1:3]):

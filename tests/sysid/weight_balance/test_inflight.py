@@ -45,6 +45,7 @@ def _manoeuvre_windows(phase_log):
     return [(25.0, 30.0), (55.0, 60.0)]
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_estimates_agree_with_the_hidden_truth(models, flights):
     """Every segment within the paper-derived p99 figures (180 lbf, 1 % cbar)."""
     for log in flights:
@@ -61,6 +62,7 @@ def test_estimates_agree_with_the_hidden_truth(models, flights):
         assert seg.n_samples.sum() == len(est.samples)
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_steady_formula_is_worse_in_a_fixed_thrust_climb(models, flights):
     """The paper's cos(theta) load factor is exact only in steady flight; the climb at
     fixed thrust drifts (phugoid), which the measured load factor absorbs."""
@@ -97,6 +99,7 @@ def test_detector_drops_a_bank_excursion(flights):
     np.testing.assert_allclose(seg.t_start_s.iloc[0], h, atol=1e-9)   # window edge
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_no_steady_segment_is_a_clear_error(models, flights):
     turning = _replace(flights[1], phi_rad=np.radians(30.0))
     with pytest.raises(NoSteadySegmentError, match=r"phi\| <= 2.0 deg: fails on 100 %"):
@@ -105,6 +108,7 @@ def test_no_steady_segment_is_a_clear_error(models, flights):
         SteadyDetector(window_s=0.0)
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_nan_and_missing_channels_are_clear_errors(models, flights):
     log = flights[1]
     bad = log.data.copy()
@@ -122,6 +126,7 @@ def test_nan_and_missing_channels_are_clear_errors(models, flights):
     assert len(est.segments) >= 1
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_outside_the_training_envelope(models, flights):
     high = _replace(flights[1], alt_ft=lambda d: d.alt_ft + 20000.0)      # 45,000 ft
     with pytest.raises(WBEnvelopeError, match=r"altitude 45\d+ ft outside 0-40000 ft"):
@@ -154,6 +159,7 @@ def test_same_seed_same_result():
     assert l1[0].equals(l2[0])
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_command_line_estimates_from_files(models, flights, tmp_path, capsys):
     import pandas as pd
 
@@ -184,6 +190,7 @@ def test_command_line_estimates_from_files(models, flights, tmp_path, capsys):
     assert "cannot load" in err and "--train" in err
 
 
+@pytest.mark.slow          # uses the trained networks (143 s fixture)
 def test_command_line_train_announces_each_phase(models, flights, tmp_path, monkeypatch,
                                                  capsys):
     """``--train`` with the training itself replaced by the module's trained networks:

@@ -53,6 +53,7 @@ def test_bad_method(trained):
         fit_wb(train, method="sgd")
 
 
+@pytest.mark.slow          # 200 s; the wb stages have their own tests
 def test_quick_weight_balance_report(tmp_path):
     from sysid.compare import main
     from sysid.weight_balance.report import TARGETS
