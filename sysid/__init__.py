@@ -7,7 +7,8 @@
 * :mod:`sysid.weight_balance`: in-flight weight and balance with structured networks.
 
 Below them all: :mod:`~sysid.errors`, :mod:`~sysid.kinematics`, :mod:`~sysid.report`,
-:mod:`~sysid.progress` and :mod:`~sysid.backend`. ``docs/architecture.md`` shows the data
+:mod:`~sysid.progress`, :mod:`~sysid.provenance` (code fingerprints and provenance
+records), :mod:`~sysid.io` and :mod:`~sysid.backend`. ``docs/architecture.md`` shows the data
 flow. Command lines: ``python -m sysid.fly``, ``python -m sysid.compare`` and
 ``python -m sysid.wb_estimate``.
 """

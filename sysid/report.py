@@ -5,11 +5,10 @@ Blocks: ``("h", level, text)``, ``("p", text)``, ``("table", header, rows)``,
 """
 
 import html
-import platform
 from pathlib import Path
 
-from .backend import load_keras
 from .io import write_text
+from .provenance import library_versions
 
 __all__ = ["Report", "fmt", "versions", "subplots"]
 
@@ -28,28 +27,13 @@ def fmt(x):
 
 
 def versions():
-    """Versions of Python, NumPy, pandas, Keras (and its backend) and this package.
+    """Versions of Python, the libraries that make or draw the numbers (NumPy, SciPy,
+    pandas, Keras and its backend, TensorFlow...) and this package.
 
     Recorded in every report's ``summary.json`` so that a figure can be traced to the
-    software that produced it.
+    software that produced it; :func:`sysid.provenance.library_versions`.
     """
-    import numpy as np
-    import pandas as pd
-
-    out = {"python": platform.python_version(), "numpy": np.__version__,
-           "pandas": pd.__version__}
-    try:
-        keras = load_keras()
-        out["keras"] = keras.__version__
-        out["keras_backend"] = keras.backend.backend()
-    except ImportError:           # pragma: no cover - the ml extra is required to train
-        pass
-    try:
-        from importlib.metadata import version
-        out["f16-sysid"] = version("f16-sysid")
-    except Exception:             # noqa: BLE001 - not installed as a distribution
-        out["f16-sysid"] = "source"
-    return out
+    return library_versions()
 
 
 def subplots(nrows=1, ncols=1, figsize=None, **kwargs):

@@ -5,6 +5,7 @@ and :func:`sysid.compare.run` build the same :class:`~sysid.compare.config.RunCo
 """
 
 import argparse
+import shlex
 import sys
 
 from f16_model.errors import F16Error
@@ -135,7 +136,8 @@ def _weight_balance(args, command):
 def main(argv=None):
     """``python -m sysid.compare``; returns the exit status (0, or 2 on an error)."""
     args = parser().parse_args(argv)
-    command = "python -m sysid.compare " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = shlex.join(["python", "-m", "sysid.compare",
+                          *(argv if argv is not None else sys.argv[1:])])
     try:
         if args.comparison == "weight-balance":
             _weight_balance(args, command)

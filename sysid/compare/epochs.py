@@ -3,12 +3,14 @@
 another run."""
 
 import json
+import time
 from pathlib import Path
 
 from ..errors import CompareError
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..io import write_json
 from ..progress import Progress, say
+from ..provenance import code_fingerprint, computed_by
 from .specs import (
     CV_FEATURE_SET,
     ENVELOPE_FEATURE_SET,
@@ -17,17 +19,21 @@ from .specs import (
     feature_sets_of,
 )
 
-__all__ = ["EpochChoice", "cv_jobs", "cv_cache_key", "cv_epochs", "envelope_epochs",
-           "epochs_from"]
+__all__ = ["EpochChoice", "cv_jobs", "cv_config_key", "cv_cache_key", "cv_epochs",
+           "envelope_epochs", "epochs_from"]
 
 
 class EpochChoice(dict):
     """``{("features", coef) | ("envelope", case): epochs}`` with ``records``: the CV
-    record of each curve, by label (``'features CD'``)."""
+    record of each curve, by label (``'features CD'``); ``from_cache``: how many curves
+    came from the cache, and ``computed_by`` the runs that drew them
+    (:func:`sysid.provenance.computed_by`)."""
 
-    def __init__(self, chosen=(), records=None):
+    def __init__(self, chosen=(), records=None, from_cache=0, computed_by=()):
         super().__init__(chosen)
         self.records = dict(records or {})
+        self.from_cache = int(from_cache)
+        self.computed_by = list(computed_by)
 
 
 def cv_jobs(campaign, comparisons, coefficients=None):
@@ -53,20 +59,33 @@ def cv_jobs(campaign, comparisons, coefficients=None):
     return jobs
 
 
-def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg):
-    """The cache key (16 hex digits) of one CV curve."""
+def cv_config_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg):
+    """The settings key (16 hex digits) of one CV curve: what it is told, without the
+    code."""
     doc = {"data": data_key, "coefficient": coefficient, "features": features.to_dict(),
            "train_points": None if train_points is None else list(train_points),
            "training": train_cfg, "cv": cv_cfg}
     return config_hash(doc, 16)
 
 
+def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg,
+                 code=None):
+    """The cache key (16 hex digits) of one CV curve: :func:`cv_config_key` and the code
+    fingerprint (``code``, default :func:`~sysid.provenance.code_fingerprint` of scope
+    ``model``), so that changed code computes the curve anew."""
+    return config_hash({"config": cv_config_key(data_key, coefficient, features,
+                                                train_points, train_cfg, cv_cfg),
+                        "code": code or code_fingerprint("model")}, 16)
+
+
 def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir,
-              show=True, coefficients=None):
+              show=True, coefficients=None, run=None):
     """Epoch counts by grouped CV over training manoeuvres, cached in ``cache_dir``.
 
     A coefficient's models train its best epoch; an envelope case's curve is reported,
-    not used (:func:`envelope_epochs`). Returns an :class:`EpochChoice`.
+    not used (:func:`envelope_epochs`). Returns an :class:`EpochChoice`. ``run``: the
+    run's :func:`~sysid.provenance.run_stamp`, kept beside each curve drawn now
+    (``<key>.provenance.json``, with the CV's wall time ``training_s``).
     """
     from ..identification.crossval import cv_epochs as curves
     from ..identification.regressor import CoefficientRegressor
@@ -75,13 +94,18 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
     cfg = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
-    found, todo = {}, []
+    found, todo, stamps = {}, [], []
     for job in jobs:
         path = cache_dir / f"{cv_cache_key(data_key, job[1], job[2], job[3], cfg, cv_cfg)}.json"
         if path.exists():
             found[job[0]] = json.loads(path.read_text())
+            try:
+                stamps.append(json.loads(path.with_suffix(".provenance.json").read_text()))
+            except (OSError, ValueError):
+                stamps.append(None)           # drawn before provenance was recorded
         else:
             todo.append((job, path))
+    t0 = time.perf_counter()
     if todo:
         say(f"choosing the epoch counts: {cv_cfg['folds']}-fold grouped CV over the "
             f"training manoeuvres, {len(todo)} curve(s) of up to {cv_cfg['max_epochs']} "
@@ -99,9 +123,13 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
             rec = dict(rec, coefficient=coef, feature_set=fs.name,
                        train_points=None if points is None else list(points))
             write_json(path, rec, default=float)
+            if run is not None:
+                write_json(path.with_suffix(".provenance.json"),
+                           dict(run, training_s=round(time.perf_counter() - t0, 1)))
             found[label] = rec
     return EpochChoice({label: int(rec["epochs"]) for label, rec in found.items()},
-                       {" ".join(label): dict(found[label]) for label, *_ in jobs})
+                       {" ".join(label): dict(found[label]) for label, *_ in jobs},
+                       len(stamps), computed_by(stamps))
 
 
 def envelope_epochs(campaign, data, epochs_of, batch_size):

@@ -22,6 +22,7 @@ from pathlib import Path
 from ..differentiate import DEFAULT_METHOD
 from ..identification.datasets import COEFFICIENTS
 from ..progress import StageTimer, say
+from ..provenance import RunClock, run_stamp
 from ..report import versions
 from .config import RunConfig, network_label
 from .diagnosis import diagnose_run, plot_coverage
@@ -112,6 +113,8 @@ def run(config="all", preset=None, out=None, **overrides):
         The content of ``summary.json``.
     """
     cfg = _as_config(config, preset, out, overrides)
+    clock = RunClock()
+    command = cfg.command or cfg.default_command()
     show = cfg.show
     camp, camp_source = campaign_of(cfg)
     variant = load_beside(cfg.beside) if cfg.beside is not None else None
@@ -126,7 +129,8 @@ def run(config="all", preset=None, out=None, **overrides):
     md0 = mds[cfg.seeds[0]]
     with timer.stage("selection"):
         selections = {sd: select_features(cfg, mds[sd].data, sd) for sd in cfg.seeds}
-    chosen = choose_epochs(cfg, camp, md0, cache, timer, borrowed)
+    stamp = run_stamp(clock.provenance(command))
+    chosen = choose_epochs(cfg, camp, md0, cache, timer, borrowed, stamp)
 
     with timer.stage("training"):
         specs_of = run_specs(cfg, camp, mds, selections, chosen)
@@ -141,7 +145,7 @@ def run(config="all", preset=None, out=None, **overrides):
             + f"; cache {cache / 'models'}", show)
         try:
             trained = train_models(unique, data_path, cache / "models", cfg.training,
-                                   engine, show)
+                                   engine, show, run=stamp)
         finally:
             engine.close()
 
@@ -161,11 +165,15 @@ def run(config="all", preset=None, out=None, **overrides):
             results.update(found)
             figures["simulation"] = plot_simulation(traces, results["simulation"],
                                                     out / "figures")
+    prov = clock.provenance(command, from_cache={"count": trained.from_cache,
+                                                 "computed_by": trained.computed_by},
+                            cv_from_cache={"count": chosen.from_cache,
+                                           "computed_by": chosen.computed_by})
     report_path = write_report(out, record, results, figures, timer.times, trained.specs,
-                               trained.from_cache)
+                               trained.from_cache, provenance=prov)
     summary = Summary(record, versions(), timer.times,
                       {"total": len(unique), "from_cache": trained.from_cache,
-                       "shared": shared}, results, _thesis(record))
+                       "shared": shared}, results, _thesis(record), prov)
     summary.write(out)
     say(f"report: {report_path}", show)
     return summary.to_dict()

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..identification.datasets import COEFFICIENTS
+from ..provenance import provenance_line
 from ..report import Report, fmt, subplots
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
@@ -363,8 +364,11 @@ def _protocol_note(cfg):
             "`python -m sysid.compare all --preset thesis`.")
 
 
-def write_report(out, cfg, results, figures, timings, specs, cached):
-    """Write ``report.md`` and ``report.html`` into ``out``; returns the Markdown path."""
+def write_report(out, cfg, results, figures, timings, specs, cached, provenance=None):
+    """Write ``report.md`` and ``report.html`` into ``out``; returns the Markdown path.
+
+    ``provenance``: the run's record (:func:`sysid.provenance.provenance`), printed as one
+    line under the configuration."""
     thesis = cfg["protocol"] == "thesis"
     net = cfg["network"]
     rep = Report(f"f16-sysid comparison report ({cfg['preset']} preset)")
@@ -380,6 +384,7 @@ def write_report(out, cfg, results, figures, timings, specs, cached):
           f"{_stopping(cfg['training'], cfg)}, batch {cfg['training']['batch_size']}, "
           f"training engine {cfg.get('engine', 'local')}. "
           f"{len(specs)} models, {cached} from the cache. Regenerate with: {cfg['command']}")
+    rep.p(provenance_line(provenance))
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()))
     if results.get("compat"):
         from .reconstruction import write_compat

@@ -48,6 +48,7 @@ class ModelScores:
     per_manoeuvre_vs_truth: dict | None = None
     target_vs_truth: dict | None = None
     target_vs_truth_per_manoeuvre: dict | None = None
+    model_config_key: str | None = None
 
     def to_dict(self):
         """The ``summary.json`` entry (keys in the schema's order)."""
@@ -63,6 +64,7 @@ class ModelScores:
         out.update({"n_train_samples": self.n_train_samples,
                     "n_validation_samples": self.n_validation_samples,
                     "epochs_run": self.epochs_run, "model_key": self.model_key,
+                    "model_config_key": self.model_config_key,
                     "features": list(self.features)})
         return out
 
@@ -110,7 +112,8 @@ def _score_model(spec, model, data):
     entry = ModelScores(overall, parts["per_region"],
                         parts["per_manoeuvre"], int(len(cd.train)), int(len(val)),
                         int(model.epochs_run_), spec.key,
-                        tuple(spec.features["expressions"]), **truth)
+                        tuple(spec.features["expressions"]), **truth,
+                        model_config_key=spec.config_key)
     return entry, val
 
 
@@ -165,6 +168,7 @@ def _merge(entries, seeds):
             out[k] = v
     out["epochs_run_per_seed"] = [int(e["epochs_run"]) for e in entries]
     out["model_keys"] = [e["model_key"] for e in entries]
+    out["model_config_keys"] = [e.get("model_config_key") for e in entries]
     out["per_seed"] = [{"seed": sd, "overall": e["overall"],
                         **({"vs_truth": e["vs_truth"]} if "vs_truth" in e else {})}
                        for sd, e in zip(seeds, entries)]
@@ -209,8 +213,9 @@ def aggregate_seeds(per_seed, seeds):
 @dataclass
 class Summary:
     """A run's ``summary.json``: ``config``, ``versions``, ``wall_times_s``, ``models``
-    (total, from_cache, shared), ``results`` and, for the thesis protocol, ``thesis``
-    (the thesis' printed figures)."""
+    (total, from_cache, shared), ``results``, for the thesis protocol ``thesis`` (the
+    thesis' printed figures), and ``provenance`` (:func:`sysid.provenance.provenance`:
+    commit, versions, command, CPUs, start and end, the runs behind cached models)."""
 
     config: dict
     versions: dict
@@ -218,11 +223,15 @@ class Summary:
     models: dict
     results: dict
     thesis: dict | None = None
+    provenance: dict | None = None
 
     def to_dict(self):
-        out = {"config": self.config, "versions": self.versions,
+        out = {"config": self.config}
+        if self.provenance is not None:
+            out["provenance"] = self.provenance
+        out.update({"versions": self.versions,
                "wall_times_s": self.wall_times_s, "models": self.models,
-               "results": self.results}
+               "results": self.results})
         if self.thesis is not None:
             out["thesis"] = self.thesis
         return out

@@ -1,11 +1,14 @@
 """The models of a run: :class:`ModelSpec`, which owns its cache key, and how a run's
 specs are built from its campaign, feature sets and epoch choices.
 
-A model's cache key is the first 16 hex digits of the SHA-256 of a JSON document of
-everything its training depends on: the data (campaign, fidelity, sensors, seed, sensor
-model, differentiator, compatibility correction), the coefficient and its target column,
-the feature set, the training manoeuvres and the training settings. Two specs with the
-same key are the same model, trained once.
+A model's settings key (:attr:`ModelSpec.config_key`) is the first 16 hex digits of the
+SHA-256 of a JSON document of everything its training is told: the data (campaign,
+fidelity, sensors, seed, sensor model, differentiator, compatibility correction), the
+coefficient and its target column, the feature set, the training manoeuvres and the
+training settings. Its cache key (:attr:`ModelSpec.key`) adds the code fingerprint
+(:func:`sysid.provenance.code_fingerprint`, scope ``model``): the source of the packages
+that fly, preprocess and train, and the versions of NumPy, TensorFlow, Keras... Two specs
+with the same key are the same model, trained once; changed code trains anew.
 """
 
 import hashlib
@@ -16,6 +19,7 @@ from functools import cached_property
 from ..errors import CompareError
 from ..identification.datasets import COEFFICIENTS
 from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
+from ..provenance import code_fingerprint
 
 __all__ = ["ModelSpec", "config_hash", "feature_sets_of", "envelope_cases", "model_specs",
            "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP"]
@@ -61,6 +65,9 @@ class ModelSpec:
         The envelope case (``kind == 'envelope'``).
     seed : int or None
         The seed whose data it trains on (a run over several seeds).
+    code : str
+        The code fingerprint its key holds (:func:`sysid.provenance.code_fingerprint`,
+        scope ``model``); empty: the fingerprint of the code running now.
     """
 
     kind: str
@@ -73,16 +80,23 @@ class ModelSpec:
     data_key: dict = field(repr=False)
     case: str | None = None
     seed: int | None = None
+    code: str = ""
 
     @cached_property
-    def key(self):
-        """The cache key (16 hex digits) of the model."""
+    def config_key(self):
+        """The settings key (16 hex digits): what the training is told, without the code."""
         doc = {"data": self.data_key, "coefficient": self.coefficient,
                "target": COEFFICIENTS[self.coefficient][0], "features": self.features,
                "train_points": (None if self.train_points is None
                                 else list(self.train_points)),
                "training": self.train}
         return config_hash(doc, 16)
+
+    @cached_property
+    def key(self):
+        """The cache key (16 hex digits): :attr:`config_key` and the code fingerprint."""
+        return config_hash({"config": self.config_key,
+                            "code": self.code or code_fingerprint("model")}, 16)
 
     @property
     def target(self):
@@ -108,7 +122,7 @@ class ModelSpec:
         """The same spec, labelled with the seed whose data it trains on (same key)."""
         return ModelSpec(self.kind, self.coefficient, self.feature_set, self.choice,
                          self.features, self.train_points, self.train, self.data_key,
-                         self.case, seed)
+                         self.case, seed, self.code)
 
 
 def feature_sets_of(coef, choices, selected):

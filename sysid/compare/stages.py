@@ -10,7 +10,8 @@ the run's ``cache/`` folder, so a re-run does only what is missing.
 
 import hashlib
 import json
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
@@ -23,8 +24,9 @@ from ..flighttest.campaign import preset as campaign_preset
 from ..flighttest.flight import fly_campaign
 from ..flighttest.sensors import sensor_settings
 from ..identification.datasets import COEFFICIENTS, coefficient_data
-from ..io import write_parquet
+from ..io import write_json, write_parquet
 from ..progress import say
+from ..provenance import code_fingerprint, computed_by
 from .epochs import EpochChoice, cv_epochs, envelope_epochs
 from .specs import config_hash, model_specs, unique_specs
 
@@ -65,11 +67,13 @@ class ModellingData:
 @dataclass(frozen=True)
 class Trained:
     """The training stage's result: ``models`` (cache key -> fitted regressor), how many
-    came ``from_cache``, and the unique specs trained (``specs``)."""
+    came ``from_cache``, the unique specs trained (``specs``) and, for the cached ones,
+    the runs that trained them (``computed_by``, :func:`sysid.provenance.computed_by`)."""
 
     models: dict
     from_cache: int
     specs: list
+    computed_by: list = field(default_factory=list)
 
 
 def campaign_of(config):
@@ -108,9 +112,10 @@ def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_tes
     cache.mkdir(parents=True, exist_ok=True)
     with timer.stage("campaign", f"campaign {campaign.name}: {len(campaign.points)} "
                                  f"manoeuvres ({fidelity}, {sensors})", show):
-        # The folder name carries the sensor model's definition: a changed preset flies
-        # anew.
-        sensor_tag = config_hash(sensor_settings(sensors), 8)
+        # The folder name carries the sensor model's definition and the code that flies:
+        # a changed preset or plant flies anew.
+        sensor_tag = config_hash({"sensors": sensor_settings(sensors),
+                                  "code": code_fingerprint("data")}, 8)
         logs = fly_campaign(campaign,
                             cache / f"campaign_{fidelity}_{sensors}_{seed}_{sensor_tag}",
                             fidelity=fidelity, sensors=sensors, seed=seed, progress=show)
@@ -135,7 +140,8 @@ def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_tes
                     "differentiator": DEFAULT_METHOD}
         if compat:
             data_key["compat"] = COMPAT_VERSION
-        data_path = cache / f"data_{config_hash(data_key, 12)}.parquet"
+        file_key = config_hash(dict(data_key, code=code_fingerprint("data")), 12)
+        data_path = cache / f"data_{file_key}.parquet"
         if not data_path.exists():
             write_parquet(data_path, data)
     return ModellingData(logs, data, data_key, data_path, compat_found)
@@ -162,7 +168,7 @@ def select_features(config, data, seed):
     return out
 
 
-def choose_epochs(config, campaign, md, cache, timer, borrowed=None):
+def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None):
     """The epoch count of each model (:class:`~sysid.compare.epochs.EpochChoice`): by
     grouped CV on the first seed's data (thesis preset), ``borrowed`` from another run
     (:func:`~sysid.compare.epochs.epochs_from` of ``config.epochs_from``), or none (every
@@ -173,7 +179,7 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None):
             chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,
                                dict(config.training, seed=config.seeds[0]),
                                config.preset_settings["cv"], Path(cache) / "cv",
-                               config.show, config.coefficients)
+                               config.show, config.coefficients, run)
     if "envelope" in config.comparisons and (config.cross_validates or borrowed is not None):
         chosen.update(envelope_epochs(campaign, md.data, chosen,
                                       config.training["batch_size"]))
@@ -199,7 +205,9 @@ def training_data_path(mds, seeds, cache):
     file (``seed`` column), so that stacks span seeds."""
     if len(seeds) == 1:
         return mds[seeds[0]].data_path
-    path = Path(cache) / f"data_seeds_{config_hash([mds[x].data_key for x in seeds], 12)}.parquet"
+    file_key = config_hash({"data": [mds[x].data_key for x in seeds],
+                            "code": code_fingerprint("data")}, 12)
+    path = Path(cache) / f"data_seeds_{file_key}.parquet"
     if not path.exists():
         write_parquet(path, pd.concat([mds[x].data.assign(seed=x) for x in seeds],
                                       ignore_index=True))
@@ -231,9 +239,13 @@ def _stack_label(k, n, stack):
     return f"  [{k}/{n}] stack of {len(stack)}: {text}"
 
 
-def train_models(specs, data_path, cache_dir, train_cfg, engine, show=True):
+def train_models(specs, data_path, cache_dir, train_cfg, engine, show=True, run=None):
     """Train what the cache lacks, in stacks (:func:`~sysid.identification.stacked.
-    stack_groups`) on ``engine``; returns :class:`Trained` for the unique ``specs``."""
+    stack_groups`) on ``engine``; returns :class:`Trained` for the unique ``specs``.
+
+    ``run``: the run's :func:`~sysid.provenance.run_stamp`. Each model trained now gets
+    ``provenance.json`` in its folder (the stamp, with this run's training wall time
+    ``training_s``); a cached model's stamp names the run that trained it."""
     from ..identification.stacked import stack_groups
     from .engine import estimators_for
 
@@ -253,9 +265,27 @@ def train_models(specs, data_path, cache_dir, train_cfg, engine, show=True):
         ests, frames = estimators_for(todo, pd.read_parquet(data_path), train_cfg)
         stacks = [[todo[i] for i in g] for g in stack_groups(ests, frames)]
     n = len(stacks)
+    t0 = time.perf_counter()
     engine.train(stacks, data_path, cache_dir, train_cfg,
                  lambda k, stack: _stack_label(k, n, stack), show)
-    return Trained({s.key: _load(s, cache_dir) for s in specs}, cached, specs)
+    took = time.perf_counter() - t0
+    if todo and run is not None:
+        for s in todo:
+            write_json(cache_dir / s.key / "provenance.json",
+                       dict(run, training_s=round(took, 1), models_trained=len(todo)),
+                       indent=1)
+    fresh = {s.key for s in todo}
+    stamps = [_stamp(cache_dir / s.key) for s in specs if s.key not in fresh]
+    return Trained({s.key: _load(s, cache_dir) for s in specs}, cached, specs,
+                   computed_by(stamps))
+
+
+def _stamp(folder):
+    """The ``provenance.json`` of a cache entry, or None (cached before it existed)."""
+    try:
+        return json.loads((Path(folder) / "provenance.json").read_text())
+    except (OSError, ValueError):
+        return None
 
 
 def check_models(config, md, specs, models, cache):
@@ -268,7 +298,8 @@ def check_models(config, md, specs, models, cache):
                     COEFFICIENTS[s.coefficient][2]].name}
     p = config.preset_settings
     return run_checks(md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
-                      Path(cache) / "checks", {"data": md.data_key, "networks": net_keys},
+                      Path(cache) / "checks", {"data": md.data_key, "networks": net_keys,
+                                               "code": code_fingerprint("checks")},
                       config.show, diagnose=p.get("diagnose", False),
                       decoupled=p.get("decoupled", True))
 

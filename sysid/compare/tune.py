@@ -24,6 +24,7 @@ The modelling data come from the same cached campaign as ``python -m sysid.compa
 
 import argparse
 import os
+import shlex
 import sys
 import tomllib
 from pathlib import Path
@@ -40,6 +41,7 @@ from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS
 from ..io import write_json, write_text
 from ..progress import StageTimer, say
+from ..provenance import RunClock, code_fingerprint, provenance_line
 from .config import PRESETS
 from .specs import FS_BY_GROUP
 from .stages import modelling_data
@@ -182,6 +184,8 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
     grace = int(grace or max(1, epochs // 8))
     sensors = sensors or cfg_p.get("sensors", "flight_test")
     show = not quiet
+    clock = RunClock()
+    out_arg = out
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     timer = StageTimer()
@@ -232,8 +236,16 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
             "grace": grace, "samples": samples, "preset": preset, "seed": seed,
             "sensors": sensors, "fidelity": fidelity, "wall_time_s": wall,
             "wall_times_s": timer.times,
-            "command": command or f"python -m sysid.tune --coefficient {coefficient} "
-                                  f"--preset {preset} --samples {samples} --out {out}"}
+            # Every setting spelled out: a preset's defaults may change, this may not.
+            "command": shlex.join([
+                "python", "-m", "sysid.tune", "--coefficient", coefficient, "--preset",
+                preset, "--sensors", sensors, "--fidelity", fidelity, "--seed", str(seed),
+                "--samples", str(samples), "--folds", str(folds), "--epochs", str(epochs),
+                "--grace", str(grace),
+                *([] if isinstance(space, dict) else ["--space", str(space)]),
+                "--jobs", str(jobs), "--out", str(out_arg)])}
+    best["provenance"] = clock.provenance(command or best["command"],
+                                          code=code_fingerprint("tune"))
     _write(out, table, best)
     say(f"best: {best['network']} with {best['feature_set']}, CV MSE {best['cv_mse']:.3e}; "
         f"{out / 'best.json'}", show)
@@ -250,7 +262,8 @@ def _write(out, table, best):
              f"{best['folds']}-fold grouped cross-validation over the training manoeuvres "
              f"of the {best['preset']} preset (seed {best['seed']}, {best['sensors']} "
              f"sensors). The validation manoeuvres were not read. Wall time "
-             f"{best['wall_time_s']:.0f} s. Regenerate with: `{best['command']}`", ""]
+             f"{best['wall_time_s']:.0f} s. Regenerate with: `{best['command']}`", "",
+             provenance_line(best.get("provenance")), ""]
     if len(th):
         r = th.iloc[0]
         lines += [f"The thesis' configuration (10 x 128 ReLU, Adam 1e-3, batch 1024, "
@@ -318,7 +331,8 @@ def main(argv=None):
     """``python -m sysid.tune``; returns the exit status (0, or 2 on an error)."""
     ap = _parser()
     args = ap.parse_args(argv)
-    command = "python -m sysid.tune " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = shlex.join(["python", "-m", "sysid.tune",
+                          *(argv if argv is not None else sys.argv[1:])])
     try:
         run_tune(args.coefficient, args.preset,
                  args.out or f"reports/tune_{args.preset}_{args.coefficient}", args.space,

@@ -277,7 +277,12 @@ class CoefficientRegressor(BaseRegressor):
         return self.evaluate(data)["r2"]
 
     def save(self, folder):
-        """Save into ``folder``: ``model.keras`` (Keras native) and ``model.json``."""
+        """Save into ``folder``: ``model.keras`` (Keras native) and ``model.json``.
+
+        ``model.json`` holds the parameters, scalers, history and ``provenance``
+        (:func:`sysid.provenance.provenance`: commit, library versions, command, CPUs)."""
+        from ..provenance import provenance
+
         self._check_fitted()
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
@@ -287,7 +292,7 @@ class CoefficientRegressor(BaseRegressor):
                 "y_scaler": self.y_scaler_.to_dict(), "history": self.history_,
                 "held_out_points": self.held_out_points_, "keras_version": keras.__version__,
                 "fit_time_s": getattr(self, "fit_time_s_", None),
-                "backend": keras.backend.backend()}
+                "backend": keras.backend.backend(), "provenance": provenance()}
         write_json(folder / "model.json", meta, indent=1)
         return folder
 

@@ -129,7 +129,7 @@ def test_layout_has_the_stage_packages():
     flat = [m for m in MODULES if m.count(".") == 1 and not MODULES[m][1]]
     assert sorted(flat) == ["sysid.backend", "sysid.differentiate", "sysid.errors", "sysid.fly",
                             "sysid.io", "sysid.kinematics", "sysid.progress",
-                            "sysid.report", "sysid.tune", "sysid.wb_estimate"]
+                            "sysid.provenance", "sysid.report", "sysid.tune", "sysid.wb_estimate"]
 
 
 @pytest.mark.parametrize("mod", sorted(MODULES))

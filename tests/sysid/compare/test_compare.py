@@ -161,11 +161,14 @@ def test_corrupt_cache_entry_is_a_clear_error(quick_run, capsys):
     assert "corrupt cache entry" in err and "Delete the folder" in err
 
 
-def test_a_small_run_end_to_end(tmp_path):
+def test_a_small_run_end_to_end(tmp_path, monkeypatch):
     """One coefficient, one feature set, one epoch, no checks: every stage of the
     pipeline runs (campaign, preprocessing, epochs, training, evaluation, report), from
-    a RunConfig, and a re-run takes its model from the cache with the same metrics."""
+    a RunConfig; a re-run takes its model from the cache with the same metrics and names
+    the run that trained it; one changed line of a training module trains anew."""
+    from sysid import provenance as pv
     from sysid.compare import RunConfig
+    from tests.sysid.test_provenance import change_a_line, copy_tree
 
     cfg = RunConfig.from_preset("quick", comparison="features", out=tmp_path / "s",
                                 epochs=1, checks=False, feature_sets=("fs2",),
@@ -178,9 +181,29 @@ def test_a_small_run_end_to_end(tmp_path):
     assert np.isfinite(entry["overall"]["mse"]) and entry["overall"]["mse"] > 0
     assert first["models"] == {"total": 1, "from_cache": 0, "shared": 0}
     assert first["config"]["coefficients"] == ["Cm"] and not first["config"]["checks"]
+    prov = first["provenance"]
+    for k in ("commit", "dirty", "versions", "command", "cpu_count", "started", "ended"):
+        assert prov[k] is not None, k
+    assert {"numpy", "keras", "python"} <= set(prov["versions"])
+    assert prov["from_cache"] == {"count": 0, "computed_by": []}
+    assert prov["commit"][:10] in (tmp_path / "s" / "report.md").read_text()
+    stamp = json.loads((tmp_path / "s" / "cache" / "models" / entry["model_key"]
+                        / "provenance.json").read_text())
+    assert stamp["started"] == prov["started"] and stamp["commit"] == prov["commit"]
     again = run(cfg)
     assert again["models"]["from_cache"] == 1
     assert again["results"]["features"] == first["results"]["features"]
+    (by,) = again["provenance"]["from_cache"]["computed_by"]
+    assert by["started"] == prov["started"] and by["count"] == 1 and by["training_s"] > 0
+    # The same settings with one line of the regressor changed: a cache miss.
+    root = copy_tree(tmp_path / "tree")
+    change_a_line(root / "sysid" / "identification" / "regressor.py")
+    monkeypatch.setattr(pv, "REPO_ROOT", root)
+    changed = run(cfg)
+    assert changed["models"]["from_cache"] == 0
+    key = changed["results"]["features"]["Cm"]["long_fs2"]
+    assert key["model_key"] != entry["model_key"]
+    assert key["model_config_key"] == entry["model_config_key"]
 
 
 def test_bad_options():

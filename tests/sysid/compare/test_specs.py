@@ -1,11 +1,13 @@
 """RunConfig and ModelSpec: the presets' models keep their cache keys (no numbers move).
 
-A model's cache key hashes everything its training depends on (data definition,
-coefficient, target, features, training manoeuvres, training settings with the seed), so
-equal keys mean the same models trained the same way. Two references:
+A model's settings key (``ModelSpec.config_key``) hashes everything its training is told
+(data definition, coefficient, target, features, training manoeuvres, training settings
+with the seed), so equal keys mean the same models trained the same way; its cache key
+adds the code fingerprint (tested in ``tests/sysid/test_provenance.py``). Two references:
 
 * ``reports/thesis/summary.json``, the published thesis run (seeds 0-2): every one of
-  its 90 ``model_keys`` is rebuilt from the thesis preset's :class:`RunConfig`, the
+  its 90 settings keys (``model_config_keys``; ``model_keys`` in a summary written
+  before the code fingerprint) is rebuilt from the thesis preset's :class:`RunConfig`, the
   run's selected feature sets and its chosen epochs;
 * ``tests/data/compare_model_keys.json``: the keys the code before the typed-stages
   refactor (commit b34b466) gave the quick preset's models and the thesis preset's
@@ -19,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from sysid.compare import ModelSpec, RunConfig
-from sysid.compare.epochs import cv_cache_key, cv_jobs
+from sysid.compare.epochs import cv_cache_key, cv_config_key, cv_jobs
 from sysid.compare.specs import model_specs
 from sysid.differentiate import DEFAULT_METHOD
 from sysid.errors import CompareError
@@ -56,7 +58,9 @@ def test_the_published_thesis_runs_model_keys_are_rebuilt():
         for s in specs:
             entry = (res["features"][s.coefficient][s.feature_set] if s.kind == "features"
                      else res["envelope"][s.case])
-            assert s.key == entry["model_keys"][i], s.label
+            # Summaries written before the code fingerprint keyed models by settings only.
+            published = entry.get("model_config_keys", entry["model_keys"])
+            assert s.config_key == published[i], s.label
             n += 1
     assert n == 90
 
@@ -67,7 +71,7 @@ def test_the_quick_presets_model_keys_are_unchanged(seed):
     camp = campaign_preset(cfg.preset_settings["campaign"])
     specs = model_specs(camp, cfg.comparisons, _data_key(camp, cfg, seed),
                         dict(cfg.training, seed=seed), cfg.feature_sets)
-    got = {f"{s.kind} {s.coefficient} {s.name}": s.key for s in specs}
+    got = {f"{s.kind} {s.coefficient} {s.name}": s.config_key for s in specs}
     assert got == GOLDEN["quick"][str(seed)]
 
 
@@ -76,8 +80,8 @@ def test_the_thesis_presets_cv_keys_are_unchanged(seed):
     cfg = RunConfig.from_preset("thesis", seed=seed)
     camp = campaign_preset(cfg.preset_settings["campaign"])
     train = dict(cfg.training, seed=seed, epochs=cfg.preset_settings["cv"]["max_epochs"])
-    got = {" ".join(label): cv_cache_key(_data_key(camp, cfg, seed), coef, fs, points, train,
-                                         cfg.preset_settings["cv"])
+    got = {" ".join(label): cv_config_key(_data_key(camp, cfg, seed), coef, fs, points,
+                                          train, cfg.preset_settings["cv"])
            for label, coef, fs, points in cv_jobs(camp, cfg.comparisons)}
     assert got == GOLDEN["thesis_cv"][str(seed)]
 

@@ -38,6 +38,15 @@ def test_tiny_tune_run_and_its_best_configuration_in_compare(tmp_path, ray_local
     saved = json.loads((out / "best.json").read_text())
     assert saved["network"] == best["network"] and set(saved["network"]) == set(THESIS_CONFIG)
     assert "ranks" in (out / "report.md").read_text()
+    # The stated command spells out every setting (sensors included) and the record says
+    # where it came from.
+    for opt in ("--sensors flight_test", "--preset quick", "--space tiny", "--epochs 2",
+                "--grace 1", "--folds 2", "--samples 3", "--seed 0", "--fidelity hifi"):
+        assert opt in saved["command"], opt
+    for k in ("commit", "dirty", "versions", "command", "cpu_count", "started", "ended",
+              "code"):
+        assert saved["provenance"][k] is not None, k
+    assert saved["provenance"]["commit"][:10] in (out / "report.md").read_text()
     # The best configuration trains compare's models (same cache folder: no new flight).
     s = run("envelope", "quick", out, seed=0, epochs=1, quiet=True,
             network=out / "best.json")
