@@ -12,7 +12,8 @@ checks), :mod:`~sysid.compare.epochs` (grouped-CV epoch choice),
 match), :mod:`~sysid.compare.diagnosis` (envelope coverage),
 :mod:`~sysid.compare.reconstruction` (scoring the compatibility check),
 :mod:`~sysid.compare.report` (figures and the Markdown/HTML report),
-:mod:`~sysid.compare.tune` (``python -m sysid.tune``) and
+:mod:`~sysid.compare.tune` (``python -m sysid.tune``),
+:mod:`~sysid.compare.published` (the index of the published reports) and
 :mod:`~sysid.compare.thesis_results` (the thesis' printed figures).
 """
 

@@ -13,6 +13,7 @@ built. The command line (:mod:`sysid.compare.cli`) and the Python API
 """
 
 import json
+import shlex
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -25,7 +26,8 @@ from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import COEFFICIENTS
 
 __all__ = ["PRESETS", "WB_PRESET_NAMES", "FEATURE_CHOICES", "COMPARISONS", "NETWORK_KEYS",
-           "RunConfig", "load_network", "network_label"]
+           "RunConfig", "load_network", "network_label", "protocol_differences",
+           "protocol_label"]
 
 #: Preset -> campaign, protocol and training settings (the network is the thesis'
 #: 10 x 128 ReLU). Both presets train on every training manoeuvre (``validation_fraction``
@@ -347,14 +349,34 @@ class RunConfig:
         return cfg
 
     def default_command(self):
-        """The ``python -m sysid.compare`` command line of this run."""
-        seed_opt = (f"--seeds {' '.join(map(str, self.seeds))}" if len(self.seeds) > 1
-                    else f"--seed {self.seeds[0]}")
+        """The ``python -m sysid.compare`` command line of this run: every option that
+        changes its numbers, so that it reproduces the run when a preset's defaults
+        change."""
+        args = ["python", "-m", "sysid.compare", self.comparison, "--preset", self.preset,
+                "--out", str(Path(self.out))]
+        args += (["--seeds", *map(str, self.seeds)] if len(self.seeds) > 1
+                 else ["--seed", str(self.seeds[0])])
+        args += ["--fidelity", self.fidelity, "--sensors", self.sensors]
         camp = self.campaign if isinstance(self.campaign, (str, Path)) else None
-        return (f"python -m sysid.compare {self.comparison} --preset {self.preset} "
-                f"--out {Path(self.out)} {seed_opt} --fidelity {self.fidelity} "
-                f"--sensors {self.sensors}" + (" --compat" if self.compat else "")
-                + (f" --campaign {camp}" if camp else ""))
+        if camp:
+            args += ["--campaign", str(camp)]
+        if self.compat:
+            args.append("--compat")
+        if self.epochs is not None:
+            args += ["--epochs", str(self.epochs)]
+        if self.epochs_from is not None:
+            args += ["--epochs-from", str(self.epochs_from)]
+        if self.network_file is not None:
+            args += ["--network", str(self.network_file)]
+        if self.coefficients is not None:
+            args += ["--coefficients", *self.coefficients]
+        if tuple(self.feature_sets) != tuple(PRESETS[self.preset]["feature_sets"]):
+            args += ["--feature-sets", *self.feature_sets]
+        if not self.checks:
+            args.append("--no-checks")
+        if self.beside is not None:
+            args += ["--beside", str(self.beside)]
+        return shlex.join(args)
 
     def to_dict(self):
         """The fields as plain data (a campaign object by its name)."""
@@ -364,3 +386,99 @@ class RunConfig:
         return {k: (list(v) if isinstance(v, tuple) else str(v) if isinstance(v, Path)
                     else v) for k, v in d.items()}
 
+
+def _network_defaults():
+    """The network and optimiser settings a model trains with when no ``--network`` file
+    sets them: :class:`~sysid.identification.regressor.CoefficientRegressor`'s defaults
+    (the thesis' 10 x 128 ReLU, Adam at 1e-3, no step decay)."""
+    import inspect
+
+    from ..identification.regressor import CoefficientRegressor
+
+    params = inspect.signature(CoefficientRegressor).parameters
+    return {k: params[k].default for k in NETWORK_KEYS}
+
+
+def _protocol_settings(config):
+    """The settings that decide what a run's numbers mean, as ``name -> text``.
+
+    Only settings that change the trained models or their scores count (see
+    :func:`protocol_differences`); the texts are what the report prints.
+    """
+    p = config.preset_settings
+    if config.campaign is None:
+        campaign = p["campaign"]
+    elif isinstance(config.campaign, (str, Path)):
+        campaign = f"file {config.campaign}"
+    else:
+        campaign = f"{getattr(config.campaign, 'name', config.campaign)} (given)"
+    if config.cross_validates:
+        cv = p["cv"]
+        epochs = (f"{cv['folds']}-fold grouped CV (up to {cv['max_epochs']} epochs, "
+                  f"patience {cv['patience']})")
+    elif config.epochs_from is not None:
+        epochs = f"--epochs-from {config.epochs_from}"
+    else:
+        epochs = f"fixed {config.epochs or p['epochs']} epochs"
+    out = {"campaign": campaign, "sensors": config.sensors, "fidelity": config.fidelity,
+           "epoch choice": epochs}
+    # The epoch limit is part of the epoch choice above; the rest of the training
+    # settings, a network file's included, each count once.
+    training = dict(_network_defaults(), **config.training)
+    out.update({k: str(v) for k, v in training.items() if k != "epochs"})
+    out.update({"compat": "on" if config.compat else "off",
+                "feature sets": ", ".join(config.feature_sets),
+                "coefficients": ", ".join(config.coefficients or COEFFICIENTS)})
+    return out
+
+
+def protocol_differences(config):
+    """Where a run leaves the thesis protocol: one text per differing setting.
+
+    The thesis protocol is the ``thesis`` preset as it stands (:data:`PRESETS`,
+    ``RunConfig.from_preset("thesis")``). The settings compared are those that change
+    the trained models or their scores: the campaign (the preset's, no campaign file),
+    the sensors, the fidelity, the epoch choice (grouped CV, not ``epochs`` or
+    ``epochs_from``), every training setting but the epoch limit (patience, batch size,
+    validation fraction, and the network and optimiser settings of a ``--network``
+    file: layers, units, activation, learning rate, step decay), the compatibility
+    correction, the feature sets and the coefficients. Left out, since they change no
+    model and no score: the seeds (how many repeats the mean and spread are taken over;
+    the thesis trains one network per setting, and one seed calls no difference
+    anyway), the comparison, the checks, jobs, engine, output folder and the variant
+    beside.
+
+    Parameters
+    ----------
+    config : RunConfig
+
+    Returns
+    -------
+    list of str
+        ``'<setting>: <this run> (thesis protocol: <the thesis'>)'`` per differing
+        setting, in a fixed order; empty for the thesis protocol.
+    """
+    mine = _protocol_settings(config)
+    ref = _protocol_settings(RunConfig.from_preset("thesis"))
+    return [f"{k}: {mine.get(k, '-')} (thesis protocol: {ref.get(k, '-')})"
+            for k in dict.fromkeys([*ref, *mine]) if mine.get(k) != ref.get(k)]
+
+
+def protocol_label(config):
+    """The protocol a run follows, as the report and ``summary.json`` name it.
+
+    Returns
+    -------
+    str
+        ``'thesis'`` when :func:`protocol_differences` finds none; else
+        ``'campaign file'`` for a run flying a campaign file, ``'thesis preset,
+        modified'`` for another change of the thesis preset, and the preset's own
+        protocol (``'reduced'``) for the quick preset.
+    """
+    if not protocol_differences(config):
+        return "thesis"
+    if isinstance(config.campaign, (str, Path)):
+        return "campaign file"
+    if config.preset == "thesis":
+        return "thesis preset, modified"
+    return config.preset_settings["protocol"]

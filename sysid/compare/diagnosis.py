@@ -399,7 +399,7 @@ def _ratio(d, ref):
     return math.inf if d > 0 else math.nan
 
 
-def explain_point(distances, errors, point):
+def explain_point(distances, errors, point, spread=None, n_seeds=1):
     """Sentences on one validation point: its distance ratios and errors, per feature set.
 
     Parameters
@@ -412,6 +412,11 @@ def explain_point(distances, errors, point):
         reported as not given.
     point : str
         A validation point of ``distances``.
+    spread : dict, optional
+        ``{feature_set: {point: sd}}``, the standard deviation of each MSE over the
+        seeds (same units as ``errors``).
+    n_seeds : int, optional
+        Number of seeds the MSE are the mean over (default 1).
 
     Returns
     -------
@@ -420,7 +425,9 @@ def explain_point(distances, errors, point):
         manoeuvres' leave-one-out median, the MSE), then, with two or more feature sets,
         which one places the point farthest outside the training data and which nearest,
         and, when every MSE is given, which has the largest MSE and whether it is the
-        farthest one. Numbers and comparisons only.
+        farthest one, followed by whether that MSE is larger beyond the spread over the
+        seeds than every other (:func:`sysid.compare.scores.beyond_spread`; with one
+        seed, or no ``spread``, no difference is called). Numbers and comparisons only.
 
     Raises
     ------
@@ -466,8 +473,25 @@ def explain_point(distances, errors, point):
                     if worst == far else f"while {far} places it farthest outside the "
                     "training data")
             lines.append(f"The largest MSE on {point} is {worst}'s ({mses[worst]:.3g}), "
-                         f"{tail}.")
+                         f"{tail}. " + _called(mses, worst, point, spread, n_seeds))
     return lines
+
+
+def _called(mses, worst, point, spread, n_seeds):
+    """Whether the largest MSE on ``point`` is called: beyond the spread over the seeds
+    of every other feature set's (the report's rule, ``beyond_spread``)."""
+    from .scores import beyond_spread
+
+    if n_seeds < 2 or not spread:
+        return "With one seed the spread is unknown, so no difference in MSE is called."
+    sd = {fs: float((spread.get(fs) or {}).get(point, 0.0)) for fs in mses}
+    tied = [fs for fs in mses if fs != worst
+            and not beyond_spread((mses[worst], sd[worst]), (mses[fs], sd[fs]))]
+    if not tied:
+        return (f"Over {n_seeds} seeds it is larger beyond the spread than every other "
+                "set's.")
+    return (f"Over {n_seeds} seeds it is within the spread of {', '.join(tied)}, so no "
+            f"feature set is called the worst on {point}.")
 
 
 def label_inputs(data, coefficient, features, ratio=LABEL_RATIO):
@@ -530,10 +554,14 @@ def diagnose_run(data, results, specs):
             continue
         errors = {fs: {tp: m["mse"] for tp, m in e["per_manoeuvre"].items()}
                   for fs, e in by_fs.items()}
+        spread = {fs: {tp: m["mse"] for tp, m in e.get("per_manoeuvre_sd", {}).items()}
+                  for fs, e in by_fs.items()}
+        n_seeds = len(next(iter(by_fs.values())).get("seeds", [0]))
+        # The set explained is the one with the lowest mean loss (no winner is claimed).
         best = min(by_fs, key=lambda fs: by_fs[fs]["overall"]["mse"])
         worst = max(errors[best], key=errors[best].get)
         labels = {fs: label_inputs(data, coef, f) for fs, f in sets.items()}
-        lines = explain_point(dist, errors, worst)
+        lines = explain_point(dist, errors, worst, spread, n_seeds)
         for fs, lab in labels.items():
             if not lab:
                 continue
@@ -541,7 +569,8 @@ def diagnose_run(data, results, specs):
             lines.append(
                 f"{fs}: {', '.join(f'{k} ({v:.2g})' for k, v in lab.items())} "
                 f"{'is' if len(lab) == 1 else 'are'} nearly constant within every training "
-                "manoeuvre (within/between-manoeuvre s.d. in brackets), so "
+                "manoeuvre (in brackets: its within-manoeuvre s.d. over its "
+                "between-manoeuvre s.d.), so "
                 f"{'it labels' if len(lab) == 1 else 'they label'} the manoeuvre's trim "
                 f"condition rather than describing the motion; {share:.0%} of {worst}'s "
                 "distance to the training data comes from "

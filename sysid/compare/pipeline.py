@@ -54,12 +54,19 @@ __all__ = ["run", "config_record"]
 
 
 def config_record(config, campaign, campaign_file, chosen):
-    """The ``config`` table of ``summary.json`` (schema: ``docs/modelling.md``)."""
+    """The ``config`` table of ``summary.json`` (schema: ``docs/modelling.md``).
+
+    ``protocol`` and ``protocol_differences`` come from the run's settings
+    (:func:`~sysid.compare.config.protocol_label`,
+    :func:`~sysid.compare.config.protocol_differences`), not from the preset's name."""
+    from .config import protocol_differences, protocol_label
+
     counts = campaign.counts()
     p = config.preset_settings
     cv = config.cross_validates
     return {"comparison": config.comparison, "preset": config.preset,
-            "protocol": p["protocol"] if campaign_file is None else "campaign file",
+            "protocol": protocol_label(config),
+            "protocol_differences": protocol_differences(config),
             "fidelity": config.fidelity, "sensors": config.sensors,
             "seed": config.seeds[0], "seeds": list(config.seeds), "jobs": config.jobs,
             "engine": config.engine, "training": config.training,
@@ -163,8 +170,9 @@ def run(config="all", preset=None, out=None, **overrides):
             found, traces = check_models(cfg, md0, specs_of[cfg.seeds[0]], trained.models,
                                          cache)
             results.update(found)
-            figures["simulation"] = plot_simulation(traces, results["simulation"],
-                                                    out / "figures")
+            figures["simulation"] = plot_simulation(
+                traces, results["simulation"], out / "figures",
+                decoupled=results.get("simulation_decoupled"))
     prov = clock.provenance(command, from_cache={"count": trained.from_cache,
                                                  "computed_by": trained.computed_by},
                             cv_from_cache={"count": chosen.from_cache,
@@ -203,10 +211,13 @@ def _results(cfg, specs_of, models, mds, selections, chosen, variant):
 
 
 def _figures(record, results, specs, predictions, md, chosen, figdir):
+    """The run's figures (thesis squares only for the thesis protocol)."""
+    from .report import follows_thesis
+
     figdir.mkdir(exist_ok=True)
     figures = {"features": plot_features(specs, predictions, figdir),
                "envelope": plot_envelope(specs, results, predictions, figdir,
-                                         with_thesis=record["protocol"] == "thesis"),
+                                         with_thesis=follows_thesis(record)),
                "coverage": plot_coverage(md.data, figdir)}
     if chosen.records:
         figures["epoch_choice"] = plot_cv_curves(chosen.records, figdir)
@@ -214,8 +225,11 @@ def _figures(record, results, specs, predictions, md, chosen, figdir):
 
 
 def _thesis(record):
-    """The thesis' printed figures, for the thesis protocol (else None)."""
-    if record["protocol"] != "thesis":
+    """The thesis' printed figures, for the thesis protocol (else None): a run with any
+    :func:`~sysid.compare.config.protocol_differences` gets none."""
+    from .report import follows_thesis
+
+    if not follows_thesis(record):
         return None
     return {"features": {k: {str(i): list(v) for i, v in d.items()}
                          for k, d in FEATURE_SET_RESULTS.items()},

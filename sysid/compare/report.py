@@ -2,8 +2,11 @@
 
 Everything here is computed from the results of the run it is given. The thesis' printed
 figures (:mod:`~sysid.compare.thesis_results`) appear only where the run followed the
-thesis' protocol (``protocol == "thesis"``), and a conclusion ranking envelope cases is
-drawn only when there are at least two cases to rank.
+thesis protocol (:func:`follows_thesis`: no
+:func:`~sysid.compare.config.protocol_differences`); otherwise the report names what
+differs and judges nothing against the thesis. Every ranking (:func:`ranking`) names a
+winner only beyond the spread over seeds (:func:`beyond_spread`); one seed calls no
+difference, and envelope cases are ranked only when there are at least two.
 """
 
 from pathlib import Path
@@ -13,12 +16,14 @@ import numpy as np
 from ..identification.datasets import COEFFICIENTS
 from ..provenance import provenance_line
 from ..report import Report, fmt, subplots
+from .scores import beyond_spread
 from .thesis_results import ENVELOPE_RESULTS, FEATURE_SET_RESULTS
 
 __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
-           "plot_cv_curves", "pm", "beyond_spread", "thesis_feature_index",
-           "conclusion_features", "conclusion_envelope", "conclusion_baselines",
-           "conclusion_simulation", "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
+           "plot_cv_curves", "pm", "beyond_spread", "ranking", "follows_thesis",
+           "seed_role", "thesis_feature_index", "conclusion_features",
+           "conclusion_envelope", "conclusion_baselines", "conclusion_simulation",
+           "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
 #: Channels of the simulation figures: log column -> (label, factor to the plotted unit).
 _PLOT_CHANNELS = {"alpha_rad": ("alpha [deg]", 180 / np.pi), "beta_rad": ("beta [deg]", 180 / np.pi),
@@ -89,16 +94,58 @@ def _flight_status(fam, e):
     return f"{fam} diverged at {e['diverged_at_s']:.2f} s"
 
 
-def plot_simulation(traces, simulation, figdir):
+#: Smallest margin of a simulation panel around the logged range, in the plotted unit
+#: (deg, deg/s, ft/s): a channel the manoeuvre leaves flat still gets a readable axis.
+_MIN_MARGIN = 1.0
+
+
+def _logged_limits(values):
+    """y-limits of a simulation panel: the logged range widened by half its span (at
+    least 5 % of its magnitude and :data:`_MIN_MARGIN`), so that a diverged flight
+    cannot stretch the axis; ``None`` without a finite logged value."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    pad = max(0.5 * (hi - lo), 0.05 * max(abs(lo), abs(hi)), _MIN_MARGIN)
+    return lo - pad, hi + pad
+
+
+def _until_divergence(frame, entry):
+    """The rows of a flown trace up to its divergence (all rows when it did not
+    diverge), and the divergence time in the trace's clock (s) or None.
+
+    ``entry`` is the flight's simulation result; its ``diverged_at_s`` counts from the
+    trace's first sample (:func:`sysid.identification.simulation.fly_logs`)."""
+    at = entry.get("diverged_at_s") if entry and entry.get("diverged") else None
+    if at is None or frame.empty:
+        return frame, None
+    t_end = float(frame["t_s"].iloc[0]) + float(at)
+    return frame[frame["t_s"] <= t_end + 1e-9], t_end
+
+
+def plot_simulation(traces, simulation, figdir, decoupled=None):
     """One figure per validation manoeuvre: the logged flight and each family flown.
+
+    Each panel's y-axis spans the logged range with a margin (:func:`_logged_limits`),
+    so a diverged flight leaves the axis instead of flattening the others; a diverged
+    flight is drawn up to its divergence time and marked there (``x``, at the axis edge
+    when its value lies beyond it). The titles and captions name the decoupled flights
+    only when ``traces`` hold some.
 
     Parameters
     ----------
     traces : pandas.DataFrame
         From :func:`sysid.compare.checks.run_checks` (``family`` is a model family or
-        ``"logged"``).
+        ``"logged"``; ``mode`` is ``free``, ``decoupled`` or ``logged``; ``t_s`` in s).
     simulation : dict
-        ``results["simulation"]`` (family -> manoeuvre -> entry).
+        ``results["simulation"]`` (family -> manoeuvre -> entry, free flights).
+    figdir : pathlib.Path
+        Folder of the PNG files (``simulation_<manoeuvre>.png``).
+    decoupled : dict, optional
+        ``results["simulation_decoupled"]``: cuts the decoupled traces at their
+        divergence too (without it they are drawn whole, still inside the axis limits).
 
     Returns
     -------
@@ -107,36 +154,58 @@ def plot_simulation(traces, simulation, figdir):
     """
     out = []
     families = list(simulation)
+    by_mode = {"free": simulation, "decoupled": decoupled or {}}
     for tp in dict.fromkeys(traces["test_point"].astype(str)):
         sub = traces[traces["test_point"] == tp]
+        modes = ("free", "decoupled") if (sub["mode"] == "decoupled").any() else ("free",)
         fig, axes = subplots(4, 2, figsize=(10, 8.5), squeeze=False)
         goal = simulation[families[0]][tp]["goal_channels"]
+        logged = sub[sub["family"] == "logged"]
         for ax, (ch, (label, k)) in zip(axes.ravel(), _PLOT_CHANNELS.items()):
-            logged = sub[sub["family"] == "logged"]
             ax.plot(logged["t_s"], logged[ch] * k, "k", lw=1.4, label="logged")
+            lim = _logged_limits(logged[ch] * k)
             for n, fam in enumerate(families):
-                for mode, style in (("free", "-"), ("decoupled", "--")):
-                    f = sub[(sub["family"] == fam) & (sub["mode"] == mode)]
-                    if ch in simulation[fam][tp].get("prescribed", []) and mode == "decoupled":
+                for mode, style in zip(modes, ("-", "--")):
+                    entry = by_mode[mode].get(fam, {}).get(tp)
+                    if mode == "decoupled" and ch in (entry or simulation[fam][tp]).get(
+                            "prescribed", []):
                         continue
-                    if not f.empty:
-                        ax.plot(f["t_s"], f[ch] * k, style, color=f"C{n}", lw=0.9,
-                                label=f"{fam} ({mode})")
+                    f, t_end = _until_divergence(
+                        sub[(sub["family"] == fam) & (sub["mode"] == mode)], entry)
+                    if f.empty:
+                        continue
+                    y = f[ch].to_numpy(float) * k
+                    cut = (f", diverged at {entry['diverged_at_s']:.2f} s"
+                           if t_end is not None else "")
+                    ax.plot(f["t_s"], y, style, color=f"C{n}", lw=0.9,
+                            label=f"{fam} ({mode}){cut}")
+                    ok = np.isfinite(y)
+                    if t_end is not None and ok.any():
+                        last = y[ok][-1]
+                        ax.plot([t_end], [np.clip(last, *lim) if lim else last], "x",
+                                color=f"C{n}", ms=7, mew=1.5)
+            if lim:
+                ax.set_ylim(*lim)
             ax.set_ylabel(label + (" *" if ch in goal else ""), fontsize=8)
         for ax in axes[-1]:
             ax.set_xlabel("time [s]")
         axes[0, 0].legend(fontsize=7, ncol=2)
         kind = simulation[families[0]][tp]["manoeuvre_type"]
+        styles = "solid: free, dashed: decoupled" if len(modes) > 1 else "free flight"
         fig.suptitle(f"{tp} ({kind}): logged flight and the identified models flown "
-                     "(solid: free, dashed: decoupled)", fontsize=10)
+                     f"({styles})", fontsize=10)
         fig.tight_layout()
         path = figdir / f"simulation_{tp}.png"
         fig.savefig(path, dpi=80)
         status = "; ".join(_flight_status(fam, simulation[fam][tp]) for fam in families)
+        flown = ("free (solid) and decoupled (dashed)" if len(modes) > 1
+                 else "free (all six degrees of freedom)")
         out.append((tp, path, f"{tp}: logged flight (black) and each identified model "
                               f"flown from the trimmed hold with the logged surfaces and "
-                              f"thrust, free (solid) and decoupled (dashed); * marks the "
-                              f"channels the manoeuvre excites. Free flight: {status}."))
+                              f"thrust, {flown}; * marks the channels the manoeuvre "
+                              "excites. Each axis spans the logged range with a margin; a "
+                              "diverged flight ends at its divergence time (x). Free "
+                              f"flight: {status}."))
     return out
 
 
@@ -162,11 +231,21 @@ def plot_cv_curves(records, figdir):
              "to its value at the chosen epoch, dots)")]
 
 
+def _region_mse(entry, region, part=""):
+    """An envelope entry's mean MSE (``part=''``) or its s.d. over seeds (``'_sd'``) in
+    ``region`` (None: the full envelope); NaN where the entry has none."""
+    table = (entry.get(f"per_region{part}", {}).get(region, {}) if region
+             else entry.get(f"overall{part}", {}))
+    return float(table.get("mse", np.nan))
+
+
 def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     """Loss bars per case and region, and the validation time histories per case.
 
     Only the regions that hold a validation manoeuvre get a panel; the tick labels are
-    the case names as in the table; thesis squares only with ``with_thesis``.
+    the case names as in the table; thesis squares only with ``with_thesis``. The bars
+    are the means over the seeds, with error bars of one standard deviation when there
+    are two seeds or more.
 
     Returns
     -------
@@ -182,12 +261,14 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     fig, axes = subplots(1, len(regions), figsize=(4.4 * len(regions), 3.8),
                              squeeze=False)
     drew_thesis = False
+    n = len(results["envelope"][cases[0]].get("seeds", [0]))
     for ax, (region, title) in zip(axes[0], regions):
-        vals = np.array([(results["envelope"][c]["per_region"].get(region, {}) if region else
-                          results["envelope"][c]["overall"]).get("mse", np.nan)
-                         for c in cases], float)
+        vals = np.array([_region_mse(results["envelope"][c], region) for c in cases])
+        sds = np.array([_region_mse(results["envelope"][c], region, "_sd") for c in cases])
         ax.set_title(f"Cm loss (MSE), {title}", fontsize=9)
-        ax.bar(range(len(cases)), np.nan_to_num(vals), color="C0", label="this run")
+        ax.bar(range(len(cases)), np.nan_to_num(vals), color="C0", label="this run",
+               yerr=np.nan_to_num(sds) if n > 1 else None, capsize=3 if n > 1 else 0,
+               error_kw={"ecolor": "k", "lw": 0.8})
         if with_thesis:
             thesis = np.array([ENVELOPE_RESULTS.get(c, {}).get(region or "full", (np.nan,))[0]
                                for c in cases], float)
@@ -205,9 +286,12 @@ def plot_envelope(specs, results, predictions, figdir, with_thesis=False):
     bars = figdir / "envelope_losses.png"
     fig.savefig(bars, dpi=90)
     missing = [t for rg, t in REGIONS if (rg, t) not in regions]
-    caption = ("Cm loss per case (bars: this run" + ("; squares: thesis" if drew_thesis else "")
-               + ")" + (f"; no validation manoeuvre in the {', '.join(missing)}"
-                        if missing else ""))
+    caption = ("Cm loss per case (bars: this run, "
+               + (f"the mean over {n} seeds, error bars one standard deviation" if n > 1
+                  else "one seed")
+               + ("; squares: thesis" if drew_thesis else "") + ")"
+               + (f"; no validation manoeuvre in the {', '.join(missing)}"
+                  if missing else ""))
     out = [("bars", bars, caption)]
     first = predictions[env[0].key]
     points = list(dict.fromkeys(first["test_point"].astype(str)))
@@ -237,16 +321,57 @@ def pm(mean, sd, n):
     return fmt(mean) if n < 2 else f"{fmt(mean)} ± {fmt(sd)}"
 
 
-def beyond_spread(a, b):
-    """True when two ``(mean, sd)`` differ beyond their spread: the intervals
-    mean ± sd do not overlap (and both s.d. are known, i.e. two seeds or more)."""
-    (ma, sa), (mb, sb) = a, b
-    return sa > 0 and sb > 0 and abs(ma - mb) > sa + sb
+def ranking(stat, n, what="validation loss"):
+    """One sentence on the lowest of several losses; a winner only beyond the spread.
+
+    The lowest mean is ranked first only when it is lower beyond the spread
+    (:func:`beyond_spread`) than every other entry; the entries within its spread are
+    named as tied with it. With one seed the spread is unknown and no difference is
+    called.
+
+    Parameters
+    ----------
+    stat : dict
+        Name -> ``(mean, s.d.)`` of a loss over the seeds (s.d. 0 for one seed), at
+        least two entries.
+    n : int
+        Number of seeds the means are taken over.
+    what : str
+        What is ranked, e.g. ``'validation loss'``.
+
+    Returns
+    -------
+    str
+        The sentence, without a leading label; ratios are each mean over the lowest.
+    """
+    best = min(stat, key=lambda k: stat[k][0])
+    low = stat[best][0]
+
+    def times(k):
+        return f"{stat[k][0] / low:.2g}x" if low > 0 else "-"
+
+    others = [k for k in stat if k != best]
+    if n < 2:
+        return (f"{best} has the lowest {what} ("
+                + ", ".join(f"{k} {times(k)}" for k in others)
+                + "); one seed, so the spread is unknown and no difference is called.")
+    beyond = [k for k in others if beyond_spread(stat[best], stat[k])]
+    tied = [k for k in others if k not in beyond]
+    named = ", ".join(f"{k} ({times(k)})" for k in beyond)
+    if not tied:
+        return (f"{best} has the lowest mean {what} over {n} seeds, lower beyond the "
+                f"spread than {named}, so it is ranked first.")
+    line = (f"{best} has the lowest mean {what} over {n} seeds but is within the spread "
+            "of " + ", ".join(f"{k} ({times(k)})" for k in tied) + ", so they are tied "
+            "within the spread and no winner is named")
+    if beyond:
+        line += f"; {best} is lower beyond the spread than {named}"
+    return line + "."
 
 
 def conclusion_features(results):
-    """Per coefficient: the feature set with the lowest mean validation loss, and which
-    differences exceed the spread over seeds (:func:`beyond_spread`)."""
+    """Per coefficient: the feature sets ranked by mean validation loss (:func:`ranking`:
+    a difference is called only beyond the spread over seeds)."""
     lines = []
     for coef, by_fs in results["features"].items():
         if len(by_fs) < 2:
@@ -254,36 +379,23 @@ def conclusion_features(results):
         stat = {fs: (e["overall"]["mse"], e.get("overall_sd", {}).get("mse", 0.0))
                 for fs, e in by_fs.items()}
         n = len(next(iter(by_fs.values())).get("seeds", [0]))
-        best = min(stat, key=lambda fs: stat[fs][0])
-        if n < 2:
-            others = ", ".join(f"{fs} {stat[fs][0] / stat[best][0]:.2g}x" for fs in stat
-                               if fs != best)
-            lines.append(f"{coef}: {best} has the lowest validation loss ({others}); one "
-                         "seed, so the spread is unknown and no difference is called.")
-            continue
-        beyond = [fs for fs in stat if fs != best and beyond_spread(stat[best], stat[fs])]
-        within = [fs for fs in stat if fs != best and fs not in beyond]
-        line = f"{coef}: {best} has the lowest mean validation loss over {n} seeds"
-        if beyond:
-            line += ("; lower beyond the spread than " + ", ".join(
-                f"{fs} ({stat[fs][0] / stat[best][0]:.2g}x)" for fs in beyond))
-        if within:
-            line += ("; within the spread of " + ", ".join(
-                f"{fs} ({stat[fs][0] / stat[best][0]:.2g}x)" for fs in within)
-                + ", so that difference is not called")
-        lines.append(line + ".")
+        lines.append(f"{coef}: " + ranking(stat, n))
     return lines
 
 
 def conclusion_baselines(verdicts):
-    """Per coefficient: does the network beat the best classical model (validation loss)?"""
+    """Per coefficient: the network against the best classical model (validation loss).
+
+    The checks fit and fly the first seed's models only, so this is a one-seed
+    :func:`ranking`: the losses are stated and no difference is called.
+    """
     lines = []
     for coef, v in verdicts.items():
-        ratio = v["loss_ratio"]
-        how = (f"network loss {v['network_loss']:.3g} vs {v['best_classical']} "
-               f"{v['best_classical_loss']:.3g}" + (f", ratio {ratio:.2g}" if ratio else ""))
-        lines.append(f"{coef}: the network {'beats' if v['network_beats_classical'] else 'does not beat'} "
-                     f"the best classical model, {v['best_classical']} ({how}).")
+        best = v["best_classical"]
+        stat = {"network": (v["network_loss"], 0.0), best: (v["best_classical_loss"], 0.0)}
+        lines.append(f"{coef}: the network (loss {v['network_loss']:.3g}) against the best "
+                     f"classical model, {best} ({v['best_classical_loss']:.3g}), on the "
+                     "first seed: " + ranking(stat, 1))
     return lines
 
 
@@ -314,22 +426,20 @@ def conclusion_simulation(simulation, goal):
 
 
 def conclusion_envelope(results):
-    """Which case has the lowest loss per region; nothing is ranked with fewer than 2 cases."""
+    """The cases ranked by loss in the full envelope and in each region with two cases or
+    more (:func:`ranking`: a difference only beyond the spread over seeds); nothing is
+    ranked with fewer than 2 cases."""
     env = results["envelope"]
     if len(env) < 2:
         return [f"Only {len(env)} case was trained, so no case is ranked."] if env else []
-    best_full = min(env, key=lambda c: env[c]["overall"]["mse"])
-    stat = {c: (env[c]["overall"]["mse"], env[c].get("overall_sd", {}).get("mse", 0.0))
-            for c in env}
-    close = [c for c in env if c != best_full and not beyond_spread(stat[best_full], stat[c])]
-    n = len(env[best_full].get("seeds", [0]))
-    out = [f"Lowest full-envelope loss: case {best_full}."
-           + (f" Over {n} seeds it is within the spread of case(s) {', '.join(close)}, so "
-              "that ranking is not called." if n > 1 and close else "")]
+    n = len(next(iter(env.values())).get("seeds", [0]))
+    stat = {c: (_region_mse(e, None), _region_mse(e, None, "_sd")) for c, e in env.items()}
+    out = ["Full envelope: " + ranking(stat, n, "loss")]
     for rg in ("linear", "nonlinear"):
-        have = {c: env[c]["per_region"][rg]["mse"] for c in env if rg in env[c]["per_region"]}
+        have = {c: (_region_mse(e, rg), _region_mse(e, rg, "_sd"))
+                for c, e in env.items() if rg in e["per_region"]}
         if len(have) >= 2:
-            out.append(f"Lowest {rg}-region loss: case {min(have, key=have.get)}.")
+            out.append(f"{rg.capitalize()} region: " + ranking(have, n, "loss"))
     return out
 
 
@@ -349,19 +459,58 @@ def _stopping(train, cfg=None):
             f"patience {train['patience']})")
 
 
+def follows_thesis(cfg):
+    """True when a run's ``config`` record follows the thesis protocol: labelled
+    ``'thesis'`` with no :func:`~sysid.compare.config.protocol_differences`. Only then
+    are the thesis' printed figures quoted and judged against."""
+    return cfg["protocol"] == "thesis" and not cfg.get("protocol_differences")
+
+
+def _differences(cfg):
+    diffs = cfg.get("protocol_differences") or []
+    return (" It differs from the thesis protocol in: " + "; ".join(diffs) + "."
+            if diffs else "")
+
+
 def _protocol_note(cfg):
-    if cfg["protocol"] == "thesis":
-        return ("Protocol: the thesis' (its campaign and its validation manoeuvres, "
-                f"{cfg['sensors']} sensors, training on all training manoeuvres); the "
-                "thesis' printed figures are quoted beside this run's.")
+    if follows_thesis(cfg):
+        return ("Protocol: the thesis protocol (every protocol setting is the thesis "
+                f"preset's: its campaign and its validation manoeuvres, {cfg['sensors']} "
+                "sensors, training on all training manoeuvres); the thesis' printed "
+                "figures are quoted beside this run's.")
     if cfg["protocol"] == "campaign file":
         return (f"Protocol: the campaign file {cfg.get('campaign_file')} (campaign "
-                f"{cfg['campaign']}: {cfg['campaign_counts']}). The thesis' figures are "
-                "not quoted: this is not its campaign.")
+                f"{cfg['campaign']}: {cfg['campaign_counts']}), not the thesis protocol, "
+                "so the thesis' figures are not quoted and nothing is judged against "
+                "them." + _differences(cfg))
+    if cfg["preset"] == "thesis":
+        return ("Protocol: the thesis preset, modified, so not the thesis protocol: the "
+                "thesis' figures are not quoted and nothing is judged against them."
+                + _differences(cfg))
     return (f"Protocol: reduced ({cfg['campaign']} campaign: {cfg['campaign_counts']}). "
             "This is a short check of the pipeline, not the thesis' protocol, so the "
             "thesis' figures are not quoted: compare them only with "
-            "`python -m sysid.compare all --preset thesis`.")
+            "`python -m sysid.compare all --preset thesis`." + _differences(cfg))
+
+
+def seed_role(cfg):
+    """What a seed changes in a run, for the report: the sensor errors only where the
+    sensor preset draws any (``ideal`` draws none, so every seed flies the same data);
+    always the networks' initial weights and the order of their training rows
+    (:mod:`sysid.identification.stacked`); the stepwise selection's folds with ``sel``."""
+    from ..flighttest.sensors import sensor_preset
+
+    sp = sensor_preset(cfg["sensors"])
+    drawn = [w for w, d in (("noise", sp.noise), ("biases", sp.bias),
+                            ("scale factors", sp.scale)) if d]
+    sel = "sel" in cfg.get("feature_sets", ())
+    nets = ("the networks' initial weights" + (", " if sel else " and ")
+            + "the order of their training rows"
+            + (" and the stepwise selection's folds" if sel else ""))
+    if drawn:
+        return f"each seed draws the sensor errors ({', '.join(drawn)}) and {nets}"
+    return (f"{cfg['sensors']} sensors draw no error, so every seed flies the same data; "
+            f"a seed draws {nets}")
 
 
 def write_report(out, cfg, results, figures, timings, specs, cached, provenance=None):
@@ -369,7 +518,7 @@ def write_report(out, cfg, results, figures, timings, specs, cached, provenance=
 
     ``provenance``: the run's record (:func:`sysid.provenance.provenance`), printed as one
     line under the configuration."""
-    thesis = cfg["protocol"] == "thesis"
+    thesis = follows_thesis(cfg)
     net = cfg["network"]
     rep = Report(f"f16-sysid comparison report ({cfg['preset']} preset)")
     rep.p(_protocol_note(cfg))
@@ -440,16 +589,15 @@ def thesis_feature_index(fs_name):
 
 def _write_features(rep, out, cfg, results, figures):
     """The feature-set section: mean ± s.d. over seeds, truth, thesis, selection, diagnosis."""
-    thesis = cfg["protocol"] == "thesis"
+    thesis = follows_thesis(cfg)
     seeds = cfg.get("seeds", [cfg.get("seed", 0)])
     n = len(seeds)
     rep.h(1, "Feature sets (thesis chapter 5)")
     rep.p("Each model scored on the validation manoeuvres of its coefficient: loss (MSE) "
           "against the reconstructed coefficient (what the thesis scores) and against the "
           "simulator's true coefficient, "
-          + (f"mean ± standard deviation over {n} seeds ({', '.join(map(str, seeds))}; each "
-             "seed draws the sensor noise and the networks' initial weights and shuffle)"
-             if n > 1 else f"one seed ({seeds[0]})")
+          + (f"mean ± standard deviation over {n} seeds ({', '.join(map(str, seeds))}; "
+             f"{seed_role(cfg)})" if n > 1 else f"one seed ({seeds[0]})")
           + ". 'floor' is the loss of the reconstructed coefficient itself against the "
           "truth: what a model that learnt the true coefficient exactly would score against "
           "the reconstructed one. Feature sets: the thesis' fs1/fs2 (Tables 5.1/5.2), the "
@@ -500,7 +648,8 @@ def _write_features(rep, out, cfg, results, figures):
             worst = max(per, key=per.get)
             rest = [v for tp, v in per.items() if tp != worst]
             goal_lines.append(
-                f"{coef}: best set {best}, mean loss {fmt(e['overall']['mse'])} against the "
+                f"{coef}: the set with the lowest mean loss, {best}, "
+                f"{fmt(e['overall']['mse'])} against the "
                 f"thesis' best {fmt(th_best)}: {'met' if met else 'not met'} "
                 f"({e['overall']['mse'] / th_best:.2g}x)"
                 + (f"; the reconstruction floor is {fmt(floor)} "
@@ -637,8 +786,8 @@ def _write_coverage(rep, out, diag, figures):
             rep.p(f"**{coef}**: no coverage distances ({d['skipped']}).")
             continue
         rows = distance_table(d["distances"])
-        rep.p(f"**{coef}**: worst validation point of the best set ({d['best_feature_set']})"
-              f": {d['worst_point']}.")
+        rep.p(f"**{coef}**: worst validation point of the set with the lowest mean loss "
+              f"({d['best_feature_set']}): {d['worst_point']}.")
         rep.table(["feature set", "validation point", "median distance", "90th percentile",
                    "training reference (median)"], rows)
         for line in d["explanation"]:
@@ -666,7 +815,7 @@ def _write_checks(rep, out, cfg, results, figures):
                          str(e["n_params"]), e["fit_time_s"]])
     rep.table(["coefficient", "method", "features", "loss (MSE)", "MAE", "R2", "Theil U",
                "parameters", "seconds"], rows)
-    rep.h(2, "Does the network beat regression? (computed from the numbers above)")
+    rep.h(2, "The network against regression (computed from the numbers above)")
     for line in conclusion_baselines(results["baseline_verdicts"]):
         rep.p(line)
     rep.h(1, "Simulation: flying the identified models")
@@ -679,10 +828,12 @@ def _write_checks(rep, out, cfg, results, figures):
           "tables' alpha/beta range or loses half its airspeed is reported as diverged.")
     from ..identification.simulation import CHANNELS
 
-    rep.p("Free: all six degrees of freedom flown. Decoupled: the axis the manoeuvre does "
-          "not excite follows the log (the lateral states in a short period; airspeed, "
-          "alpha, pitch and altitude in the lateral manoeuvres; 'given' in the tables), "
-          "the usual way to validate one axis' model without the other's errors.")
+    rep.p("Free: all six degrees of freedom flown." + (
+        " Decoupled: the axis the manoeuvre does not excite follows the log (the lateral "
+        "states in a short period; airspeed, alpha, pitch and altitude in the lateral "
+        "manoeuvres; 'given' in the tables), the usual way to validate one axis' model "
+        "without the other's errors." if results.get("simulation_decoupled") else
+        " This run flies no decoupled flights."))
     for key, title in (("simulation", "free"), ("simulation_decoupled", "decoupled")):
         for fam, by_tp in results.get(key, {}).items():
             rep.h(2, f"{fam}, {title}")
@@ -717,7 +868,9 @@ def _worst_goal(e):
 
 
 def diagnosis_lines(diag, goal, combined=None):
-    """Per manoeuvre: which coefficient's network, flown alone, breaks the match most.
+    """Per manoeuvre: which coefficients' networks, flown alone, break the match (their
+    worst excited-channel Theil U above ``goal``, worst first; no order among them is
+    called, since the checks fly one seed).
 
     ``combined``: the free flights of all six networks (``results["simulation"]
     ["network"]``); a manoeuvre they fly within the goal is said to be met.
@@ -738,8 +891,12 @@ def diagnosis_lines(diag, goal, combined=None):
         else:
             how = ", ".join(f"{c} {'diverges' if worst[c] == float('inf') else f'{worst[c]:.2g}'}"
                             for c in sorted(bad, key=lambda c: -worst[c]))
-            lines.append(f"{tp}: alone, {how} (worst excited-channel Theil U); the largest "
-                         f"share of the mismatch is {culprit}'s.")
+            # Which of them matters most is a ranking, and the checks fly one seed.
+            lines.append(f"{tp}: alone, {how} (worst excited-channel Theil U, above the "
+                         f"goal {goal:g}): "
+                         + ("it breaks the match alone." if len(bad) == 1 else
+                            "each breaks the match alone; the checks fly one seed, so "
+                            "no order among them is called."))
     return lines
 
 

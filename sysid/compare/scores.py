@@ -23,7 +23,7 @@ from ..identification.metrics import score
 from ..io import write_json
 
 __all__ = ["ModelScores", "RunScores", "Summary", "evaluate", "aggregate_seeds",
-           "mean_sd"]
+           "mean_sd", "beyond_spread"]
 
 
 @dataclass(frozen=True)
@@ -142,6 +142,13 @@ def evaluate(specs, models, data):
         else:
             envelope[s.case] = entry
     return RunScores(features, envelope), predictions
+
+
+def beyond_spread(a, b):
+    """The project's one rule for calling a difference over seeds: true when two ``(mean, sd)`` differ beyond their spread: the intervals
+    mean ± sd do not overlap (and both s.d. are known, i.e. two seeds or more)."""
+    (ma, sa), (mb, sb) = a, b
+    return sa > 0 and sb > 0 and abs(ma - mb) > sa + sb
 
 
 def mean_sd(tables):

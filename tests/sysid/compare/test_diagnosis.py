@@ -256,6 +256,49 @@ def test_explain_point_states_the_numbers():
         explain_point(_hand_distances(1.0, 1.0), errors, "q")
 
 
+def test_the_largest_mse_is_called_only_beyond_the_seed_spread():
+    errors = {"A": {"p": 1e-4}, "B": {"p": 2e-4}}
+    one = explain_point(_hand_distances(0.5, 0.25), errors, "p")[3]
+    assert one.endswith("With one seed the spread is unknown, so no difference in MSE "
+                        "is called.")
+    tight = {"A": {"p": 1e-5}, "B": {"p": 1e-5}}
+    called = explain_point(_hand_distances(0.5, 0.25), errors, "p", tight, 3)[3]
+    assert called.endswith("Over 3 seeds it is larger beyond the spread than every "
+                           "other set's.")
+    wide = {"A": {"p": 6e-5}, "B": {"p": 6e-5}}
+    tied = explain_point(_hand_distances(0.5, 0.25), errors, "p", wide, 3)[3]
+    assert tied.endswith("Over 3 seeds it is within the spread of A, so no feature set "
+                         "is called the worst on p.")
+
+
+def test_diagnose_run_explains_the_label_ratio_it_prints():
+    from types import SimpleNamespace
+
+    from sysid.compare.diagnosis import diagnose_run
+
+    data = _data(n=30)
+    specs = [SimpleNamespace(kind="features", coefficient="Cm", feature_set=fs.name,
+                             features=fs.to_dict()) for fs in (WITH_MACH, NO_MACH)]
+
+    def entry(inside, outside):
+        pm = {"sp_inside": {"mse": inside}, "sp_outside": {"mse": outside}}
+        return {"overall": {"mse": inside + outside}, "per_manoeuvre": pm,
+                "per_manoeuvre_sd": {tp: {"mse": 0.1 * m["mse"]} for tp, m in pm.items()},
+                "seeds": [0, 1, 2]}
+
+    results = {"features": {"Cm": {"with_mach": entry(1e-5, 3e-3),
+                                   "no_mach": entry(2e-5, 1e-3)}}}
+    d = diagnose_run(data, results, specs)["Cm"]
+    assert d["best_feature_set"] == "no_mach" and d["worst_point"] == "sp_outside"
+    (label,) = [x for x in d["explanation"] if "nearly constant" in x]
+    ratio = d["labels"]["with_mach"]["mach"]
+    assert label.startswith(f"with_mach: mach ({ratio:.2g}) is nearly constant within "
+                            "every training manoeuvre (in brackets: its within-manoeuvre "
+                            "s.d. over its between-manoeuvre s.d.)")
+    assert any(x.endswith("larger beyond the spread than every other set's.")
+               for x in d["explanation"])
+
+
 def test_explain_point_on_computed_distances():
     dist = coverage_distances(_data(n=40), "Cm", [WITH_MACH, NO_MACH])
     ratios = {n: dist[n]["sp_outside"]["median"] / dist[REFERENCE_KEY][n]["median"]

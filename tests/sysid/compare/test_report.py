@@ -71,7 +71,8 @@ def test_no_conclusion_from_a_single_case():
     assert lines == ["Only 1 case was trained, so no case is ranked."]
     assert not any("Lowest" in x for x in lines)
     two = conclusion_envelope(_results(["linear", "full"]))
-    assert two[0] == "Lowest full-envelope loss: case linear."
+    assert two[0] == ("Full envelope: linear has the lowest loss (full 2x); one seed, so "
+                      "the spread is unknown and no difference is called.")
 
 
 def test_envelope_figure_only_draws_regions_with_data(tmp_path):
@@ -131,8 +132,9 @@ def test_diagnosis_names_the_coefficient_that_breaks_the_match():
             "Cm": {"a": _sim_entry(0.3, 0.5), "b": _sim_entry(0.02, 0.04)},
             "CL": {"a": _sim_entry(0.02, 0.2), "b": _sim_entry(0, 0, diverged=True)}}
     a, b = diagnosis_lines(diag, 0.1)
-    assert a.startswith("a: alone, Cm 0.5, CL 0.2") and "largest share of the mismatch is Cm's" in a
-    assert b.startswith("b: alone, CL diverges") and "is CL's" in b
+    assert a.startswith("a: alone, Cm 0.5, CL 0.2") and "each breaks the match alone" in a
+    assert "no order among them is called" in a and "largest share" not in a
+    assert b.startswith("b: alone, CL diverges") and "it breaks the match alone" in b
     ok = diagnosis_lines({"CD": {"a": _sim_entry(0.01, 0.02)}}, 0.1)[0]
     assert "every network alone keeps Theil U <= 0.1" in ok
     met = diagnosis_lines(diag, 0.1, {"a": _sim_entry(0.05, 0.06), "b": _sim_entry(0.5, 0.5)})
