@@ -139,12 +139,13 @@ def code_fingerprint(scope="model", root=None):
 
 
 def _git(args, root):
+    """Git's output (unstripped: porcelain lines begin with a status column), or None."""
     try:
         done = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True,
                               timeout=20, check=False)
     except (OSError, subprocess.SubprocessError):
         return None
-    return done.stdout.strip() if done.returncode == 0 else None
+    return done.stdout if done.returncode == 0 else None
 
 
 def git_state(root=None):
@@ -158,11 +159,12 @@ def git_state(root=None):
     """
     root = Path(root or REPO_ROOT)
     commit = _git(["rev-parse", "HEAD"], root)
-    if commit is None:
+    commit = None if commit is None else commit.strip()
+    if not commit:
         return {"commit": None, "dirty": None, "dirty_paths": []}
     status = _git(["status", "--porcelain", "--untracked-files=no", "--", ".",
                    ":(exclude)reports"], root) or ""
-    paths = [line[3:] for line in status.splitlines() if line.strip()]
+    paths = [line[3:] for line in status.splitlines() if len(line) > 3]
     return {"commit": commit, "dirty": bool(paths), "dirty_paths": paths[:20]}
 
 

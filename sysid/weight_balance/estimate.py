@@ -3,9 +3,11 @@
 ``python -m sysid.wb_estimate --models DIR LOG [LOG ...] [--csv FILE]``
 
 ``DIR`` holds networks saved by :func:`sysid.weight_balance.models.save_wb_models`; with
-``--train`` and no networks in ``DIR`` yet, the networks are trained first (the
-paper-preset training set plus a 10-deg climb setting, Levenberg–Marquardt, about 90 s)
-and saved there. Every log is read and checked first (the channels of
+``--train`` and no networks in ``DIR`` yet, or networks whose saved code fingerprint
+(:func:`sysid.weight_balance.models.saved_wb_record`) is not the running code's, the
+networks are trained first (the paper-preset training set plus a 10-deg climb setting,
+Levenberg–Marquardt, about 90 s) and saved there, with their provenance record; without
+``--train`` such networks are used, with a warning. Every log is read and checked first (the channels of
 :data:`sysid.weight_balance.inflight.ESTIMATOR_COLUMNS`, finite values, time base, at
 least one steady segment: :func:`~sysid.weight_balance.inflight.check_estimator_log`),
 so that a bad log stops the command before any training. Logs are the project's Parquet
@@ -123,7 +125,9 @@ def _parser():
                     help="folder of networks saved by "
                          "sysid.weight_balance.models.save_wb_models")
     ap.add_argument("--train", action="store_true",
-                    help="if DIR holds no networks, train them into DIR first (about 90 s)")
+                    help="if DIR holds no networks, or networks saved by other "
+                         "weight-and-balance code (their code fingerprint differs), train "
+                         "them into DIR first (about 90 s)")
     ap.add_argument("--csv", metavar="FILE", help="also write the segments to FILE")
     ap.add_argument("--outside", choices=("raise", "drop"), default="raise",
                     help="segments outside the training envelope: stop with an error "
@@ -204,13 +208,14 @@ def _checked_logs(paths):
     return logs
 
 
-def _train(folder, seed):
-    """Train the networks (training trims, then WNN and XNN by LM) and save them."""
+def _train(folder, seed, why="holds no networks"):
+    """Train the networks (training trims, then WNN and XNN by LM) and save them;
+    ``why`` says why, after the folder's name."""
     from .data import training_spec, wb_trims
     from .models import fit_wb, save_wb_models
 
     t0 = time.perf_counter()
-    say(f"{folder} holds no networks: training them (paper training set plus a 10-deg "
+    say(f"{folder} {why}: training them (paper training set plus a 10-deg "
         "climb setting)")
     bar = None
 
@@ -262,7 +267,7 @@ def _uncertainty_note(seg):
 def main(argv=None):
     args = _parser().parse_args(argv)
     from .inflight import estimate_weight_balance
-    from .models import WBModelError, load_wb_models
+    from .models import WBModelError, load_wb_models, saved_wb_record
 
     try:
         folder = Path(args.models)
@@ -282,7 +287,16 @@ def main(argv=None):
                     "networks.")
             models = _train(folder, args.seed)
         else:
-            models = load_wb_models(folder)
+            rec = saved_wb_record(folder)
+            if rec["stale"]:
+                old = rec["code_fingerprint"] or "none recorded"
+                why = (f"holds networks saved by other weight-and-balance code (code "
+                       f"fingerprint {old}, now {rec['current']})")
+                if not args.train:
+                    say(f"warning: {folder} {why}; using them (--train retrains them)")
+            # --train makes the folder a cache keyed by the code: changed code retrains.
+            models = (_train(folder, args.seed, why) if rec["stale"] and args.train
+                      else load_wb_models(folder))
         frames = []
         for path, log in zip(args.logs, logs):
             est = estimate_weight_balance(log, models, outside=args.outside,

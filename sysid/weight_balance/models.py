@@ -21,7 +21,7 @@ from ..errors import SysidError
 __all__ = ["INPUTS", "W_SCALE", "ENSEMBLE_MEMBERS", "ENSEMBLE_SEED_STRIDE", "build_wnn",
            "build_xnn", "build_wxnn", "fit_wb", "fit_wb_ensemble", "ensemble_seeds",
            "fit_wxnn", "WBModels", "WBEnsemble", "WXNNModel", "WBModelError",
-           "save_wb_models", "load_wb_models"]
+           "save_wb_models", "load_wb_models", "saved_wb_record", "CODE_SCOPE"]
 
 #: Network inputs (columns of :func:`sysid.weight_balance.data.wb_trims`), in order.
 INPUTS = ("mach", "alpha_deg", "elevator_deg", "gamma_deg")
@@ -29,11 +29,14 @@ W_SCALE = 24000.0
 #: Reference area (ft^2) and reference point (cbar) of the fixed layers: the plant's.
 S_FT2 = float(AircraftParams().s_ft2)
 XCG_REF = float(AircraftParams().xcg_ref)
-#: Members of the paper-protocol ensemble (:func:`fit_wb_ensemble`), chosen a priori.
+#: Members of the ensemble (:func:`fit_wb_ensemble`; this project's extension of the
+#: paper's single networks), chosen a priori.
 ENSEMBLE_MEMBERS = 5
 #: Member ``k`` of an ensemble with run seed ``s`` is trained with seed ``s + 1000 k``
 #: (:func:`ensemble_seeds`): member 0 is the single network of the same seed.
 ENSEMBLE_SEED_STRIDE = 1000
+#: The :func:`sysid.provenance.code_fingerprint` scope of saved networks.
+CODE_SCOPE = "weight_balance"
 
 
 class WBModelError(SysidError, ValueError):
@@ -526,14 +529,24 @@ def _build_meta(models):
             "hidden": int(hidden)}
 
 
-def save_wb_models(models, folder):
+def save_wb_models(models, folder, provenance=None):
     """Save trained networks (:class:`WBModels`, :class:`WXNNModel` or
     :class:`WBEnsemble`) into ``folder``.
 
     Writes ``wb_weights.npz`` (every layer weight; an ensemble's member ``k`` under the
     prefix ``m{k}_``) and then ``wb_models.json`` (kind, input normalisation, hidden
     size, envelope, training results; for an ensemble one entry per member and the
-    seeds), each atomically.
+    seeds; ``code_fingerprint``, the :func:`sysid.provenance.code_fingerprint` of the
+    weight-and-balance code that saved them; ``provenance``), each atomically.
+
+    Parameters
+    ----------
+    models : WBModels, WXNNModel or WBEnsemble
+    folder : path-like
+        Created if missing.
+    provenance : dict, optional
+        The record stored with the networks (default: :func:`sysid.provenance.provenance`
+        of this process, ending now).
 
     Raises
     ------
@@ -546,6 +559,7 @@ def save_wb_models(models, folder):
     import json
     from pathlib import Path
 
+    from .. import provenance as prov
     from ..io import atomic_write
 
     if isinstance(models, WBEnsemble):
@@ -562,6 +576,9 @@ def save_wb_models(models, folder):
         meta = {"kind": kind, **meta, "results": models.results, "counts": counts}
     meta["envelope"] = (None if models.envelope is None
                         else dataclasses.asdict(models.envelope))
+    # Loaders compare the fingerprint with the running code: changed code retrains.
+    meta["code_fingerprint"] = prov.code_fingerprint(CODE_SCOPE)
+    meta["provenance"] = provenance if provenance is not None else prov.provenance()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
@@ -585,6 +602,36 @@ def _load_pair(entry, arrays, env, prefix=""):
     xnn, cm_model = build_xnn(cz_model, mean, var, hidden)
     xnn.set_weights(weights["xnn"])
     return WBModels(wnn, cz_model, xnn, cm_model, entry["results"], env, (mean, var, hidden))
+
+
+def saved_wb_record(folder):
+    """The code fingerprint and provenance of the networks saved in ``folder``.
+
+    Parameters
+    ----------
+    folder : path-like
+        A folder written by :func:`save_wb_models`.
+
+    Returns
+    -------
+    dict
+        ``code_fingerprint`` (str, or None for networks saved before it was recorded or
+        an unreadable ``wb_models.json``), ``current`` (the running code's fingerprint),
+        ``stale`` (True unless the two agree) and ``provenance`` (dict or None).
+    """
+    import json
+    from pathlib import Path
+
+    from ..provenance import code_fingerprint
+
+    try:
+        meta = json.loads((Path(folder) / "wb_models.json").read_text())
+    except (OSError, ValueError):
+        meta = {}
+    meta = meta if isinstance(meta, dict) else {}
+    saved, current = meta.get("code_fingerprint"), code_fingerprint(CODE_SCOPE)
+    return {"code_fingerprint": saved, "current": current, "stale": saved != current,
+            "provenance": meta.get("provenance")}
 
 
 def load_wb_models(folder):

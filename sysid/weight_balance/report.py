@@ -4,10 +4,14 @@
 preset follows the paper's protocol on this aircraft (:func:`sysid.weight_balance.data.training_spec`,
 :func:`sysid.weight_balance.data.evaluation_spec`); ``quick`` uses coarse grids. Both train the WNN
 then the XNN by Levenberg–Marquardt (to the noise floor) and by Adam, and score them on
-the noise-free evaluation trims. The headline variant is the mean of an ensemble of
-LM-trained pairs (:func:`sysid.weight_balance.models.fit_wb_ensemble`, members from seeds
-derived from the run seed), reported with the spread over its members; the single
-network of the run seed (the ensemble's first member) is kept beside it.
+the noise-free evaluation trims. The paper's protocol is one WNN+XNN pair trained by LM
+(:func:`sysid.weight_balance.models.fit_wb`); the mean of an ensemble of LM-trained pairs
+(:func:`sysid.weight_balance.models.fit_wb_ensemble`, members from seeds derived from the
+run seed) is this project's extension, not the paper's. Both are trained afresh at every
+seed of the preset's ``seeds`` and the goal (:data:`GOAL`) is judged on the worst seed
+(:func:`judge_goal`), a rule fixed before measuring; the other variants use the run seed
+only. ``summary.json`` carries ``config["command"]`` and a ``provenance`` record
+(:mod:`sysid.provenance`).
 """
 
 import dataclasses
@@ -19,6 +23,7 @@ import numpy as np
 from ..errors import CompareError
 from ..io import write_json
 from ..progress import StageTimer, say
+from ..provenance import RunClock, command_line, provenance_line
 from ..report import Report, subplots, versions
 from .data import WBSpec, evaluation_spec, training_spec, wb_trims
 from .inflight import estimate_weight_balance, fly_wb_phases, wb_flight_logs
@@ -32,7 +37,8 @@ from .models import (
 )
 from .neutral_point import SMALL_STEP_DEG, neutral_points
 
-__all__ = ["WB_PRESETS", "TARGETS", "run_wb"]
+__all__ = ["WB_PRESETS", "TARGETS", "GOAL", "GOAL_RULE", "LABELS", "PAPER_PROTOCOL",
+           "EXTENSION", "judge_goal", "seed_rows", "goal_sentence", "run_wb"]
 
 #: The paper's results scaled to this aircraft (issue 5): 99th-percentile and maximum
 #: absolute errors, weight in lbf and c.g. in fractions of cbar.
@@ -47,13 +53,29 @@ NP_TOLERANCE = 0.05
 VARIANTS = (("lm", fit_wb, "lm", "paper"), ("lm_ensemble", fit_wb_ensemble, "lm", "paper"),
             ("adam", fit_wb, "adam", "paper"), ("wxnn_lm", fit_wxnn, "lm", "paper"),
             ("lm_climb", fit_wb, "lm", "climb"))
-LABELS = {"lm_ensemble": "WNN+XNN, LM, ensemble mean", "lm": "WNN+XNN, LM, one network",
+#: The paper's protocol: one WNN+XNN pair trained by LM to the noise floor (the paper
+#: trains single networks). Its networks give the error and neutral-point figures.
+PAPER_PROTOCOL = "lm"
+#: This project's extension, not the paper's: the mean of an ensemble of LM-trained pairs
+#: (it became the report's headline after the single network missed the goal; it is
+#: labelled and judged as what it is).
+EXTENSION = "lm_ensemble"
+LABELS = {"lm": "WNN+XNN, LM, one network (paper's protocol)",
+          "lm_ensemble": "WNN+XNN, LM, ensemble mean (project extension, not the paper's)",
           "adam": "WNN+XNN, Adam", "wxnn_lm": "one-part WXNN, LM",
           "lm_climb": "WNN+XNN, LM, + 10-deg climbs"}
-#: The paper-protocol variant of the figures and the neutral-point text.
-HEADLINE = "lm_ensemble"
-#: The order of the variants in the report's tables (the headline first).
-ORDER = (HEADLINE, "lm", "adam", "wxnn_lm", "lm_climb")
+#: The order of the variants in the report's tables (the paper's protocol first).
+ORDER = (PAPER_PROTOCOL, EXTENSION, "adam", "wxnn_lm", "lm_climb")
+#: The variants trained afresh at every seed of the preset's ``seeds``.
+SEED_VARIANTS = (PAPER_PROTOCOL, EXTENSION)
+#: The goal (issue 5, the paper's maxima scaled to this aircraft): maximum absolute error
+#: on the evaluation set, weight in lbf, c.g. in fractions of cbar.
+GOAL = {"weight_max_lbf": TARGETS["weight_max_lbf"], "xcg_max": TARGETS["xcg_max"]}
+#: How the goal is judged, fixed before any measurement and printed in the report.
+GOAL_RULE = ("the goal is met only if the worst run seed meets it: the largest maximum "
+             "error over the seeds must be at most the limit, for the weight and for the "
+             "c.g. alike; the mean over the seeds is shown but not judged, and no seed or "
+             "row is chosen after measuring")
 #: Error statistics whose spread over the ensemble members is reported.
 SPREAD_KEYS = ("weight_p99_lbf", "weight_max_lbf", "xcg_p99", "xcg_max")
 #: Extra training setting of the ``lm_climb`` variant, and the climb-evaluation settings.
@@ -83,12 +105,17 @@ def _climb_eval(ev, n=5):
 
 WB_PRESETS = {
     "quick": {"specs": _quick_specs, "adam_epochs": 300, "lm_iter": 150, "climb_n": 3,
-              "ensemble": 2, "in_flight_sensors": ("flight_test_noise", "flight_test")},
+              "ensemble": 2, "seeds": (0, 1),
+              "in_flight_sensors": ("flight_test_noise", "flight_test")},
     "paper": {"specs": lambda: (training_spec(), evaluation_spec()), "adam_epochs": 3000,
-              "lm_iter": 300, "climb_n": 5, "ensemble": ENSEMBLE_MEMBERS,
+              "lm_iter": 300, "climb_n": 5, "ensemble": ENSEMBLE_MEMBERS, "seeds": (0, 1, 2),
               "in_flight_sensors": ("flight_test_noise", "flight_test",
                                     "flight_test_uncalibrated")},
 }
+#: Preset settings: ``specs`` (training and evaluation :class:`WBSpec`), ``adam_epochs``,
+#: ``lm_iter`` (LM iteration limit), ``climb_n`` (weights and c.g. of the climb grid),
+#: ``ensemble`` (members K), ``seeds`` (the run seeds of :data:`SEED_VARIANTS`, on whose
+#: worst the goal is judged) and ``in_flight_sensors``.
 
 
 def _errors(models, data):
@@ -291,14 +318,112 @@ def _row(stats):
     return [stats[k] * (100 if "xcg" in k else 1) for k in SPREAD_KEYS]
 
 
+#: Names of the error statistics in the report's sentences.
+_STAT_NAMES = {"weight_p99_lbf": "weight p99", "weight_max_lbf": "weight max",
+               "xcg_p99": "c.g. p99", "xcg_max": "c.g. max"}
+
+
+def _fmt_stat(key, value):
+    """An error statistic with its unit: lbf, or % cbar for a c.g. (a fraction of cbar)."""
+    return f"{value * 100:.3f} % cbar" if "xcg" in key else f"{value:.1f} lbf"
+
+
+def judge_goal(per_seed, goal=None):
+    """Judge the goal on the worst of several run seeds (:data:`GOAL_RULE`).
+
+    Parameters
+    ----------
+    per_seed : sequence of dict
+        One entry per run seed, ``{"seed": int, "evaluation": stats}``; ``stats`` holds
+        at least the keys of ``goal`` (absolute errors on the evaluation set: weight in
+        lbf, c.g. in fractions of cbar).
+    goal : dict, optional
+        ``{statistic: limit}``, same units (default :data:`GOAL`: weight max 310 lbf,
+        c.g. max 0.016 cbar).
+
+    Returns
+    -------
+    dict
+        ``met``: True only if, for every statistic, the worst seed is within its limit;
+        ``rule``: :data:`GOAL_RULE`; ``seeds``; ``checks``: per statistic ``limit``,
+        ``worst`` (the largest value over the seeds), ``worst_seed``, ``mean`` (shown,
+        not judged) and ``met``.
+
+    Raises
+    ------
+    CompareError
+        ``per_seed`` is empty.
+    """
+    goal = GOAL if goal is None else goal
+    if not per_seed:
+        raise CompareError("judge_goal needs the errors of at least one run seed.")
+    checks = {}
+    for key, limit in goal.items():
+        vals = [float(e["evaluation"][key]) for e in per_seed]
+        k = int(np.argmax(vals))
+        checks[key] = {"limit": float(limit), "worst": vals[k],
+                       "worst_seed": per_seed[k]["seed"], "mean": float(np.mean(vals)),
+                       "met": bool(vals[k] <= limit)}
+    return {"met": all(c["met"] for c in checks.values()), "rule": GOAL_RULE,
+            "seeds": [e["seed"] for e in per_seed], "checks": checks}
+
+
+def seed_rows(per_seed, goal=None):
+    """One variant over several run seeds: per-seed errors, mean, worst case, verdict.
+
+    Parameters
+    ----------
+    per_seed : sequence of dict
+        As :func:`judge_goal` (``stats`` with the keys of :data:`SPREAD_KEYS`).
+    goal : dict, optional
+        As :func:`judge_goal`.
+
+    Returns
+    -------
+    dict
+        ``seeds``, ``per_seed`` (as given), ``mean`` and ``worst`` (the largest value of
+        each statistic of :data:`SPREAD_KEYS` over the seeds; the columns may come from
+        different seeds), ``worst_seed`` (the seed of each) and ``goal``
+        (:func:`judge_goal`).
+    """
+    per_seed = list(per_seed)
+    goal_ = judge_goal(per_seed, goal)
+    out = {"seeds": [e["seed"] for e in per_seed], "per_seed": per_seed, "mean": {},
+           "worst": {}, "worst_seed": {}, "goal": goal_}
+    for key in SPREAD_KEYS:
+        vals = [float(e["evaluation"][key]) for e in per_seed]
+        out["mean"][key] = float(np.mean(vals))
+        out["worst"][key] = float(max(vals))
+        out["worst_seed"][key] = per_seed[int(np.argmax(vals))]["seed"]
+    return out
+
+
+def goal_sentence(label, verdict):
+    """The report's sentence of a :func:`judge_goal` verdict: ``"<label>: goal met ..."``
+    or ``"<label>: goal missed ..."``, with the worst seed's numbers and the limits."""
+    parts = []
+    for key, c in verdict["checks"].items():
+        rel = "<=" if c["met"] else ">"
+        parts.append(f"{_STAT_NAMES.get(key, key)} {_fmt_stat(key, c['worst'])} at seed "
+                     f"{c['worst_seed']} {rel} {_fmt_stat(key, c['limit'])} (mean over the "
+                     f"seeds {_fmt_stat(key, c['mean'])})")
+    seeds = ", ".join(str(s) for s in verdict["seeds"])
+    state = "met" if verdict["met"] else "missed"
+    return (f"{label}: goal {state} on the worst of run seeds {seeds}: "
+            + "; ".join(parts) + ".")
+
+
 @dataclasses.dataclass
 class _Run:
     """One run of :func:`run_wb`: its settings, and what each stage adds.
 
     ``data``: ``train``, ``evald`` (evaluation), ``train_climb`` and ``climbd`` (climb
     evaluation) trims; ``models``, ``results`` and ``errors`` (evaluation and training
-    errors of each variant) after the training; ``inflight`` and ``inflight_compat``
-    after the in-flight stage; ``np_results`` after the neutral points.
+    errors of each variant) after the training; ``seed_results`` (:func:`seed_rows` of
+    each of :data:`SEED_VARIANTS`) after the seeds stage; ``inflight`` and
+    ``inflight_compat`` after the in-flight stage; ``np_results`` after the neutral
+    points; ``provenance`` at the end. ``seeds`` are the preset's run seeds of
+    :data:`SEED_VARIANTS`; ``clock`` started with the run.
     """
 
     preset: str
@@ -307,7 +432,10 @@ class _Run:
     seed: int
     show: bool
     command: str = None
+    seeds: tuple = ()
+    clock: RunClock = dataclasses.field(default_factory=RunClock)
     timer: StageTimer = dataclasses.field(default_factory=StageTimer)
+    specs: tuple = None
     data: dict = None
     models: dict = dataclasses.field(default_factory=dict)
     results: dict = dataclasses.field(default_factory=dict)
@@ -315,6 +443,8 @@ class _Run:
     inflight: dict = None
     inflight_compat: dict = None
     np_results: dict = None
+    seed_results: dict = None
+    provenance: dict = None
 
     @property
     def times(self):
@@ -335,6 +465,7 @@ def _data_stage(run):
         train_climb = wb_trims(train_spec.with_climbs(CLIMB_TRAIN_GAMMA_DEG), seed=seed)
         climbd = wb_trims(_climb_eval(eval_spec, run.cfg["climb_n"]), seed=seed)
     say(f"data: {len(train)} training trims, {len(evald)} evaluation trims", show)
+    run.specs = (train_spec, eval_spec)
     run.data = {"train": train, "evald": evald, "train_climb": train_climb,
                 "climbd": climbd}
 
@@ -371,20 +502,57 @@ def _train_stage(run):
             f"({run.times[f'train_{method}']:.1f} s)", run.show)
 
 
+def _seeds_stage(run):
+    """The paper's protocol and the extension at every run seed of ``run.seeds``, scored
+    on the evaluation set, and the goal judged on the worst seed (:func:`seed_rows`).
+
+    The run seed's networks are those of the training stage; every other seed ``s``
+    draws its training labels with ``s`` and trains the single network (seed ``s``) and
+    the ensemble's other members (seeds ``s + 1000 k``), in the stages
+    ``seed<s>_training_data``, ``seed<s>_train_lm`` and ``seed<s>_train_lm_ensemble``;
+    scoring them is stage ``seeds_evaluation``.
+    """
+    cfg, evald, timer, show = run.cfg, run.data["evald"], run.timer, run.show
+    per = {m: [] for m in SEED_VARIANTS}
+    for s in run.seeds:
+        if s == run.seed:
+            nets = {m: run.models[m] for m in SEED_VARIANTS}
+            for m in SEED_VARIANTS:
+                per[m].append({"seed": s, "evaluation": run.results[m]["evaluation"],
+                               "training": nets[m].results})
+            continue
+        with timer.stage(f"seed{s}_training_data", f"seed {s}: generating the training "
+                         "trims", show):
+            train = wb_trims(run.specs[0], seed=s)
+        with timer.stage(f"seed{s}_train_lm", f"seed {s}: training {LABELS['lm']}", show):
+            single = fit_wb(train, method="lm", seed=s, max_iter=cfg["lm_iter"])
+        with timer.stage(f"seed{s}_train_lm_ensemble", f"seed {s}: training the other "
+                         f"{cfg['ensemble'] - 1} members of the ensemble", show):
+            ens = _ensemble_from(single, train, cfg["ensemble"], s, method="lm",
+                                 max_iter=cfg["lm_iter"])
+        with timer.stage("seeds_evaluation", None, show):
+            for m, nets in zip(SEED_VARIANTS, (single, ens)):
+                per[m].append({"seed": s, "evaluation": _stats(*_errors(nets, evald)),
+                               "training": nets.results})
+    run.seed_results = {m: seed_rows(per[m]) for m in SEED_VARIANTS}
+    for m in SEED_VARIANTS:
+        say("  " + goal_sentence(m, run.seed_results[m]["goal"]), show)
+
+
 def _in_flight_stage(run):
     """The in-flight records and estimates (stage ``in_flight``) and their figure."""
     with run.timer.stage("in_flight", "flying the in-flight records and estimating",
                          run.show):
         run.inflight, plots, run.inflight_compat = _inflight(
-            run.models, run.seed, variants=(HEADLINE, "lm", "lm_climb"),
+            run.models, run.seed, variants=(PAPER_PROTOCOL, EXTENSION, "lm_climb"),
             sensors=run.cfg["in_flight_sensors"])
     _inflight_figure(plots, run.out / "figures" / "wb_in_flight.png")
 
 
 def _error_figures(run):
-    """The headline variant's error maps and histograms."""
+    """The paper protocol's error maps and histograms (run seed)."""
     train, evald = run.data["train"], run.data["evald"]
-    ew, ex, tw, tx = run.errors[HEADLINE]
+    ew, ex, tw, tx = run.errors[PAPER_PROTOCOL]
     noise = (train["weight_label_lbf"] - train["weight_lbf"]).to_numpy(), \
         (train["xcg_label"] - train["xcg"]).to_numpy()
     _maps(evald, ew, ex, run.out / "figures" / "wb_error_maps.png")
@@ -395,29 +563,42 @@ def _neutral_point_stage(run):
     """Neutral points on the evaluation set (stage ``neutral_points``) and figures."""
     evald, models = run.data["evald"], run.models
     with run.timer.stage("neutral_points", "neutral points", run.show):
-        npd = neutral_points(models[HEADLINE], evald)
-        run.np_results = {HEADLINE: _np_stats(npd),
-                          "lm": _np_stats(neutral_points(models["lm"], evald)),
+        npd = neutral_points(models[PAPER_PROTOCOL], evald)
+        run.np_results = {PAPER_PROTOCOL: _np_stats(npd),
+                          EXTENSION: _np_stats(neutral_points(models[EXTENSION], evald)),
                           "wxnn_lm": _np_stats(neutral_points(models["wxnn_lm"], evald))}
     _np_figures(evald, npd, run.out / "figures" / "np_error_map.png",
                 run.out / "figures" / "np_error_histogram.png")
 
 
+def _regenerate(run):
+    """The command that regenerates the report: the one given, else the CLI call."""
+    return run.command or (f"python -m sysid.compare weight-balance --preset {run.preset} "
+                           f"--out {run.out}" + (f" --seed {run.seed}" if run.seed else ""))
+
+
+def _seed_list(seeds):
+    return ", ".join(str(s) for s in seeds)
+
+
 def _report_errors(rep, run):
-    """Introduction, wall times, and the errors on the evaluation set."""
+    """Introduction, provenance, wall times, the goal over the run seeds, and the errors
+    of every variant at the run seed."""
     train, evald, cfg, results = run.data["train"], run.data["evald"], run.cfg, run.results
     rep.p(f"Training set: {len(train)} trims ({train.attrs['conditions']} Mach/altitude "
           f"conditions, {train.attrs['failed']} of {train.attrs['requested']} grid points "
           "without a trim), label noise 200 lbf and 1.5 % cbar. Evaluation set: "
           f"{len(evald)} noise-free trims ({evald.attrs['conditions']} conditions). "
           "Networks: WNN and XNN, 7 tanh - 7 tanh - linear with fixed physics output "
-          "layers, trained in sequence. Paper protocol (headline): the mean of an ensemble "
-          f"of {cfg['ensemble']} LM-trained pairs (seeds {_seeds(run.models[HEADLINE])}, the "
-          "number of members fixed in advance), beside the single network of the run seed "
-          "(the ensemble's first member). Regenerate with: "
-          + (run.command or f"python -m sysid.compare weight-balance --preset {run.preset} "
-                            f"--out {run.out}"))
+          "layers, trained in sequence. The paper's protocol: one WNN+XNN pair trained by "
+          "LM to the label-noise floor (the paper trains single networks). This project's "
+          f"extension, not the paper's: the mean of an ensemble of {cfg['ensemble']} such "
+          f"pairs (at the run seed {run.seed}: seeds {_seeds(run.models[EXTENSION])}, the "
+          "number of members fixed in advance; member 0 is the single network). "
+          "Regenerate with: " + _regenerate(run))
+    rep.p(provenance_line(run.provenance))
     rep.p("Wall times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in run.times.items()))
+    _report_goal(rep, run)
     rows = []
     for method in ORDER:
         e = results[method]["evaluation"]
@@ -425,17 +606,46 @@ def _report_errors(rep, run):
                      e["xcg_p99"] * 100, e["xcg_max"] * 100])
     rows.append(["target (paper, scaled)", TARGETS["weight_p99_lbf"], TARGETS["weight_max_lbf"],
                  TARGETS["xcg_p99"] * 100, TARGETS["xcg_max"] * 100])
-    rep.h(1, "Errors on the evaluation set")
+    rep.h(1, f"Errors on the evaluation set (run seed {run.seed})")
+    rep.p(f"Every variant at the run seed {run.seed} only; the sections below (the "
+          "ensemble's members, climbs, in flight, training, neutral point) use this seed "
+          "as well. The goal is judged in the previous section, over the run seeds.")
     rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
                "c.g. max [% cbar]"], rows)
 
 
+def _report_goal(rep, run):
+    """The paper's protocol and the extension over the run seeds; the goal verdicts."""
+    seeds = _seed_list(run.seeds)
+    rep.h(1, "The goal over run seeds: the paper's protocol and this project's extension")
+    rep.p(f"Goal (the paper's maxima scaled to this aircraft): on the evaluation set a "
+          f"maximum absolute error of at most {GOAL['weight_max_lbf']:.0f} lbf in weight "
+          f"and {GOAL['xcg_max'] * 100:.1f} % cbar in c.g. Rule, fixed before measuring: "
+          f"{GOAL_RULE}. Both rows are trained afresh at each of the run seeds {seeds} "
+          "(the preset's `seeds`; a seed draws the training labels' noise and the initial "
+          "weights). Only these two rows run at every seed; Adam, the one-part WXNN, the "
+          "+ 10-deg climbs, the in-flight estimates and the neutral points use the run "
+          f"seed {run.seed} only.")
+    rows = []
+    for m in SEED_VARIANTS:
+        sr = run.seed_results[m]
+        rows += [[f"{LABELS[m]}: seed {e['seed']}"] + _row(e["evaluation"])
+                 for e in sr["per_seed"]]
+        rows.append([f"{LABELS[m]}: mean over seeds {seeds}"] + _row(sr["mean"]))
+        rows.append([f"{LABELS[m]}: worst seed (per column)"] + _row(sr["worst"]))
+    rows.append(["goal (maxima)", "", GOAL["weight_max_lbf"], "", GOAL["xcg_max"] * 100])
+    rep.table(["training", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
+               "c.g. max [% cbar]"], rows)
+    for m in SEED_VARIANTS:
+        rep.p(goal_sentence(LABELS[m], run.seed_results[m]["goal"]))
+
+
 def _report_ensemble(rep, run):
     """The ensemble and its members; the climb evaluation set."""
-    ens, cfg, results = run.results[HEADLINE], run.cfg, run.results
-    rep.h(2, "The ensemble and its members")
+    ens, cfg, results = run.results[EXTENSION], run.cfg, run.results
+    rep.h(2, "The ensemble (project extension) and its members")
     rep.p(f"{cfg['ensemble']} WNN+XNN pairs trained by LM on the same training set and "
-          f"labels from the seeds {_seeds(run.models[HEADLINE])} (run seed + 1000 k; all "
+          f"labels from the seeds {_seeds(run.models[EXTENSION])} (run seed + 1000 k; all "
           "randomness follows from the run seed, no member is selected). The ensemble "
           "averages the members' implicit Cz and Cm_ref and applies the fixed layers to the "
           "means: its weight is the mean of the members' weights, its c.g. "
@@ -445,7 +655,7 @@ def _report_ensemble(rep, run):
     for agg in ("min", "mean", "max"):
         rows.append([f"members: {agg}"] + [ens["spread"]["evaluation"][k][agg]
                                           * (100 if "xcg" in k else 1) for k in SPREAD_KEYS])
-    rows.append([LABELS[HEADLINE]] + _row(ens["evaluation"]))
+    rows.append([LABELS[EXTENSION]] + _row(ens["evaluation"]))
     rep.table(["network", "weight p99 [lbf]", "weight max [lbf]", "c.g. p99 [% cbar]",
                "c.g. max [% cbar]"], rows)
     rep.p("Climb evaluation set: the evaluation grid at fixed flight-path angles "
@@ -553,15 +763,45 @@ def _report_training(rep, run):
                "RMSE vs labels [% cbar]", "variant wall [s]"], rows)
     rep.p(f"The ensemble's member 0 is the '{LABELS['lm']}' variant (trained once); the "
           "ensemble's wall time is that of its other members.")
+    _report_seed_training(rep, run)
     for method in ORDER:
         tt = run.results[method]["training_vs_truth"]
         rep.p(f"{LABELS[method]}: on the training set the RMSE against the truth is "
               f"{tt['weight_rmse_lbf']:.1f} lbf and {tt['xcg_rmse'] * 100:.3f} % cbar "
               "(injected label noise 200 lbf, 1.5 % cbar).")
     rep.img("figures/wb_error_maps.png", "Maximum absolute errors per Mach/altitude cell "
-            f"({LABELS[HEADLINE]}, LM), the paper's Figs. 7 and 8")
+            f"({LABELS[PAPER_PROTOCOL]}, run seed {run.seed}), the paper's Figs. 7 and 8")
     rep.img("figures/wb_error_histograms.png", "Error distributions: evaluation set (top) and "
             "training set against the injected noise (bottom), the paper's Figs. 5, 6 and 9")
+
+
+def _stops(results):
+    """``"WNN: noise_floor x3, max_iter x2; XNN: ..."`` of one network's or an
+    ensemble's training results."""
+    members = results.get("members", [results])
+    out = []
+    for net in ("wnn", "xnn"):
+        reasons = [r[net].get("reason", "epochs") for r in members]
+        out.append(f"{net.upper()}: " + ", ".join(f"{why} x{reasons.count(why)}"
+                                                  for why in sorted(set(reasons))))
+    return "; ".join(out)
+
+
+def _report_seed_training(rep, run):
+    """How the networks of the other run seeds stopped, and their wall times."""
+    rows = []
+    for m in SEED_VARIANTS:
+        for e in run.seed_results[m]["per_seed"]:
+            if e["seed"] == run.seed:
+                continue
+            rows.append([e["seed"], LABELS[m], _stops(e["training"]),
+                         run.times.get(f"seed{e['seed']}_train_{m}", "")])
+    if rows:
+        rep.p("The two rows at the other run seeds (the goal section): how their LM "
+              "trainings stopped (noise_floor: at the label-noise floor; max_iter: at the "
+              f"{run.cfg['lm_iter']}-iteration limit). The ensemble's wall time is that of "
+              "its members 1 and up.")
+        rep.table(["run seed", "variant", "stops", "wall [s]"], rows)
 
 
 def _report_neutral_point(rep, run):
@@ -580,21 +820,21 @@ def _report_neutral_point(rep, run):
              "xn_nn_autodiff": "networks, autodiff"}
     for variant, st in run.np_results.items():
         for col, label in names.items():
-            if col == "xn_ref_small" and variant != HEADLINE:
+            if col == "xn_ref_small" and variant != PAPER_PROTOCOL:
                 continue
             rows.append([label if col == "xn_ref_small" else f"{LABELS[variant]}: {label}",
                          st[col]["within_5pct_mac"] * 100, st[col]["p99"] * 100,
                          st[col]["max"] * 100])
     rep.table(["estimate", "within 5 % MAC [%]", "p99 abs. error [% MAC]",
                "max abs. error [% MAC]"], rows)
-    g = run.np_results[HEADLINE]["gamma_term_per_rad"]
+    g = run.np_results[PAPER_PROTOCOL]["gamma_term_per_rad"]
     rep.p("The paper's eq. (17) gamma term, (1/Cz) dCm/dgamma, is the distance of the "
           "neutral point from the thrust axis (eq. A18): zero in this plant, whose thrust "
-          f"acts along body x through the c.g. The trained {LABELS[HEADLINE]} gives "
+          f"acts along body x through the c.g. The trained {LABELS[PAPER_PROTOCOL]} gives "
           f"|(1/Cz) dCm/dgamma| of {g['p50']:.2g} per rad at the median and {g['p99']:.2g} "
           "at the 99th percentile, so the term is left out.")
     rep.img("figures/np_error_map.png", "Maximum neutral-point error per Mach/altitude cell "
-            f"({LABELS[HEADLINE]}, 1-deg differences), the paper's Fig. 10")
+            f"({LABELS[PAPER_PROTOCOL]}, 1-deg differences), the paper's Fig. 10")
     rep.img("figures/np_error_histogram.png", "Distribution of the neutral-point error, "
             "the paper's Fig. 11")
 
@@ -615,9 +855,13 @@ def _write_summary(run):
     results["in_flight"] = run.inflight
     results["in_flight_compat"] = run.inflight_compat
     train, evald = run.data["train"], run.data["evald"]
-    summary = {"config": {"preset": run.preset, "seed": run.seed,
+    results["over_seeds"] = {"seeds": list(run.seeds), "goal": GOAL, "rule": GOAL_RULE,
+                             **run.seed_results}
+    summary = {"config": {"preset": run.preset, "seed": run.seed, "seeds": list(run.seeds),
                           "ensemble_members": run.cfg["ensemble"],
-                          "ensemble_seeds": list(run.models[HEADLINE].seeds)},
+                          "ensemble_seeds": list(run.models[EXTENSION].seeds),
+                          "command": run.provenance["command"]},
+               "provenance": run.provenance,
                "versions": versions(),
                "wall_times_s": run.times, "targets": TARGETS, "results": results,
                "data": {"training": dict(train.attrs), "evaluation": dict(evald.attrs)}}
@@ -626,7 +870,7 @@ def _write_summary(run):
 
 
 def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=True,
-           command=None):
+           command=None, seeds=None):
     """Generate the data, train (LM and Adam), evaluate and write the report folder.
 
     Parameters
@@ -638,18 +882,26 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
         ``summary.json``.
     seed : int
         Run seed: training labels, networks (the ensemble's members from it) and the
-        in-flight sensor draws.
+        in-flight sensor draws of every section.
     quiet : bool
         No stage lines on stderr.
     command : str, optional
-        The command line quoted in the report (default: the ``python -m sysid.compare
-        weight-balance`` call of ``preset`` and ``out``).
+        The command that runs this (the CLI passes ``python -m sysid.compare
+        weight-balance ...``): ``config["command"]``, ``provenance["command"]`` and the
+        report's "Regenerate with" (default: this process' command line,
+        :func:`sysid.provenance.command_line`; the report then quotes the ``python -m
+        sysid.compare weight-balance`` call of ``preset``, ``out`` and ``seed``).
+    seeds : sequence of int, optional
+        The run seeds of the paper's protocol and the extension, on whose worst the goal
+        is judged (default: the preset's ``seeds``; ``seed`` is reused where it is one).
 
     Returns
     -------
     dict
         The summary (as ``summary.json``); ``wall_times_s`` holds each stage's wall
-        time in seconds (:class:`~sysid.progress.StageTimer`).
+        time in seconds (:class:`~sysid.progress.StageTimer`); ``provenance`` the run's
+        record (:func:`sysid.provenance.provenance`); ``results["over_seeds"]`` the two
+        rows per seed, their mean, worst case and goal verdict (:func:`seed_rows`).
 
     Raises
     ------
@@ -659,12 +911,21 @@ def run_wb(preset="quick", out="reports/weight_balance_quick", seed=0, quiet=Tru
     if preset not in WB_PRESETS:
         raise CompareError(f"unknown weight-balance preset {preset!r}; valid: "
                            f"{sorted(WB_PRESETS)}.")
-    run = _Run(preset, WB_PRESETS[preset], Path(out), seed, not quiet, command)
+    clock = RunClock()
+    cfg = WB_PRESETS[preset]
+    seeds = tuple(int(s) for s in (cfg["seeds"] if seeds is None else seeds))
+    if not seeds or len(set(seeds)) != len(seeds) or min(seeds) < 0:
+        raise CompareError(f"the weight-balance seeds must be distinct integers >= 0, got "
+                           f"{seeds!r}.")
+    run = _Run(preset, cfg, Path(out), seed, not quiet, command, seeds, clock)
     (run.out / "figures").mkdir(parents=True, exist_ok=True)
     _data_stage(run)
     _train_stage(run)
+    _seeds_stage(run)
     _in_flight_stage(run)
     _error_figures(run)
     _neutral_point_stage(run)
+    # The record closes before the report is written: the report prints it.
+    run.provenance = clock.provenance(command or command_line())
     _write_report(run)
     return _write_summary(run)

@@ -113,3 +113,24 @@ def test_a_tree_outside_git_has_no_commit(tmp_path):
 def test_the_command_line_is_shell_quoted():
     assert pv.command_line(["bench.py", "--out", "a b"]) == "python bench.py --out 'a b'"
     assert pv.command_line(["/usr/bin/f16-compare", "all"]) == "f16-compare all"
+
+
+def test_a_changed_tracked_file_makes_the_tree_dirty_and_is_named_whole(tmp_path):
+    import subprocess
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "docs" / "a.md").write_text("a\n")
+    (tmp_path / "reports" / "r.md").write_text("r\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x")
+    assert pv.git_state(tmp_path)["dirty"] is False
+    (tmp_path / "reports" / "r.md").write_text("regenerated\n")    # what a run writes
+    assert pv.git_state(tmp_path)["dirty"] is False
+    (tmp_path / "docs" / "a.md").write_text("b\n")
+    state = pv.git_state(tmp_path)
+    assert state["dirty"] is True and state["dirty_paths"] == ["docs/a.md"]

@@ -122,6 +122,29 @@ def test_save_and_load_predict_identically(small, ensemble, tmp_path):
     assert back.seeds == ensemble.seeds
 
 
+def test_saved_networks_carry_the_code_fingerprint_and_provenance(ensemble, tmp_path):
+    import json
+
+    from sysid.provenance import code_fingerprint
+    from sysid.weight_balance.models import saved_wb_record
+
+    save_wb_models(ensemble, tmp_path / "ens")
+    meta = json.loads((tmp_path / "ens" / "wb_models.json").read_text())
+    assert meta["code_fingerprint"] == code_fingerprint("weight_balance")
+    for key in ("commit", "versions", "command", "cpu_count", "started", "ended"):
+        assert key in meta["provenance"], key
+    rec = saved_wb_record(tmp_path / "ens")
+    assert rec["stale"] is False and rec["provenance"] == meta["provenance"]
+    # other code (or a save from before fingerprints): stale
+    meta["code_fingerprint"] = "0" * 16
+    (tmp_path / "ens" / "wb_models.json").write_text(json.dumps(meta))
+    assert saved_wb_record(tmp_path / "ens")["stale"] is True
+    (tmp_path / "ens" / "wb_models.json").write_text("{}")
+    assert saved_wb_record(tmp_path / "ens") == {
+        "code_fingerprint": None, "current": code_fingerprint("weight_balance"),
+        "stale": True, "provenance": None}
+
+
 def test_estimator_and_neutral_point_accept_an_ensemble(small, ensemble):
     """The consumers of WBModels take the ensemble: neutral points from its mean Cz and
     Cm_ref, in-flight estimates through its predict."""

@@ -76,6 +76,43 @@ def test_missing_networks_without_train_mention_train(tmp_path, capsys, no_train
     assert "good.csv: 2001 samples, 1 steady segment(s)" in err
 
 
+class _Stand_in:
+    """Networks that predict a fixed weight and c.g. (no envelope to check)."""
+
+    def predict(self, df):
+        return np.full(len(df), 25000.0), np.full(len(df), 0.3)
+
+
+@pytest.mark.parametrize("train", [False, True])
+def test_networks_of_other_code_are_retrained_with_train(tmp_path, capsys, monkeypatch,
+                                                         train):
+    """Saved networks whose code fingerprint is not the running code's: --train retrains
+    them (the folder is a cache keyed by the code), without --train they are used with a
+    warning; networks of this code are loaded as they are."""
+    import json
+
+    from sysid.provenance import code_fingerprint
+
+    good = _steady_csv(tmp_path / "good.csv")
+    nets = tmp_path / "nets"
+    nets.mkdir()
+    calls = []
+    monkeypatch.setattr(estimate, "_train",
+                        lambda folder, seed, why="": calls.append(why) or _Stand_in())
+    monkeypatch.setattr(models, "load_wb_models", lambda folder: _Stand_in())
+    for fingerprint in ("0" * 16, code_fingerprint("weight_balance")):
+        (nets / "wb_models.json").write_text(json.dumps({"code_fingerprint": fingerprint}))
+        assert main([str(good), "--models", str(nets)] + (["--train"] if train else [])) == 0
+        err = capsys.readouterr().err
+        stale = fingerprint == "0" * 16
+        assert ("saved by other weight-and-balance code" in err) == (stale and not train)
+        if stale and train:
+            assert len(calls) == 1 and "code fingerprint 0000000000000000, now " in calls[0]
+        if stale and not train:
+            assert "warning:" in err and "--train retrains them" in err
+    assert len(calls) == (1 if train else 0)
+
+
 def test_every_argument_has_help():
     for action in estimate._parser()._actions:
         assert action.help, action.dest

@@ -98,6 +98,12 @@ def test_quick_weight_balance_report(tmp_path):
     comp = s["results"]["in_flight_compat"]["flight_test"]
     assert comp["vane_correction_error_deg"]["alpha_rad"] < 0.01
     assert "+compat" in md
+    # both rows at the quick preset's run seeds, judged on the worst; provenance
+    over = s["results"]["over_seeds"]
+    assert over["seeds"] == [0, 1] and over["lm"]["per_seed"][0]["evaluation"] == lm
+    assert s["config"]["command"] == s["provenance"]["command"] == (
+        f"python -m sysid.compare weight-balance --preset quick --out {out} --quiet")
+    assert "goal m" in md and "Provenance: " in md
     assert main(["weight-balance", "--preset", "thesis", "--out", str(out), "--quiet"]) == 2
 
 
