@@ -9,7 +9,8 @@ Estimators, all on :mod:`~sysid.identification.base` (scikit-learn's rules:
 ``get_params``/``set_params``, :func:`clone`, :func:`check_is_fitted`):
 :mod:`~sysid.identification.regressor` (the Keras coefficient regressor, with
 :mod:`~sysid.identification.networks` and :mod:`~sysid.identification.stacked`: several
-networks trained as one computation) and :mod:`~sysid.identification.baselines` (OLS,
+networks trained as one computation), :mod:`~sysid.identification.structured` (structured
+networks: a stability-derivative model whose derivatives a network computes) and :mod:`~sysid.identification.baselines` (OLS,
 stepwise and orthogonal-function models).
 
 Selection: :mod:`~sysid.identification.candidates` (candidate term libraries),
@@ -32,9 +33,10 @@ from .datasets import COEFFICIENTS, CoefficientData, coefficient_data
 from .features import FEATURE_SETS, FeatureSet, custom, feature_set
 from .metrics import METRICS, score
 from .regressor import CoefficientRegressor, ModelError, build_network
+from .structured import StructuredRegressor
 
 __all__ = ["COEFFICIENTS", "CoefficientData", "coefficient_data", "FEATURE_SETS",
            "FeatureSet", "custom", "feature_set", "METRICS", "score",
-           "CoefficientRegressor", "ModelError", "build_network", "OLSRegressor",
-           "StepwiseRegressor", "MOFRegressor", "predicted_squared_error", "BaseRegressor",
+           "CoefficientRegressor", "StructuredRegressor", "ModelError", "build_network",
+           "OLSRegressor", "StepwiseRegressor", "MOFRegressor", "predicted_squared_error", "BaseRegressor",
            "clone", "check_is_fitted"]

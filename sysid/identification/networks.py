@@ -47,13 +47,14 @@ class Normaliser:
 
 
 def build_network(n_inputs, hidden_layers=10, units=128, activation="relu",
-                  output_activation="linear"):
-    """The Sequential regressor: ``hidden_layers`` Dense layers, one linear output."""
+                  output_activation="linear", n_outputs=1):
+    """The Sequential regressor: ``hidden_layers`` Dense layers, ``n_outputs`` linear
+    outputs (one for a plain model; one per function of a structured model)."""
     keras = load_keras()
 
     layers = [keras.Input(shape=(n_inputs,))]
     layers += [keras.layers.Dense(units, activation=activation) for _ in range(hidden_layers)]
-    layers.append(keras.layers.Dense(1, activation=output_activation))
+    layers.append(keras.layers.Dense(n_outputs, activation=output_activation))
     return keras.Sequential(layers)
 
 

@@ -185,6 +185,15 @@ class CoefficientRegressor(BaseRegressor):
         fit_stacked([self], data, progress=progress)
         return self
 
+    def tower_layout(self):
+        """``(n_network_inputs, n_terms)`` of the validated feature matrix: every column is
+        a network input (a structured model's excitation terms follow its inputs)."""
+        return len(feature_set(self.features)), 0
+
+    def fit_input_scaler(self, x):
+        """The feature standardisation, fitted on the training rows ``x`` (n, n_features)."""
+        return Normaliser().fit(x)
+
     def set_fitted_state(self, model, x_scaler, y_scaler, history, held_out_points,
                          fit_time_s=None, stack_size=None):
         """Install a trained network as this estimator's fitted state; returns ``self``.

@@ -51,9 +51,9 @@ def _model_error(msg):
     return ModelError(msg)
 
 
-def _glorot_weights(n_in, hidden_layers, units, rng):
+def _glorot_weights(n_in, hidden_layers, units, rng, n_out=1):
     """Initial ``(W, b)`` per layer: Glorot-uniform kernels, zero biases (Keras' default)."""
-    sizes = [n_in] + [units] * hidden_layers + [1]
+    sizes = [n_in] + [units] * hidden_layers + [n_out]
     out = []
     for a, b in zip(sizes[:-1], sizes[1:]):
         lim = np.sqrt(6.0 / (a + b))
@@ -91,18 +91,27 @@ def _tower_dense_class():
     return TowerDense
 
 
-def _stacked_model(towers, n_in, hidden_layers, units, activation):
-    """Input ``(batch, K, n_in)``, output ``(batch, K)``."""
+def _stacked_model(towers, n_in, hidden_layers, units, activation, n_terms=0):
+    """Input ``(batch, K, n_in + n_terms)``, output ``(batch, K)``.
+
+    The network reads the first ``n_in`` columns; with ``n_terms`` excitation terms in
+    the last columns its ``1 + n_terms`` outputs ``g`` give ``g0 + sum_k g_k * term_k``
+    (a structured model); without them its one output is the prediction.
+    """
     keras = load_keras()
     ops = keras.ops
     dense = _tower_dense_class()
-    inp = keras.Input(shape=(towers, n_in))
-    z = ops.transpose(inp, (1, 0, 2))                                       # (K, B, n_in)
+    inp = keras.Input(shape=(towers, n_in + n_terms))
+    x = ops.transpose(inp, (1, 0, 2))                               # (K, B, n_in + n_terms)
+    z = x[..., :n_in] if n_terms else x
     widths = [n_in] + [units] * hidden_layers
     for k in range(hidden_layers):
         z = dense(towers, widths[k], units, activation)(z)
-    z = dense(towers, widths[-1], 1, None)(z)                               # (K, B, 1)
-    out = ops.transpose(z[..., 0], (1, 0))
+    z = dense(towers, widths[-1], 1 + n_terms, None)(z)             # (K, B, 1 + n_terms)
+    pred = z[..., 0]
+    if n_terms:
+        pred = pred + ops.sum(z[..., 1:] * x[..., n_in:], axis=-1)
+    out = ops.transpose(pred, (1, 0))
     return keras.Model(inp, out)
 
 
@@ -153,20 +162,29 @@ class _Tower:
         if not fit_rows.any():
             raise _model_error("the hold-out leaves no training rows.")
         self.est = est
-        self.x_scaler = Normaliser().fit(x[fit_rows])
+        # Network inputs first, then the excitation terms of a structured model.
+        self.n_in, self.n_terms = est.tower_layout()
+        self.x_scaler = est.fit_input_scaler(x[fit_rows])
         self.y_scaler = Normaliser().fit(y[fit_rows, None])
         xs = self.x_scaler.transform(x).astype("float32")
         ys = self.y_scaler.transform(y[:, None])[:, 0].astype("float32")
         self.x_fit, self.y_fit = xs[fit_rows], ys[fit_rows]
         self.x_val, self.y_val = xs[held], ys[held]
-        self.n_in = x.shape[1]
         self.held_points = sorted(set(data["test_point"].astype(str)[held]))
         self.shuffle_rng = np.random.default_rng([int(est.seed), 2])
         self.init = _glorot_weights(self.n_in, est.hidden_layers, est.units,
-                                    np.random.default_rng([int(est.seed), 1]))
+                                    np.random.default_rng([int(est.seed), 1]),
+                                    n_out=1 + self.n_terms)
         self.loss, self.val_loss, self.val_mse = [], [], []
         self.best, self.best_weights, self.wait, self.stopped = np.inf, None, 0, None
         self.weights = None               # the tower's latest weights, once it leaves
+
+    def lay_out(self, dest, x, n_in):
+        """Write ``x`` (rows of this tower) into ``dest`` ``(rows, n_in + n_terms)``:
+        the network inputs from column 0, the excitation terms from column ``n_in``."""
+        dest[:, :self.n_in] = x[:, :self.n_in]
+        if self.n_terms:
+            dest[:, n_in:n_in + self.n_terms] = x[:, self.n_in:]
 
 
 def _check_compatible(estimators, towers):
@@ -190,18 +208,29 @@ def _compile(model, est, n_towers, optimizer=None):
                   steps_per_execution=est.steps_per_execution)
 
 
-def _set_weights(model, per_tower, n_in):
-    """Stack the towers' ``(W, b)`` lists into the model (first kernels zero-padded)."""
+def _pad(a, shape):
+    """``a`` zero-padded at the end of each axis to ``shape``."""
+    if a.shape == tuple(shape):
+        return a
+    return np.pad(a, [(0, n - m) for m, n in zip(a.shape, shape)])
+
+
+def _set_weights(model, per_tower, n_in, n_out=1):
+    """Stack the towers' ``(W, b)`` lists into the model (first kernels' rows and last
+    layers' outputs zero-padded: a padded input is zero, a padded output multiplies a
+    zero term, so neither changes a tower or receives a gradient)."""
     arrays = []
+    last = len(per_tower[0]) - 1
     for layer_k, _ in enumerate(per_tower[0]):
-        ws = []
+        ws, bs = [], []
         for tw in per_tower:
-            w = tw[layer_k][0]
-            if layer_k == 0 and w.shape[0] < n_in:
-                w = np.vstack([w, np.zeros((n_in - w.shape[0], w.shape[1]), w.dtype)])
-            ws.append(w)
+            w, b = tw[layer_k]
+            rows = n_in if layer_k == 0 else w.shape[0]
+            cols = n_out if layer_k == last else w.shape[1]
+            ws.append(_pad(w, (rows, cols)))
+            bs.append(_pad(b, (cols,)))
         arrays.append(np.stack(ws))
-        arrays.append(np.stack([tw[layer_k][1] for tw in per_tower])[:, None, :])
+        arrays.append(np.stack(bs)[:, None, :])
     model.set_weights(arrays)
 
 
@@ -220,15 +249,16 @@ def _carry_over(old_model, new_model, keep):
                      new_model.trainable_variables, keep)
 
 
-def _predict_towers(model, towers, n_in):
-    """Each tower's prediction on its own held-out rows (normalised units)."""
+def _predict_towers(model, towers, n_in, n_terms=0):
+    """Each tower's prediction on its own held-out rows (normalised units); ``n_in`` and
+    ``n_terms`` are the stack's widths."""
     keras = load_keras()
     m = max(t.x_val.shape[0] for t in towers)
     if m == 0:
         return [t.y_val for t in towers]
-    x = np.zeros((m, len(towers), n_in), "float32")
+    x = np.zeros((m, len(towers), n_in + n_terms), "float32")
     for k, t in enumerate(towers):
-        x[:t.x_val.shape[0], k, :t.n_in] = t.x_val
+        t.lay_out(x[:t.x_val.shape[0], k], t.x_val, n_in)
     z = np.concatenate([keras.ops.convert_to_numpy(model(x[i:i + 65536], training=False))
                         for i in range(0, m, 65536)], axis=0)
     return [z[:t.x_val.shape[0], k] for k, t in enumerate(towers)]
@@ -242,8 +272,12 @@ def fit_stacked(estimators, data, progress=None, compact=True, holdout=None):
     estimators : sequence of CoefficientRegressor
         Unfitted models sharing :data:`STACK_SHARED_PARAMS`; features, target, seed,
         patience and validation fraction may differ. Only their public interface is
-        used: the parameters, ``validated_xy`` (the training arrays) and
-        ``set_fitted_state`` (the trained network, scalers and history).
+        used: the parameters, ``validated_xy`` (the training arrays),
+        ``tower_layout`` and ``fit_input_scaler`` (which columns feed the network,
+        which are excitation terms, and their scaling) and ``set_fitted_state`` (the
+        trained network, scalers and history). Plain and structured models
+        (:class:`~sysid.identification.structured.StructuredRegressor`) may share a
+        stack.
     data : pandas.DataFrame or sequence of DataFrame
         The modelling data set (rows of whole manoeuvres, ``test_point`` column), one
         for all or one per model; every model must train on the same number of rows
@@ -319,16 +353,17 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
     _check_compatible(estimators, towers)
     first = estimators[0]
     n_in = max(t.n_in for t in towers)
+    n_terms = max(t.n_terms for t in towers)
     n = towers[0].x_fit.shape[0]
 
     t0 = time.perf_counter()
     keras.utils.set_random_seed(int(first.seed))      # nothing random is left to Keras
     active = list(range(len(towers)))
     model = _stacked_model(len(active), n_in, first.hidden_layers, first.units,
-                           first.activation)
-    _set_weights(model, [t.init for t in towers], n_in)
+                           first.activation, n_terms)
+    _set_weights(model, [t.init for t in towers], n_in, 1 + n_terms)
     _compile(model, first, len(active))
-    x_ep = np.zeros((n, len(active), n_in), "float32")
+    x_ep = np.zeros((n, len(active), n_in + n_terms), "float32")
     y_ep = np.zeros((n, len(active)), "float32")
     decay = float(getattr(first, "lr_decay", 1.0))
     for epoch in range(int(first.epochs)):
@@ -337,11 +372,11 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
         for j, k in enumerate(active):
             t = towers[k]
             perm = t.shuffle_rng.permutation(n)
-            x_ep[:, j, :t.n_in] = t.x_fit[perm]
+            t.lay_out(x_ep[:, j], t.x_fit[perm], n_in)
             y_ep[:, j] = t.y_fit[perm]
         hist = model.fit(x_ep, y_ep, batch_size=first.batch_size, epochs=1, shuffle=False,
                          verbose=0).history
-        val = _predict_towers(model, [towers[k] for k in active], n_in)
+        val = _predict_towers(model, [towers[k] for k in active], n_in, n_terms)
         current = None
         for j, k in enumerate(active):
             t = towers[k]
@@ -376,11 +411,11 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
                     towers[k].weights = current[j]
             keep = [j for j, k in enumerate(active) if towers[k].stopped is None]
             small = _stacked_model(len(running), n_in, first.hidden_layers, first.units,
-                                   first.activation)
+                                   first.activation, n_terms)
             _compile(small, first, len(running))
             _carry_over(model, small, np.asarray(keep))
             model, active = small, running
-            x_ep = np.zeros((n, len(active), n_in), "float32")
+            x_ep = np.zeros((n, len(active), n_in + n_terms), "float32")
             y_ep = np.zeros((n, len(active)), "float32")
     final = _get_weights(model)
     for j, k in enumerate(active):
@@ -396,10 +431,14 @@ def _finish(tower, weights, elapsed, stack_size):
     """Give the estimator its tower as a plain Sequential network and its history
     (through its public ``set_fitted_state``)."""
     est = tower.est
-    model = build_network(tower.n_in, est.hidden_layers, est.units, est.activation)
+    n_out = 1 + tower.n_terms
+    model = build_network(tower.n_in, est.hidden_layers, est.units, est.activation,
+                          n_outputs=n_out)
     flat = []
+    last = len(weights) - 1
     for i, (w, b) in enumerate(weights):
-        flat += [w[:tower.n_in] if i == 0 else w, b]
+        w = w[:tower.n_in] if i == 0 else w
+        flat += [w[:, :n_out], b[:n_out]] if i == last else [w, b]
     model.set_weights(flat)
     history = {"loss": list(tower.loss)}
     if tower.val_loss:

@@ -23,6 +23,7 @@ from sysid.identification.baselines import (  # noqa: E402
 from sysid.identification.features import FeatureError, custom  # noqa: E402
 from sysid.identification.networks import ModelError  # noqa: E402
 from sysid.identification.regressor import CoefficientRegressor  # noqa: E402
+from sysid.identification.structured import StructuredRegressor  # noqa: E402
 
 FS = custom("conformance", ("alpha", "elevator", "mach"))
 FS_NARROW = custom("conformance_narrow", ("alpha", "elevator"))
@@ -35,9 +36,23 @@ def _network(features, target):
                                 batch_size=64, seed=0)
 
 
+def _structured(features, target):
+    pytest.importorskip("keras")
+    return StructuredRegressor(features, target, schedule=("alpha",), hidden_layers=1,
+                               units=8, epochs=2, batch_size=64, seed=0)
+
+
+def _input_names(est, features):
+    """The columns an estimator is fitted on: a structured model's schedule, then its
+    terms; any other model's features."""
+    schedule = tuple(custom("s", est.schedule).names) if hasattr(est, "schedule") else ()
+    return schedule + tuple(features.names)
+
+
 #: ``(id, factory)``; ``factory(features, target)`` returns an unfitted estimator.
 FACTORIES = [
     ("network", _network),
+    ("structured", _structured),
     ("ols", lambda features, target: OLSRegressor(features, target)),
     ("stepwise", lambda features, target: StepwiseRegressor(features, target)),
     ("mof", lambda features, target: MOFRegressor(features, target, max_degree=2)),
@@ -79,7 +94,8 @@ def test_fit_returns_self_and_predicts_one_value_per_row(factory):
     pred = est.predict(DATA)
     assert pred.shape == (len(DATA),) and pred.dtype == np.float64
     assert np.isfinite(pred).all()
-    assert est.n_features_in_ == 3 and est.feature_names_in_ == FS.names
+    names = _input_names(est, FS)
+    assert est.n_features_in_ == len(names) and est.feature_names_in_ == names
     assert set(est.evaluate(DATA)) >= {"mse", "r2"}
     assert est.score(DATA) == est.evaluate(DATA)["r2"]
 
@@ -149,11 +165,12 @@ def test_missing_columns_are_named_with_the_available_ones(factory):
 
 
 def test_changed_feature_width_after_fit_raises(fitted):
+    names = _input_names(fitted, FS)
     fitted.set_params(features=FS_NARROW)      # fitted state kept (scikit-learn's rule)
     try:
-        with pytest.raises(ModelError, match=r"fitted on 3 features \['alpha', "
-                                             r"'elevator', 'mach'\]; its feature set now "
-                                             r"gives 2"):
+        with pytest.raises(ModelError, match=rf"fitted on {len(names)} features "
+                                             rf"\[{', '.join(map(repr, names))}\]; its "
+                                             rf"feature set now gives {len(names) - 1}"):
             fitted.predict(DATA)
     finally:
         fitted.set_params(features=FS)         # the fixture is shared by the module
