@@ -10,7 +10,9 @@ Estimators, all on :mod:`~sysid.identification.base` (scikit-learn's rules:
 :mod:`~sysid.identification.regressor` (the Keras coefficient regressor, with
 :mod:`~sysid.identification.networks` and :mod:`~sysid.identification.stacked`: several
 networks trained as one computation), :mod:`~sysid.identification.structured` (structured
-networks: a stability-derivative model whose derivatives a network computes) and :mod:`~sysid.identification.baselines` (OLS,
+networks: a stability-derivative model whose derivatives a network computes),
+:mod:`~sysid.identification.ensemble` (deep ensembles: members from independent seeds,
+their mean and spread) and :mod:`~sysid.identification.baselines` (OLS,
 stepwise and orthogonal-function models).
 
 Selection: :mod:`~sysid.identification.candidates` (candidate term libraries),
@@ -30,6 +32,7 @@ from .baselines import (
 )
 from .base import BaseRegressor, check_is_fitted, clone
 from .datasets import COEFFICIENTS, CoefficientData, coefficient_data
+from .ensemble import EnsembleRegressor
 from .features import FEATURE_SETS, FeatureSet, custom, feature_set
 from .metrics import METRICS, score
 from .regressor import CoefficientRegressor, ModelError, build_network
@@ -37,6 +40,7 @@ from .structured import StructuredRegressor
 
 __all__ = ["COEFFICIENTS", "CoefficientData", "coefficient_data", "FEATURE_SETS",
            "FeatureSet", "custom", "feature_set", "METRICS", "score",
-           "CoefficientRegressor", "StructuredRegressor", "ModelError", "build_network",
-           "OLSRegressor", "StepwiseRegressor", "MOFRegressor", "predicted_squared_error", "BaseRegressor",
-           "clone", "check_is_fitted"]
+           "CoefficientRegressor", "StructuredRegressor", "EnsembleRegressor",
+           "ModelError", "build_network", "OLSRegressor", "StepwiseRegressor",
+           "MOFRegressor", "predicted_squared_error", "BaseRegressor", "clone",
+           "check_is_fitted"]
