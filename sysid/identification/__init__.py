@@ -20,8 +20,10 @@ Selection: :mod:`~sysid.identification.candidates` (candidate term libraries),
 :mod:`~sysid.identification.selection` (feature-set selection by grouped CV) and
 :mod:`~sysid.identification.crossval` (grouped CV of the epoch count).
 
-Scoring: :mod:`~sysid.identification.metrics` (MSE, MAE, R², Theil U...) and
-:mod:`~sysid.identification.simulation` (proof of match: the models flown).
+Scoring: :mod:`~sysid.identification.metrics` (MSE, MAE, R², Theil U...),
+:mod:`~sysid.identification.simulation` (proof of match: the models flown) and
+:mod:`~sysid.identification.qualification` (the FAA Part 60 tolerances of a flown
+record).
 """
 
 from .baselines import (
