@@ -9,6 +9,7 @@ chooses has seen them.
 
 import numpy as np
 
+from .base import clone
 from .regressor import CoefficientRegressor, ModelError
 from .stacked import iter_stacked, stack_groups
 
@@ -132,12 +133,9 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
     for i, (est, frame) in enumerate(zip(ests, datas)):
         folds = grouped_folds(frame["test_point"], n_folds, fold_seed)
         folds_of.append(folds)
-        params = {k: v for k, v in est.get_params().items()
-                  if k not in ("features", "target", "patience", "validation_fraction")}
         for fold in folds:
-            towers.append(CoefficientRegressor(est.features, est.target,
-                                               patience=int(est.epochs) + 1,
-                                               validation_fraction=0.0, **params))
+            towers.append(clone(est).set_params(patience=int(est.epochs) + 1,
+                                                validation_fraction=0.0))
             frames.append(frame)
             holdout.append(fold)
             owner.append(i)

@@ -27,15 +27,14 @@ from . import validation
 from .base import BaseRegressor, check_is_fitted, clone
 from .metrics import score as score_all
 from .networks import ModelError
-from .regressor import CoefficientRegressor
+from .families import FAMILIES
 from .stacked import fit_stacked, stack_groups
-from .structured import StructuredRegressor
 
 __all__ = ["EnsembleRegressor", "NumpyEnsemble", "member_seeds", "uncertainty_scores",
            "MEMBER_CLASSES"]
 
-#: Member classes an ensemble saves and loads, by name.
-MEMBER_CLASSES = {cls.__name__: cls for cls in (CoefficientRegressor, StructuredRegressor)}
+#: Member classes an ensemble saves and loads, by class name (the network families).
+MEMBER_CLASSES = {cls.__name__: cls for cls in FAMILIES.values()}
 
 
 def member_seeds(seed, n_members):

@@ -75,7 +75,7 @@ from ..errors import SysidError
 __all__ = [
     "FeatureError", "FeatureSet", "ALIASES", "FUNCTIONS", "FEATURE_SETS",
     "LONGITUDINAL_FS1", "LONGITUDINAL_FS2", "LATERAL_FS1", "LATERAL_FS2",
-    "LONGITUDINAL_PHYS", "LATERAL_PHYS",
+    "LONGITUDINAL_PHYS", "LATERAL_PHYS", "LONGITUDINAL_TERMS", "LATERAL_TERMS",
     "feature_set", "custom", "resolve_name",
 ]
 
@@ -455,10 +455,20 @@ LATERAL_PHYS = FeatureSet("lat_phys", (
     "rudder*alpha", "phat", "phat*alpha", "rhat", "rhat*alpha", "lef*beta",
     "elevator*beta"))
 
+#: Excitation terms of the structured longitudinal models (``"long_struct"``, 4 terms;
+#: :mod:`sysid.identification.structured`): elevator, with its square (the tables'
+#: curvature in it), leading-edge flap and nondimensional pitch rate, each multiplied
+#: by a function of the scheduling variables.
+LONGITUDINAL_TERMS = FeatureSet("long_struct", ("elevator", "elevator**2", "lef", "qhat"))
+#: Excitation terms of the structured lateral-directional models (``"lat_struct"``,
+#: 5 terms): aileron, rudder, flap and the nondimensional roll and yaw rates.
+LATERAL_TERMS = FeatureSet("lat_struct", ("aileron", "rudder", "lef", "phat", "rhat"))
+
 #: Registered feature sets by name (read-only mapping).
 FEATURE_SETS = MappingProxyType({fs.name: fs for fs in
                                  (LONGITUDINAL_FS1, LONGITUDINAL_FS2, LATERAL_FS1,
-                                  LATERAL_FS2, LONGITUDINAL_PHYS, LATERAL_PHYS)})
+                                  LATERAL_FS2, LONGITUDINAL_PHYS, LATERAL_PHYS,
+                                  LONGITUDINAL_TERMS, LATERAL_TERMS)})
 
 
 def feature_set(name_or_obj):

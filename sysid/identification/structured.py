@@ -24,8 +24,9 @@ term with zero at zero), the target is standardised. With ``C = mu + sigma * z``
 ``x_k = r_k * x'_k`` the network's outputs ``g'`` give ``g0 = mu + sigma * g'0`` and
 ``g_k = sigma * g'_k / r_k`` in the coefficient's units per unit of the term.
 
-:data:`LONGITUDINAL_TERMS` and :data:`LATERAL_TERMS` are the F-16's terms (the inputs
-its tables enter linearly or as small corrections); :data:`SCHEDULE` its default
+The F-16's terms are the registered feature sets ``long_struct`` and ``lat_struct``
+(:data:`~sysid.identification.features.LONGITUDINAL_TERMS`, ``LATERAL_TERMS``: the
+inputs its tables enter linearly or as small corrections); :data:`SCHEDULE` its default
 scheduling variables. No I/O beyond :meth:`~CoefficientRegressor.save`.
 """
 
@@ -34,24 +35,21 @@ import pandas as pd
 
 from ..backend import load_keras
 from . import validation
-from .features import FeatureSet, custom, feature_set
+from .features import LATERAL_TERMS, LONGITUDINAL_TERMS, FeatureSet, custom, feature_set
 from .networks import ModelError, Normaliser
 from .regressor import _NUMPY_ACTIVATIONS, CoefficientRegressor
 
 __all__ = ["StructuredRegressor", "NumpyStructured", "SCHEDULE", "LONGITUDINAL_TERMS",
-           "LATERAL_TERMS", "CONSTANT"]
+           "LATERAL_TERMS", "CONSTANT", "STRUCTURED_NETWORK"]
 
 #: Name of the term-free function ``g0`` in :meth:`StructuredRegressor.derivatives`.
 CONSTANT = "1"
 #: Default scheduling variables: the aerodynamic angles, on which the F-16's tables
 #: (and every derivative) depend; no Mach (this aircraft's tables have none).
 SCHEDULE = ("alpha", "beta")
-#: Longitudinal excitation terms (``CD, CL, Cm``): elevator (with its square, the
-#: curvature of the tables in it), leading-edge flap and nondimensional pitch rate.
-LONGITUDINAL_TERMS = FeatureSet("long_struct", ("elevator", "elevator**2", "lef", "qhat"))
-#: Lateral-directional excitation terms (``CY, Cl, Cn``): aileron, rudder, flap and
-#: the nondimensional roll and yaw rates.
-LATERAL_TERMS = FeatureSet("lat_struct", ("aileron", "rudder", "lef", "phat", "rhat"))
+#: Settings of a structured model that differ from the plain network's (the
+#: comparison's ``struct`` choice trains with them).
+STRUCTURED_NETWORK = {"hidden_layers": 3, "units": 64, "activation": "tanh"}
 
 
 class StructuredRegressor(CoefficientRegressor):

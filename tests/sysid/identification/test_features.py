@@ -55,7 +55,7 @@ def test_thesis_sets_counts_and_expressions():
         "beta*mach", "aileron*mach", "rudder*mach", "p*mach", "r*mach")
     counts = {fs.name: len(fs.names) for fs in FEATURE_SETS.values()}
     assert counts == {"long_fs1": 8, "long_fs2": 15, "lat_fs1": 5, "lat_fs2": 15,
-                      "long_phys": 11, "lat_phys": 13}
+                      "long_phys": 11, "lat_phys": 13, "long_struct": 4, "lat_struct": 5}
 
 
 def test_physics_sets_use_no_mach_or_altitude_and_nondimensional_rates():
