@@ -56,9 +56,10 @@ PRESETS = {
 }
 #: Presets of ``python -m sysid.compare weight-balance`` (see sysid.weight_balance.report).
 WB_PRESET_NAMES = ("quick", "paper")
-#: Feature-set choices per coefficient: the thesis' two, the physics-informed set and
-#: the stepwise selection.
-FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel")
+#: Feature-set choices per coefficient: the thesis' two, the physics-informed set, the
+#: stepwise selection and ``struct``, the structured network on its excitation terms
+#: (:mod:`sysid.identification.structured`).
+FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel", "struct")
 #: Comparisons a :class:`RunConfig` runs (``all``: features and envelope).
 COMPARISONS = ("features", "envelope", "all")
 #: Network and optimiser settings a ``--network`` file may set (``sysid.tune`` writes one).

@@ -52,7 +52,7 @@ def estimators_for(specs, data, train_cfg=None):
     the engines' signature.
     """
     from ..identification.datasets import coefficient_data
-    from ..identification.regressor import CoefficientRegressor
+    from ..identification.families import make
 
     by_seed = ({k: g for k, g in data.groupby("seed", sort=False)}
                if "seed" in data.columns else None)
@@ -62,7 +62,7 @@ def estimators_for(specs, data, train_cfg=None):
         rows = data if by_seed is None else by_seed[
             spec.seed if spec.seed is not None else cfg["seed"]]
         cd = coefficient_data(rows, spec.coefficient, spec.train_points)
-        ests.append(CoefficientRegressor(spec.feature_set_obj(), cd.target, **cfg))
+        ests.append(make(spec.feature_set_obj(), cd.target, cfg))
         frames.append(cd.train)
     return ests, frames
 

@@ -14,9 +14,11 @@ from ..provenance import code_fingerprint, computed_by
 from .specs import (
     CV_FEATURE_SET,
     ENVELOPE_FEATURE_SET,
+    STRUCTURED_CHOICE,
     config_hash,
     envelope_cases,
     feature_sets_of,
+    training_of,
 )
 
 __all__ = ["EpochChoice", "cv_jobs", "cv_config_key", "cv_cache_key", "cv_epochs",
@@ -36,18 +38,24 @@ class EpochChoice(dict):
         self.computed_by = list(computed_by)
 
 
-def cv_jobs(campaign, comparisons, coefficients=None):
+def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=()):
     """The curves a run's grouped CV draws: ``[(label, coefficient, FeatureSet,
     train_points)]``.
 
     One curve per coefficient (its ``phys`` set, the one set every run has that is not
-    chosen itself) and per envelope case of fewer than every training manoeuvre.
+    chosen itself), one per coefficient of the structured networks when
+    ``feature_sets`` has ``struct`` (label ``("structured", coef)``: their own epoch
+    count), and one per envelope case of fewer than every training manoeuvre.
     """
     jobs = []
     if "features" in comparisons:
         for coef in coefficients or COEFFICIENTS:
             fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}))[CV_FEATURE_SET]
             jobs.append((("features", coef), coef, fs, None))
+        if STRUCTURED_CHOICE in feature_sets:
+            for coef in coefficients or COEFFICIENTS:
+                fs = dict(feature_sets_of(coef, (STRUCTURED_CHOICE,), {}))[STRUCTURED_CHOICE]
+                jobs.append((("structured", coef), coef, fs, None))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
             if points is not None:
@@ -79,24 +87,30 @@ def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cf
 
 
 def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir,
-              show=True, coefficients=None, run=None):
+              show=True, coefficients=None, run=None, feature_sets=()):
     """Epoch counts by grouped CV over training manoeuvres, cached in ``cache_dir``.
 
     A coefficient's models train its best epoch; an envelope case's curve is reported,
     not used (:func:`envelope_epochs`). Returns an :class:`EpochChoice`. ``run``: the
     run's :func:`~sysid.provenance.run_stamp`, kept beside each curve drawn now
     (``<key>.provenance.json``, with the CV's wall time ``training_s``).
+    ``feature_sets``: the run's choices (``struct`` adds the structured curves).
     """
     from ..identification.crossval import cv_epochs as curves
-    from ..identification.regressor import CoefficientRegressor
+    from ..identification.families import make
 
-    jobs = cv_jobs(campaign, comparisons, coefficients)
-    cfg = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
+    jobs = cv_jobs(campaign, comparisons, coefficients, feature_sets)
+    base = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
+
+    def cfg_of(label):
+        return training_of(STRUCTURED_CHOICE if label[0] == "structured" else None, base)
+
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
     found, todo, stamps = {}, [], []
     for job in jobs:
-        path = cache_dir / f"{cv_cache_key(data_key, job[1], job[2], job[3], cfg, cv_cfg)}.json"
+        key = cv_cache_key(data_key, job[1], job[2], job[3], cfg_of(job[0]), cv_cfg)
+        path = cache_dir / f"{key}.json"
         if path.exists():
             found[job[0]] = json.loads(path.read_text())
             try:
@@ -111,9 +125,9 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
             f"training manoeuvres, {len(todo)} curve(s) of up to {cv_cfg['max_epochs']} "
             f"epochs (patience {cv_cfg['patience']})", show)
         ests, frames = [], []
-        for (_, coef, fs, points), _ in todo:
+        for (label, coef, fs, points), _ in todo:
             cd = coefficient_data(data, coef, points)
-            ests.append(CoefficientRegressor(fs, cd.target, **cfg))
+            ests.append(make(fs, cd.target, cfg_of(label)))
             frames.append(cd.train)
         with Progress(int(cv_cfg["max_epochs"]), "  grouped CV", unit="epoch",
                       enabled=show) as bar:
@@ -151,8 +165,8 @@ def envelope_epochs(campaign, data, epochs_of, batch_size):
 
 
 def epochs_from(path):
-    """``{("features", coef) | ("envelope", case): epochs}`` another run chose (its
-    report folder or ``summary.json``, ``config.epochs_chosen``)."""
+    """``{("features" | "structured", coef) | ("envelope", case): epochs}`` another run
+    chose (its report folder or ``summary.json``, ``config.epochs_chosen``)."""
     path = Path(path)
     file = path / "summary.json" if path.is_dir() else path
     try:
@@ -161,6 +175,7 @@ def epochs_from(path):
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
         raise CompareError(f"--epochs-from {path}: not the summary.json of a run that "
                            f"chose its epochs ({type(err).__name__}: {err}).") from None
-    if not out or any(k[0] not in ("features", "envelope") or v < 1 for k, v in out.items()):
+    if not out or any(k[0] not in ("features", "structured", "envelope") or v < 1
+                      for k, v in out.items()):
         raise CompareError(f"--epochs-from {path}: no epoch counts to use ({chosen!r}).")
     return out

@@ -49,6 +49,7 @@ class ModelScores:
     target_vs_truth: dict | None = None
     target_vs_truth_per_manoeuvre: dict | None = None
     model_config_key: str | None = None
+    family: str = "network"
 
     def to_dict(self):
         """The ``summary.json`` entry (keys in the schema's order)."""
@@ -65,7 +66,7 @@ class ModelScores:
                     "n_validation_samples": self.n_validation_samples,
                     "epochs_run": self.epochs_run, "model_key": self.model_key,
                     "model_config_key": self.model_config_key,
-                    "features": list(self.features)})
+                    "family": self.family, "features": list(self.features)})
         return out
 
 
@@ -113,7 +114,7 @@ def _score_model(spec, model, data):
                         parts["per_manoeuvre"], int(len(cd.train)), int(len(val)),
                         int(model.epochs_run_), spec.key,
                         tuple(spec.features["expressions"]), **truth,
-                        model_config_key=spec.config_key)
+                        model_config_key=spec.config_key, family=spec.family)
     return entry, val
 
 

@@ -19,14 +19,34 @@ from functools import cached_property
 from ..errors import CompareError
 from ..identification.datasets import COEFFICIENTS
 from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
+from ..identification.structured import SCHEDULE, STRUCTURED_NETWORK
 from ..provenance import code_fingerprint
 
 __all__ = ["ModelSpec", "config_hash", "feature_sets_of", "envelope_cases", "model_specs",
-           "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP"]
+           "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP",
+           "STRUCTURED_CHOICE", "STRUCTURED_TRAINING", "training_of"]
 
-#: Feature-set choice -> feature set, per coefficient group.
-FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys"},
-               "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys"}}
+#: Feature-set choice -> feature set, per coefficient group (``struct``: the excitation
+#: terms of the structured models).
+FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys",
+                                "struct": "long_struct"},
+               "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys",
+                           "struct": "lat_struct"}}
+#: The choice trained as a structured network
+#: (:class:`~sysid.identification.structured.StructuredRegressor`).
+STRUCTURED_CHOICE = "struct"
+#: What a structured model's training settings add to (and replace in) the run's: its
+#: family, scheduling variables and network (the plain network's ``--network`` settings
+#: are not its own).
+STRUCTURED_TRAINING = {"family": "structured", "schedule": list(SCHEDULE),
+                       **STRUCTURED_NETWORK}
+
+
+def training_of(choice, train_cfg):
+    """The training settings of a model of feature-set ``choice``: the run's, with
+    :data:`STRUCTURED_TRAINING` for the structured choice."""
+    return dict(train_cfg, **STRUCTURED_TRAINING) if choice == STRUCTURED_CHOICE \
+        else dict(train_cfg)
 #: The feature-set choice whose cross-validation curve sets a coefficient's epoch count.
 CV_FEATURE_SET = "phys"
 #: The envelope comparison's feature set (the thesis' complex longitudinal set).
@@ -99,6 +119,11 @@ class ModelSpec:
                             "code": self.code or code_fingerprint("model")}, 16)
 
     @property
+    def family(self):
+        """``'network'`` or ``'structured'`` (:mod:`sysid.identification.families`)."""
+        return self.train.get("family", "network")
+
+    @property
     def target(self):
         """The target column of the coefficient (``cd``, ``cm_ref``...)."""
         return COEFFICIENTS[self.coefficient][0]
@@ -169,8 +194,10 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
     selected : dict, optional
         Coefficient -> stepwise-selected :class:`FeatureSet`.
     epochs_of : dict, optional
-        ``("features", coefficient)`` / ``("envelope", case)`` -> the epoch count chosen
-        for it (default: ``train_cfg['epochs']``).
+        ``("features", coefficient)`` / ``("structured", coefficient)`` /
+        ``("envelope", case)`` -> the epoch count chosen for it (default:
+        ``train_cfg['epochs']``; a structured model without its own count takes the
+        coefficient's).
     coefficients : sequence of str, optional
         Only these coefficients' feature-set models.
     seed : int, optional
@@ -182,8 +209,9 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
     if "features" in comparisons:
         for coef in coefficients or COEFFICIENTS:
             for choice, fs in feature_sets_of(coef, choices, selected):
+                own = ("structured", coef) if choice == STRUCTURED_CHOICE else None
                 rows.append(("features", coef, fs, choice, None, None,
-                             epochs_of.get(("features", coef))))
+                             epochs_of.get(own, epochs_of.get(("features", coef)))))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
             rows.append(("envelope", "Cm", ENVELOPE_FEATURE_SET, "fs2", case, points,
@@ -191,7 +219,7 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
                          else epochs_of.get(("features", "Cm"))))
     specs = []
     for kind, coef, fs, choice, case, points, chosen in rows:
-        cfg = dict(train_cfg)
+        cfg = training_of(choice, train_cfg)
         if chosen is not None:
             cfg["epochs"] = int(chosen)
         specs.append(ModelSpec(kind, coef, fs.name, choice, fs.to_dict(), points, cfg,

@@ -179,7 +179,8 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None):
             chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,
                                dict(config.training, seed=config.seeds[0]),
                                config.preset_settings["cv"], Path(cache) / "cv",
-                               config.show, config.coefficients, run)
+                               config.show, config.coefficients, run,
+                               feature_sets=config.feature_sets)
     if "envelope" in config.comparisons and (config.cross_validates or borrowed is not None):
         chosen.update(envelope_epochs(campaign, md.data, chosen,
                                       config.training["batch_size"]))
@@ -215,11 +216,12 @@ def training_data_path(mds, seeds, cache):
 
 
 def _load(spec, cache_dir):
-    from ..identification.regressor import CoefficientRegressor, ModelError
+    from ..identification.families import load
+    from ..identification.regressor import ModelError
 
     folder = Path(cache_dir) / spec.key
     try:
-        return CoefficientRegressor.load(folder)
+        return load(spec.train, folder)
     except ModelError as err:
         raise CompareError(f"corrupt cache entry {folder}: {err}") from None
 

@@ -288,3 +288,23 @@ def test_compat_run_scores_the_estimates_and_corrects_the_data(quick_run, tmp_pa
     assert key != summary["results"]["features"]["CD"]["long_fs1"]["model_key"]
     assert main(["weight-balance", "--compat", "--quiet"]) == 2
     assert "--compat belongs to" in capsys.readouterr().err
+
+
+def test_a_structured_model_runs_through_the_pipeline(tmp_path):
+    """The ``struct`` choice: trained as a structured network, scored, cached, reloaded."""
+    from sysid.compare import RunConfig
+
+    cfg = RunConfig.from_preset("quick", comparison="features", out=tmp_path / "st",
+                                epochs=1, checks=False, feature_sets=("struct",),
+                                coefficients=("Cn",), quiet=True)
+    first = run(cfg)
+    entry = first["results"]["features"]["Cn"]["lat_struct"]
+    assert entry["family"] == "structured" and entry["epochs_run"] == 1
+    assert entry["features"] == ["aileron", "rudder", "lef", "phat", "rhat"]
+    assert np.isfinite(entry["overall"]["mse"]) and entry["n_validation_samples"] > 0
+    meta = json.loads((tmp_path / "st" / "cache" / "models" / entry["model_key"]
+                       / "model.json").read_text())
+    assert meta["params"]["schedule"] == ["alpha", "beta"]
+    again = run(cfg)
+    assert again["models"]["from_cache"] == 1
+    assert again["results"]["features"] == first["results"]["features"]

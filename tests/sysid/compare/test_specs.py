@@ -135,3 +135,26 @@ def test_the_command_line_and_the_api_build_the_same_config(tmp_path):
     args = parser().parse_args(["--config", str(path), "--epochs", "7"])
     cfg = config_from_args(args)
     assert (cfg.preset, cfg.seeds, cfg.epochs) == ("thesis", (4,), 7)
+
+
+def test_the_structured_choice_trains_structured_networks_with_their_own_epochs():
+    cfg = RunConfig.from_preset("thesis", feature_sets=("phys", "struct"))
+    camp = campaign_preset(cfg.preset_settings["campaign"])
+    train = dict(cfg.training, seed=0)
+    chosen = {("features", "Cm"): 30, ("structured", "Cm"): 55, ("features", "Cl"): 20}
+    specs = {(s.coefficient, s.feature_set): s for s in
+             model_specs(camp, ("features",), {"d": 1}, train, cfg.feature_sets,
+                         epochs_of=chosen, coefficients=("Cm", "Cl"))}
+    sm, sl, pm = specs["Cm", "long_struct"], specs["Cl", "lat_struct"], specs["Cm", "long_phys"]
+    assert sm.family == sl.family == "structured" and pm.family == "network"
+    assert "family" not in pm.train                     # plain settings stay what they were
+    assert sm.train["schedule"] == ["alpha", "beta"]
+    assert (sm.train["hidden_layers"], sm.train["units"], sm.train["activation"]) == (
+        3, 64, "tanh")
+    # Its own CV count, else the coefficient's.
+    assert (sm.train["epochs"], sl.train["epochs"], pm.train["epochs"]) == (55, 20, 30)
+    assert sm.key != pm.key
+    labels = [label for label, *_ in cv_jobs(camp, ("features",), ("Cm",), cfg.feature_sets)]
+    assert labels == [("features", "Cm"), ("structured", "Cm")]
+    assert [label for label, *_ in cv_jobs(camp, ("features",), ("Cm",))] == [
+        ("features", "Cm")]
