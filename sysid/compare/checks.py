@@ -124,11 +124,12 @@ def _entry(model, val, target, n_params, fit_time_s, terms=None):
     return e
 
 
-def _fit_baselines(data, networks, show):
-    """Fit and score every classical model; returns (entries, fitted models)."""
+def _fit_baselines(data, networks, show, training_data="per_type"):
+    """Fit and score every classical model on the networks' training data; returns
+    (entries, fitted models)."""
     entries, fitted = {}, {}
     for coef in COEFFICIENTS:
-        cd = coefficient_data(data, coef)
+        cd = coefficient_data(data, coef, training_data=training_data)
         val = cd.validation
         net = networks[coef]
         entries[coef] = {"network": _entry(net, val, cd.target, net.n_params_,
@@ -209,7 +210,7 @@ def _diagnose(networks, logs, show):
 
 
 def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=False,
-               decoupled=True):
+               decoupled=True, training_data="per_type"):
     """Baselines and simulation of a comparison run (cached).
 
     Parameters
@@ -231,6 +232,8 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
     diagnose : bool
         Also fly each network alone with the tables for the other five coefficients
         (``simulation_diagnosis``): which coefficient's model breaks the match.
+    training_data : {'per_type', 'global'}
+        What the baselines train on (the networks' training data).
 
     Returns
     -------
@@ -250,7 +253,7 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
         return (json.loads((folder / "checks.json").read_text()),
                 pd.read_parquet(folder / "traces.parquet"))
     say("baselines: OLS, stepwise and MOF models of each coefficient", show)
-    baselines, fitted = _fit_baselines(data, networks, show)
+    baselines, fitted = _fit_baselines(data, networks, show, training_data)
     families = {"network": IdentifiedAeroModel({c: n.to_numpy() for c, n in networks.items()})}
     for method in CLASSICAL:
         families[method] = IdentifiedAeroModel({c: fitted[c][method] for c in COEFFICIENTS})

@@ -12,6 +12,7 @@ from f16_model.errors import F16Error
 
 from ..errors import CompareError
 from ..flighttest.sensors import SENSOR_PRESETS
+from ..identification.datasets import TRAINING_DATA
 from .config import FEATURE_CHOICES, WB_PRESET_NAMES, RunConfig
 from .engine import ENGINES
 
@@ -89,8 +90,13 @@ def parser():
                     help="train for the epoch counts another run's grouped CV chose (its "
                          "report folder), e.g. a sensor variant of the thesis preset")
     ap.add_argument("--feature-sets", nargs="+", choices=FEATURE_CHOICES,
-                    help="feature sets per coefficient (default: all four: the thesis' "
-                         "fs1 and fs2, phys, and the stepwise-selected sel)")
+                    help="feature sets per coefficient (default: the preset's four: the "
+                         "thesis' fs1 and fs2, phys, and the stepwise-selected sel; "
+                         "struct: a structured network on its excitation terms)")
+    ap.add_argument("--training-data", choices=TRAINING_DATA,
+                    help="what each coefficient's models train on: its own manoeuvre "
+                         "types (per_type, the thesis') or every training manoeuvre "
+                         "(global)")
     ap.add_argument("--coefficients", nargs="+", metavar="COEF",
                     help="only these coefficients' feature-set models (e.g. CD CL Cm; "
                          "needs --no-checks)")

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import CompareError
 from ..flighttest.sensors import SENSOR_PRESETS
-from ..identification.datasets import COEFFICIENTS
+from ..identification.datasets import COEFFICIENTS, TRAINING_DATA
 
 __all__ = ["PRESETS", "WB_PRESET_NAMES", "FEATURE_CHOICES", "COMPARISONS", "NETWORK_KEYS",
            "RunConfig", "load_network", "network_label", "protocol_differences",
@@ -189,6 +189,11 @@ class RunConfig:
     feature_sets : tuple of str
         Feature sets per coefficient, of :data:`FEATURE_CHOICES` (default: the
         preset's).
+    training_data : {'per_type', 'global'}
+        What the feature-set models (and the baselines, the selection and the CV beside
+        them) train on: each coefficient's own manoeuvre types (the thesis') or every
+        training manoeuvre (:func:`~sysid.identification.datasets.coefficient_data`).
+        The envelope cases keep their own manoeuvres.
     """
 
     comparison: str = "all"
@@ -211,6 +216,7 @@ class RunConfig:
     epochs_from: str | None = None
     coefficients: tuple | None = None
     feature_sets: tuple | None = None
+    training_data: str = "per_type"
     network_settings: dict = field(default=None, init=False, compare=False, repr=False)
     network_file: str | None = field(default=None, init=False, compare=False, repr=False)
 
@@ -230,6 +236,7 @@ class RunConfig:
             raise CompareError(f"jobs must be a positive integer, got {self.jobs!r}.")
         put("seeds", _seed_tuple(self.seeds))
         _choice("fidelity", self.fidelity, _FIDELITIES)
+        _choice("training_data", self.training_data, TRAINING_DATA)
         if self.engine not in _ENGINES:
             raise CompareError(f"unknown engine {self.engine!r}; valid: "
                                f"{', '.join(_ENGINES)}.")
@@ -373,6 +380,8 @@ class RunConfig:
             args += ["--coefficients", *self.coefficients]
         if tuple(self.feature_sets) != tuple(PRESETS[self.preset]["feature_sets"]):
             args += ["--feature-sets", *self.feature_sets]
+        if self.training_data != "per_type":
+            args += ["--training-data", self.training_data]
         if not self.checks:
             args.append("--no-checks")
         if self.beside is not None:
@@ -429,6 +438,9 @@ def _protocol_settings(config):
     out.update({k: str(v) for k, v in training.items() if k != "epochs"})
     out.update({"compat": "on" if config.compat else "off",
                 "feature sets": ", ".join(config.feature_sets),
+                "training data": ("each coefficient's manoeuvre types"
+                                  if config.training_data == "per_type"
+                                  else "every training manoeuvre"),
                 "coefficients": ", ".join(config.coefficients or COEFFICIENTS)})
     return out
 
@@ -443,7 +455,7 @@ def protocol_differences(config):
     ``epochs_from``), every training setting but the epoch limit (patience, batch size,
     validation fraction, and the network and optimiser settings of a ``--network``
     file: layers, units, activation, learning rate, step decay), the compatibility
-    correction, the feature sets and the coefficients. Left out, since they change no
+    correction, the feature sets, the training data and the coefficients. Left out, since they change no
     model and no score: the seeds (how many repeats the mean and spread are taken over;
     the thesis trains one network per setting, and one seed calls no difference
     anyway), the comparison, the checks, jobs, engine, output folder and the variant

@@ -51,7 +51,6 @@ def estimators_for(specs, data, train_cfg=None):
     ``seed`` (or of its training settings' seed). ``train_cfg`` is unused and kept for
     the engines' signature.
     """
-    from ..identification.datasets import coefficient_data
     from ..identification.families import make
 
     by_seed = ({k: g for k, g in data.groupby("seed", sort=False)}
@@ -61,7 +60,7 @@ def estimators_for(specs, data, train_cfg=None):
         cfg = spec.train
         rows = data if by_seed is None else by_seed[
             spec.seed if spec.seed is not None else cfg["seed"]]
-        cd = coefficient_data(rows, spec.coefficient, spec.train_points)
+        cd = spec.data(rows)
         ests.append(make(spec.feature_set_obj(), cd.target, cfg))
         frames.append(cd.train)
     return ests, frames

@@ -67,34 +67,41 @@ def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=()):
     return jobs
 
 
-def cv_config_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg):
+def cv_config_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg,
+                  training_data="per_type"):
     """The settings key (16 hex digits) of one CV curve: what it is told, without the
     code."""
     doc = {"data": data_key, "coefficient": coefficient, "features": features.to_dict(),
            "train_points": None if train_points is None else list(train_points),
            "training": train_cfg, "cv": cv_cfg}
+    if training_data != "per_type":              # the thesis' keys stay what they were
+        doc["training_data"] = training_data
     return config_hash(doc, 16)
 
 
 def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg,
-                 code=None):
+                 code=None, training_data="per_type"):
     """The cache key (16 hex digits) of one CV curve: :func:`cv_config_key` and the code
     fingerprint (``code``, default :func:`~sysid.provenance.code_fingerprint` of scope
     ``model``), so that changed code computes the curve anew."""
     return config_hash({"config": cv_config_key(data_key, coefficient, features,
-                                                train_points, train_cfg, cv_cfg),
+                                                train_points, train_cfg, cv_cfg,
+                                                training_data),
                         "code": code or code_fingerprint("model")}, 16)
 
 
 def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir,
-              show=True, coefficients=None, run=None, feature_sets=()):
+              show=True, coefficients=None, run=None, feature_sets=(),
+              training_data="per_type"):
     """Epoch counts by grouped CV over training manoeuvres, cached in ``cache_dir``.
 
     A coefficient's models train its best epoch; an envelope case's curve is reported,
     not used (:func:`envelope_epochs`). Returns an :class:`EpochChoice`. ``run``: the
     run's :func:`~sysid.provenance.run_stamp`, kept beside each curve drawn now
     (``<key>.provenance.json``, with the CV's wall time ``training_s``).
-    ``feature_sets``: the run's choices (``struct`` adds the structured curves).
+    ``feature_sets``: the run's choices (``struct`` adds the structured curves);
+    ``training_data``: what the feature-set models train on (the envelope cases' curves
+    keep their manoeuvres).
     """
     from ..identification.crossval import cv_epochs as curves
     from ..identification.families import make
@@ -105,11 +112,15 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
     def cfg_of(label):
         return training_of(STRUCTURED_CHOICE if label[0] == "structured" else None, base)
 
+    def data_of(label):
+        return "per_type" if label[0] == "envelope" else training_data
+
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
     found, todo, stamps = {}, [], []
     for job in jobs:
-        key = cv_cache_key(data_key, job[1], job[2], job[3], cfg_of(job[0]), cv_cfg)
+        key = cv_cache_key(data_key, job[1], job[2], job[3], cfg_of(job[0]), cv_cfg,
+                           training_data=data_of(job[0]))
         path = cache_dir / f"{key}.json"
         if path.exists():
             found[job[0]] = json.loads(path.read_text())
@@ -126,7 +137,7 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
             f"epochs (patience {cv_cfg['patience']})", show)
         ests, frames = [], []
         for (label, coef, fs, points), _ in todo:
-            cd = coefficient_data(data, coef, points)
+            cd = coefficient_data(data, coef, points, data_of(label))
             ests.append(make(fs, cd.target, cfg_of(label)))
             frames.append(cd.train)
         with Progress(int(cv_cfg["max_epochs"]), "  grouped CV", unit="epoch",
@@ -135,7 +146,8 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
                           int(cv_cfg["patience"]), progress=bar)
         for ((label, coef, fs, points), path), rec in zip(todo, recs):
             rec = dict(rec, coefficient=coef, feature_set=fs.name,
-                       train_points=None if points is None else list(points))
+                       train_points=None if points is None else list(points),
+                       training_data=data_of(label))
             write_json(path, rec, default=float)
             if run is not None:
                 write_json(path.with_suffix(".provenance.json"),

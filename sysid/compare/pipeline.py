@@ -76,6 +76,7 @@ def config_record(config, campaign, campaign_file, chosen):
             "cv": p["cv"] if cv else None,
             "epochs_chosen": {" ".join(k): v for k, v in chosen.items()},
             "feature_sets": list(config.feature_sets),
+            "training_data": config.training_data,
             "coefficients": list(config.coefficients or COEFFICIENTS),
             "network": network_label(config.training), "network_file": config.network_file,
             "campaign": campaign.name, "campaign_file": campaign_file,

@@ -18,7 +18,6 @@ import numpy as np
 
 from ..errors import CompareError
 from ..flighttest.flightlog import TRUTH_PREFIX
-from ..identification.datasets import coefficient_data
 from ..identification.metrics import score
 from ..io import write_json
 
@@ -91,7 +90,7 @@ def _scores(frame, target, pred):
 
 
 def _score_model(spec, model, data):
-    cd = coefficient_data(data, spec.coefficient, spec.train_points)
+    cd = spec.data(data)
     val = cd.validation.copy()
     val["prediction"] = model.predict(val)
     overall, vs_truth = _scores(val, cd.target, val["prediction"].to_numpy())

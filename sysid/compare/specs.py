@@ -83,6 +83,9 @@ class ModelSpec:
         What the modelling data depend on (:class:`sysid.compare.stages.ModellingData`).
     case : str or None
         The envelope case (``kind == 'envelope'``).
+    training_data : {'per_type', 'global'}
+        The coefficient's own manoeuvre types or every training manoeuvre
+        (:func:`~sysid.identification.datasets.coefficient_data`).
     seed : int or None
         The seed whose data it trains on (a run over several seeds).
     code : str
@@ -101,6 +104,7 @@ class ModelSpec:
     case: str | None = None
     seed: int | None = None
     code: str = ""
+    training_data: str = "per_type"
 
     @cached_property
     def config_key(self):
@@ -110,6 +114,8 @@ class ModelSpec:
                "train_points": (None if self.train_points is None
                                 else list(self.train_points)),
                "training": self.train}
+        if self.training_data != "per_type":     # the thesis' keys stay what they were
+            doc["training_data"] = self.training_data
         return config_hash(doc, 16)
 
     @cached_property
@@ -147,7 +153,14 @@ class ModelSpec:
         """The same spec, labelled with the seed whose data it trains on (same key)."""
         return ModelSpec(self.kind, self.coefficient, self.feature_set, self.choice,
                          self.features, self.train_points, self.train, self.data_key,
-                         self.case, seed, self.code)
+                         self.case, seed, self.code, self.training_data)
+
+    def data(self, data):
+        """The :class:`~sysid.identification.datasets.CoefficientData` it trains and is
+        scored on, from a modelling data set."""
+        from ..identification.datasets import coefficient_data
+
+        return coefficient_data(data, self.coefficient, self.train_points, self.training_data)
 
 
 def feature_sets_of(coef, choices, selected):
@@ -178,7 +191,8 @@ def envelope_cases(campaign):
 
 
 def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2"),
-                selected=None, epochs_of=None, coefficients=None, seed=None):
+                selected=None, epochs_of=None, coefficients=None, seed=None,
+                training_data="per_type"):
     """The models of one seed's run, as :class:`ModelSpec` (in report order).
 
     Parameters
@@ -202,6 +216,8 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
         Only these coefficients' feature-set models.
     seed : int, optional
         Label of the specs (:attr:`ModelSpec.seed`); not part of the key.
+    training_data : {'per_type', 'global'}
+        The feature-set models' training data (the envelope cases keep theirs).
     """
     selected = selected or {}
     epochs_of = epochs_of or {}
@@ -223,7 +239,9 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
         if chosen is not None:
             cfg["epochs"] = int(chosen)
         specs.append(ModelSpec(kind, coef, fs.name, choice, fs.to_dict(), points, cfg,
-                               data_key, case, seed))
+                               data_key, case, seed,
+                               training_data=training_data if kind == "features"
+                               else "per_type"))
     return specs
 
 

@@ -158,13 +158,14 @@ def select_features(config, data, seed):
         "manoeuvres", config.show)
     out = {}
     for coef in config.coefficients or COEFFICIENTS:
-        cd = coefficient_data(data, coef)
+        cd = coefficient_data(data, coef, training_data=config.training_data)
         n_man = cd.train["test_point"].nunique()
         if n_man < SEL_MIN_MANOEUVRES:
             say(f"  {coef}: {n_man} training manoeuvre(s), fewer than the "
                 f"{SEL_MIN_MANOEUVRES} a grouped CV needs: no selected set", config.show)
             continue
-        out[coef] = stepwise_select(data, coef, n_folds=min(SEL_FOLDS, n_man), seed=seed)
+        out[coef] = stepwise_select(data, coef, n_folds=min(SEL_FOLDS, n_man), seed=seed,
+                                    training_data=config.training_data)
     return out
 
 
@@ -180,7 +181,8 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None):
                                dict(config.training, seed=config.seeds[0]),
                                config.preset_settings["cv"], Path(cache) / "cv",
                                config.show, config.coefficients, run,
-                               feature_sets=config.feature_sets)
+                               feature_sets=config.feature_sets,
+                               training_data=config.training_data)
     if "envelope" in config.comparisons and (config.cross_validates or borrowed is not None):
         chosen.update(envelope_epochs(campaign, md.data, chosen,
                                       config.training["batch_size"]))
@@ -196,7 +198,8 @@ def run_specs(config, campaign, mds, selections, chosen):
         specs = model_specs(campaign, config.comparisons, mds[sd].data_key,
                             dict(config.training, seed=sd), config.feature_sets,
                             {c: r.feature_set for c, r in selections[sd].items()},
-                            chosen, config.coefficients, seed=sd)
+                            chosen, config.coefficients, seed=sd,
+                            training_data=config.training_data)
         out[sd] = specs
     return out
 
@@ -299,11 +302,13 @@ def check_models(config, md, specs, models, cache):
                 and s.feature_set == SIMULATION_FEATURE_SETS[
                     COEFFICIENTS[s.coefficient][2]].name}
     p = config.preset_settings
+    key_doc = {"data": md.data_key, "networks": net_keys, "code": code_fingerprint("checks")}
+    if config.training_data != "per_type":
+        key_doc["training_data"] = config.training_data
     return run_checks(md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
-                      Path(cache) / "checks", {"data": md.data_key, "networks": net_keys,
-                                               "code": code_fingerprint("checks")},
-                      config.show, diagnose=p.get("diagnose", False),
-                      decoupled=p.get("decoupled", True))
+                      Path(cache) / "checks", key_doc, config.show,
+                      diagnose=p.get("diagnose", False), decoupled=p.get("decoupled", True),
+                      training_data=config.training_data)
 
 
 def load_beside(path):

@@ -4,6 +4,11 @@ Longitudinal CD, CL and Cm come from the short-period manoeuvres; CY from the
 bank-to-bank and Dutch-roll manoeuvres together, Cl from bank to bank, Cn from Dutch
 roll. Moments are about the aerodynamic reference point (the tables' own point).
 Training and validation are split **by manoeuvre**, following each manoeuvre's role.
+
+Beyond the thesis, ``training_data='global'`` trains every coefficient on every training
+manoeuvre of every type (longitudinal models also see the bank-to-banks and Dutch rolls,
+where the aircraft flies banked and sideslipping); validation stays on the coefficient's
+own manoeuvre types, so the two are scored on the same manoeuvres.
 """
 
 from dataclasses import dataclass
@@ -12,7 +17,8 @@ import pandas as pd
 
 from ..errors import SysidError
 
-__all__ = ["COEFFICIENTS", "DatasetError", "CoefficientData", "coefficient_data"]
+__all__ = ["COEFFICIENTS", "TRAINING_DATA", "DatasetError", "CoefficientData",
+           "coefficient_data"]
 
 #: Coefficient -> (target column of the modelling data set, manoeuvre types, group).
 COEFFICIENTS = {
@@ -23,6 +29,11 @@ COEFFICIENTS = {
     "Cl": ("cl_ref", ("bank_to_bank",), "lateral"),
     "Cn": ("cn_ref", ("dutch_roll",), "lateral"),
 }
+
+
+#: Which training manoeuvres a coefficient learns from: its own types (the thesis') or
+#: every type.
+TRAINING_DATA = ("per_type", "global")
 
 
 class DatasetError(SysidError, ValueError):
@@ -48,7 +59,7 @@ class CoefficientData:
     validation: pd.DataFrame
 
 
-def coefficient_data(data, coefficient, train_points=None):
+def coefficient_data(data, coefficient, train_points=None, training_data="per_type"):
     """Split the modelling data set for one coefficient by manoeuvre role.
 
     Parameters
@@ -59,16 +70,23 @@ def coefficient_data(data, coefficient, train_points=None):
     coefficient : {'CD', 'CL', 'Cm', 'CY', 'Cl', 'Cn'}
     train_points : sequence of str, optional
         Restrict training to these test points (an envelope-coverage case).
+    training_data : {'per_type', 'global'}
+        Train on the coefficient's own manoeuvre types (the thesis) or on every
+        training manoeuvre; the validation rows are the coefficient's types either way.
     """
     if coefficient not in COEFFICIENTS:
         raise DatasetError(f"unknown coefficient {coefficient!r}; valid: {list(COEFFICIENTS)}.")
+    if training_data not in TRAINING_DATA:
+        raise DatasetError(f"training_data must be one of {', '.join(TRAINING_DATA)}, got "
+                           f"{training_data!r}.")
     for col in ("test_point", "manoeuvre", "role"):
         if col not in data.columns:
             raise DatasetError(f"the modelling data set lacks the column {col!r}; build it "
                                "with sysid.coefficients.preprocess.preprocess_logs.")
     target, manoeuvres, _ = COEFFICIENTS[coefficient]
     rows = data[data["manoeuvre"].isin(manoeuvres)]
-    train = rows[rows["role"] == "train"]
+    train = (rows if training_data == "per_type" else data)
+    train = train[train["role"] == "train"]
     if train_points is not None:
         wanted = set(train_points)
         if not wanted:

@@ -218,10 +218,12 @@ def _finite_column(train, col, coefficient, what):
     return values
 
 
-def _prepare(data, coefficient, candidates, n_folds, seed, train_points):
+def _prepare(data, coefficient, candidates, n_folds, seed, train_points,
+             training_data="per_type"):
     """Training matrix, target, folds and per-row fold index (validation never read)."""
     group, library = _library(coefficient, candidates)
-    cd = coefficient_data(data, coefficient, train_points=train_points)
+    cd = coefficient_data(data, coefficient, train_points=train_points,
+                          training_data=training_data)
     train = cd.train
     if cd.target not in train.columns:
         raise SelectionError(f"{coefficient}: the modelling data set lacks the target "
@@ -349,7 +351,7 @@ def _relative(previous, new):
 
 
 def stepwise_select(data, coefficient, candidates=None, n_folds=5, seed=0, max_terms=12,
-                    min_improvement=0.01, train_points=None):
+                    min_improvement=0.01, train_points=None, training_data="per_type"):
     """Choose input features of a coefficient by forward stepwise regression.
 
     Parameters
@@ -375,6 +377,9 @@ def stepwise_select(data, coefficient, candidates=None, n_folds=5, seed=0, max_t
     train_points : sequence of str, optional
         Restrict training to these test points (as
         :func:`~sysid.identification.datasets.coefficient_data`).
+    training_data : {'per_type', 'global'}
+        The coefficient's own manoeuvre types or every training manoeuvre (as
+        :func:`~sysid.identification.datasets.coefficient_data`).
 
     Returns
     -------
@@ -399,7 +404,8 @@ def stepwise_select(data, coefficient, candidates=None, n_folds=5, seed=0, max_t
     n_folds, seed, max_terms, min_improvement = _check_args(n_folds, seed, max_terms,
                                                             min_improvement)
     group, library, X, y, fold_of_row, folds = _prepare(data, coefficient, candidates,
-                                                        n_folds, seed, train_points)
+                                                        n_folds, seed, train_points,
+                                                        training_data)
     grams = _FoldGrams(X, y, fold_of_row, n_folds)
     exprs = library.expressions
     steps = [_step(0, None, 0, grams.fold_mse([0]), None)]

@@ -290,16 +290,28 @@ def test_compat_run_scores_the_estimates_and_corrects_the_data(quick_run, tmp_pa
     assert "--compat belongs to" in capsys.readouterr().err
 
 
-def test_a_structured_model_runs_through_the_pipeline(tmp_path):
-    """The ``struct`` choice: trained as a structured network, scored, cached, reloaded."""
+def test_a_structured_model_on_global_training_data_runs_through_the_pipeline(tmp_path):
+    """The ``struct`` choice: trained as a structured network, scored, cached, reloaded;
+    ``training_data='global'``: on every training manoeuvre, said so in the config."""
+    import pandas as pd
+
     from sysid.compare import RunConfig
+    from sysid.identification.datasets import coefficient_data
 
     cfg = RunConfig.from_preset("quick", comparison="features", out=tmp_path / "st",
                                 epochs=1, checks=False, feature_sets=("struct",),
-                                coefficients=("Cn",), quiet=True)
+                                coefficients=("Cn",), quiet=True, training_data="global")
     first = run(cfg)
     entry = first["results"]["features"]["Cn"]["lat_struct"]
     assert entry["family"] == "structured" and entry["epochs_run"] == 1
+    assert first["config"]["training_data"] == "global"
+    assert any(d.startswith("training data: every training manoeuvre")
+               for d in first["config"]["protocol_differences"])
+    assert "--training-data global" in first["config"]["command"]
+    (path,) = (tmp_path / "st" / "cache").glob("data_*.parquet")
+    data = pd.read_parquet(path)
+    assert entry["n_train_samples"] == len(data[data.role == "train"]) > len(
+        coefficient_data(data, "Cn").train)
     assert entry["features"] == ["aileron", "rudder", "lef", "phat", "rhat"]
     assert np.isfinite(entry["overall"]["mse"]) and entry["n_validation_samples"] > 0
     meta = json.loads((tmp_path / "st" / "cache" / "models" / entry["model_key"]

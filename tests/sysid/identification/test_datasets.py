@@ -30,3 +30,17 @@ def test_errors(data):
         coefficient_data(data, "Cm", train_points=[])
     with pytest.raises(DatasetError, match="not training"):
         coefficient_data(data, "Cm", train_points=["nope"])
+
+
+@pytest.mark.parametrize("coef", list(COEFFICIENTS))
+def test_global_training_data_is_every_training_manoeuvre_with_the_same_validation(data, coef):
+    own = coefficient_data(data, coef)
+    every = coefficient_data(data, coef, training_data="global")
+    train = data[data.role == "train"]
+    assert len(every.train) == len(train) > len(own.train)
+    assert set(every.train.manoeuvre) == set(train.manoeuvre)
+    assert set(every.train.role) == {"train"}
+    assert every.validation.equals(own.validation)
+    with pytest.raises(DatasetError, match="training_data must be one of per_type, global, "
+                                           "got 'all'"):
+        coefficient_data(data, coef, training_data="all")
