@@ -174,6 +174,11 @@ def _simulation_entry(rec):
     goal = [e[ch]["theil_u"] for ch in rec.goal_channels]
     e["goal_met"] = (not rec.diverged) and all(u is not None and u <= THEIL_U_GOAL
                                                for u in goal)
+    if rec.part60 is not None:
+        # Part 60 tolerances of the manoeuvre type (free flight), and both together.
+        e["part60"] = rec.part60
+        e["part60_met"] = rec.part60_met
+        e["proof_met"] = bool(e["goal_met"] and rec.part60_met)
     return e
 
 
@@ -191,8 +196,10 @@ def _fly(families, logs, mode, show):
                                               test_point=r.name, t_s=r.t_s))
         n_ok = sum(e["goal_met"] for e in results[fam].values())
         n_div = sum(e["diverged"] for e in results[fam].values())
+        n_60 = sum(bool(e.get("part60_met")) for e in results[fam].values())
+        part60 = f", {n_60} within the Part 60 tolerances" if mode == "free" else ""
         say(f"  {fam} ({mode}): {n_ok} of {len(recs)} manoeuvres with Theil U <= "
-            f"{THEIL_U_GOAL:g} on their excited channels, {n_div} diverged "
+            f"{THEIL_U_GOAL:g} on their excited channels{part60}, {n_div} diverged "
             f"({time.perf_counter() - t0:.1f} s)", show)
     return results, traces
 
@@ -242,7 +249,7 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
         with ``decoupled``, ``"simulation_diagnosis"`` with ``diagnose``,
         and the flown and logged time histories (columns ``family`` -- a family or
         ``"logged"`` --, ``mode`` -- ``free``, ``decoupled`` or ``logged`` --,
-        ``test_point``, ``t_s`` and :data:`CHANNELS`).
+        ``test_point``, ``t_s``, :data:`CHANNELS` and ``nz_g``).
     """
     doc = dict(key_doc, version=CHECKS_VERSION, diagnose=bool(diagnose),
                decoupled=bool(decoupled))

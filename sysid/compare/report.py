@@ -23,6 +23,7 @@ __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
            "plot_cv_curves", "pm", "beyond_spread", "ranking", "follows_thesis",
            "seed_role", "thesis_feature_index", "conclusion_features",
            "conclusion_envelope", "conclusion_baselines", "conclusion_simulation",
+           "conclusion_part60", "part60_cells",
            "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
 #: Channels of the simulation figures: log column -> (label, factor to the plotted unit).
@@ -422,6 +423,41 @@ def conclusion_simulation(simulation, goal):
         if div:
             line += " Diverged: " + "; ".join(div) + "."
         lines.append(line)
+    return lines
+
+
+def part60_cells(entry):
+    """``(status, detail)`` of a flight's Part 60 checks: ``'met'``/``'missed'`` and
+    each tolerance's worst excursion against it (``'pitch angle 0.8/1.5 deg'``), the
+    items of one "or" group joined by "or"."""
+    checks = entry.get("part60") or []
+    if not checks:
+        return "-", "no test for this manoeuvre type"
+    parts = []
+    for c in checks:
+        if "error" in c:
+            parts.append(f"{c['test'].replace('_', ' ')}: {c['error']}")
+            continue
+        for group in c["groups"]:
+            parts.append(" or ".join(
+                f"{i['quantity']} {fmt(abs(i['worst']))}/{fmt(i['tolerance'])} {i['unit']}"
+                + ("" if i["met"] else " (out)") for i in group))
+    return ("met" if entry.get("part60_met") else "missed"), "; ".join(parts)
+
+
+def conclusion_part60(simulation, goal):
+    """Per family: the free flights within the Part 60 tolerances, and within them and
+    the Theil U goal together (the proof of match)."""
+    lines = []
+    for fam, by_tp in simulation.items():
+        tested = {tp: e for tp, e in by_tp.items() if "part60_met" in e}
+        if not tested:
+            continue
+        n60 = sum(bool(e["part60_met"]) for e in tested.values())
+        both = [tp for tp, e in tested.items() if e["proof_met"]]
+        lines.append(f"{fam}: {n60} of {len(tested)} validation manoeuvres within the "
+                     f"Part 60 tolerances; {len(both)} within them and Theil U <= {goal:g} "
+                     "together" + (f" ({', '.join(both)})." if both else "."))
     return lines
 
 
@@ -849,10 +885,27 @@ def _write_checks(rep, out, cfg, results, figures):
                     fmt(e[ch]["theil_u"]) + (" *" if ch in e["goal_channels"] else "")
                     for ch in CHANNELS])
             rep.table(["manoeuvre", "goal"] + [f"U {_SHORT[ch]}" for ch in CHANNELS], rows)
+    if any("part60_met" in e for by_tp in results.get("simulation", {}).values()
+           for e in by_tp.values()):
+        rep.h(2, "Simulator-qualification tolerances (FAA 14 CFR Part 60, Appendix A)")
+        rep.p("Each free flight against the objective-test tolerances of its manoeuvre "
+              "type (sysid.identification.qualification): short period, pitch angle "
+              "within 1.5 deg or pitch rate within 2 deg/s, and normal acceleration at "
+              "the accelerometer within 0.10 g; bank to bank, the roll response: roll "
+              "rate within 10 % of the logged peak or 2 deg/s; Dutch roll, period within "
+              "10 % and damping ratio within 0.02, both estimated from the free response "
+              "after the rudder input. Each cell: the worst excursion / the tolerance; "
+              "(out) marks one beyond it.")
+        for fam, by_tp in results["simulation"].items():
+            rows = [[tp, *part60_cells(e)] for tp, e in by_tp.items()]
+            rep.h(3, fam)
+            rep.table(["manoeuvre", "Part 60", "worst excursion / tolerance"], rows)
     rep.h(2, "Proof of match (computed from the numbers above)")
     for key, title in (("simulation", "Free"), ("simulation_decoupled", "Decoupled")):
         for line in conclusion_simulation(results.get(key, {}), THEIL_U_GOAL):
             rep.p(f"{title}, {line}")
+    for line in conclusion_part60(results.get("simulation", {}), THEIL_U_GOAL):
+        rep.p(f"Free, {line}")
     if results.get("simulation_diagnosis"):
         _write_diagnosis(rep, results["simulation_diagnosis"]["network"], THEIL_U_GOAL,
                          results["simulation"].get("network"))

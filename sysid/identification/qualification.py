@@ -283,7 +283,7 @@ def damped_oscillation(t_s, y, min_period_s=None, max_period_s=None):
                              natural_frequency_rps=wn, r2=1 - float(r @ r) / ss)
 
 
-def free_response_start(t_s, u, threshold=0.02):
+def free_response_start(t_s, u, threshold=0.1):
     """Time the input ends: the first sample after its last excursion from its initial
     value beyond ``threshold`` times its largest excursion.
 
@@ -291,6 +291,9 @@ def free_response_start(t_s, u, threshold=0.02):
     ----------
     t_s, u : array_like, shape (T,)
         Times (s) and the input (e.g. rudder, deg).
+    threshold : float
+        Share of the largest excursion that counts as input (0.1: well above the noise
+        of a logged surface).
 
     Returns
     -------

@@ -15,7 +15,12 @@ the logged surfaces and thrust, it reproduces the logged response. This module
   flown state (or the log, ``flap='logged'``);
 * scores each flown channel against the logged one: Theil's U and the RMSE
   (:mod:`sysid.identification.metrics`), and against the simulator's truth where the
-  log carries it.
+  log carries it;
+* checks each record against the FAA Part 60 tolerances of its manoeuvre type
+  (:mod:`sysid.identification.qualification`), with the normal acceleration at the
+  accelerometer (:data:`NZ_CHANNEL`, flown: the plant's specific force carried to the
+  accelerometer's position by :func:`sysid.kinematics.accelerometer_reading`; logged:
+  the accelerometer's ``az_fps2``).
 
 A flight that diverges (non-finite state, alpha or beta outside the hi-fi tables'
 range, airspeed below half its initial value: :class:`DivergenceLimits`) is a result:
@@ -35,19 +40,26 @@ from f16_model.aero_model import nondimensional_rates
 from f16_model.errors import F16Error
 from f16_model.simulate import COMMAND_NAMES, simulate
 from f16_model.state import CONTROL_NAMES, StateIndex
-from f16_model.units import RAD2DEG
+from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
 from ..coefficients.preprocess import RATE_COLUMNS
 from ..errors import SysidError
 from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
+from ..kinematics import accelerometer_reading
 from .metrics import rmse, theil_u
+from .qualification import TESTS as PART60_TESTS
+from .qualification import QualificationError, part60_check
 
-__all__ = ["SimulationError", "CHANNELS", "GOAL_CHANNELS", "PRESCRIBED_CHANNELS",
-           "MODES", "FLAP_SOURCES", "DivergenceLimits", "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
+__all__ = ["SimulationError", "CHANNELS", "NZ_CHANNEL", "GOAL_CHANNELS",
+           "PRESCRIBED_CHANNELS", "MODES", "FLAP_SOURCES", "DivergenceLimits",
+           "IdentifiedAeroModel", "FlownRecord", "fly_logs"]
 
 #: Channels compared, as log columns, in the order of the report's tables.
 CHANNELS = ("alpha_rad", "beta_rad", "p_rps", "q_rps", "r_rps", "phi_rad", "theta_rad",
             "vt_fps")
+#: Normal acceleration at the accelerometer, g (``-az / g``), flown and logged beside
+#: :data:`CHANNELS` for the Part 60 short-period test.
+NZ_CHANNEL = "nz_g"
 #: The channels a manoeuvre excites, on which a match is judged (Theil U of a channel
 #: that stays near zero, e.g. beta in a short period, is about 1 whatever the model).
 GOAL_CHANNELS = {"short_period": ("alpha_rad", "q_rps"),
@@ -243,7 +255,8 @@ class FlownRecord:
     manoeuvre : str or None
     t_s : ndarray (T,)
     flown, logged : pandas.DataFrame
-        The :data:`CHANNELS` flown and as logged, shape (T, channels).
+        The :data:`CHANNELS` flown and as logged, and :data:`NZ_CHANNEL`, shape
+        (T, channels).
     metrics : dict or None
         Channel -> ``{'theil_u', 'rmse'}`` against the logged channel (rmse in the
         channel's unit), plus ``'theil_u_vs_truth'`` and ``'rmse_vs_truth'`` against the
@@ -258,6 +271,10 @@ class FlownRecord:
         unknown manoeuvre type).
     prescribed : tuple of str
         States taken from the log instead of flown (``mode='decoupled'``).
+    part60 : list of dict or None
+        The Part 60 tests of the manoeuvre type
+        (:meth:`~sysid.identification.qualification.ToleranceCheck.to_dict`); a diverged
+        flight meets none. None for a type without a test, or a decoupled flight.
     """
 
     name: str
@@ -271,13 +288,20 @@ class FlownRecord:
     reason: object = None
     goal_channels: tuple = field(default=CHANNELS)
     prescribed: tuple = ()
+    part60: object = None
+
+    @property
+    def part60_met(self):
+        """True when every Part 60 test of the record is met (None: no test)."""
+        return None if self.part60 is None else all(c["met"] for c in self.part60)
 
     def to_dict(self):
         """JSON-ready summary (no time histories)."""
         return {"manoeuvre": self.manoeuvre, "diverged": self.diverged,
                 "diverged_at_s": self.diverged_at_s, "reason": self.reason,
                 "goal_channels": list(self.goal_channels),
-                "prescribed": list(self.prescribed), "channels": self.metrics}
+                "prescribed": list(self.prescribed), "channels": self.metrics,
+                "part60": self.part60, "part60_met": self.part60_met}
 
 
 def _params_of(logs, cols):
@@ -421,9 +445,36 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     return out
 
 
+def _flown_nz(sim, row, log):
+    """Normal acceleration (g) the accelerometer of ``log`` would read on the flown path."""
+    a_cg = np.stack([sim.outputs[k][row] for k in ("ax_fps2", "ay_fps2", "az_fps2")], -1)
+    pqr = [int(StateIndex[k]) for k in ("p_rps", "q_rps", "r_rps")]
+    a = accelerometer_reading(a_cg, sim.x[row][:, pqr], sim.xdot[row][:, pqr],
+                              np.asarray(log.meta["accel_pos_ft"], float))
+    return -a[:, 2] / G_DYNAMICS_FPS2
+
+
+def _part60(manoeuvre, t, logged, flown, cols, diverged):
+    """The record's Part 60 checks as dicts (None without a test for its type)."""
+    if manoeuvre not in PART60_TESTS:
+        return None
+    frame = dict(logged)
+    frame["rudder_deg"] = cols["rudder_deg"]
+    try:
+        checks = part60_check(manoeuvre, t, frame, flown)
+    except QualificationError as err:
+        return [{"test": PART60_TESTS[manoeuvre][0], "met": False, "error": str(err)}]
+    out = [c.to_dict() for c in checks]
+    if diverged:
+        for c in out:
+            c["met"] = False
+    return out
+
+
 def _record(log, cols, i, sim, row, err, x0, limits, pres):
     t = cols["t_s"]
     logged = pd.DataFrame({ch: cols[ch] for ch in CHANNELS})
+    logged[NZ_CHANNEL] = -cols["az_fps2"] / G_DYNAMICS_FPS2
     truth = None
     if all(TRUTH_PREFIX + ch in log.data.columns for ch in CHANNELS):
         truth = pd.DataFrame({ch: log.data[TRUTH_PREFIX + ch].to_numpy(float)
@@ -431,15 +482,22 @@ def _record(log, cols, i, sim, row, err, x0, limits, pres):
     manoeuvre = log.meta.get("manoeuvre")
     goal = GOAL_CHANNELS.get(manoeuvre, CHANNELS)
     name = str(log.meta.get("test_point", i))
+    # Part 60 judges a whole flight: decoupled flights (half of it prescribed) get none.
+    test = manoeuvre if not pres else None
     if sim is None:
-        flown = pd.DataFrame({ch: np.full(t.size, np.nan) for ch in CHANNELS})
+        flown = pd.DataFrame({ch: np.full(t.size, np.nan)
+                              for ch in (*CHANNELS, NZ_CHANNEL)})
         return FlownRecord(name, manoeuvre, t, flown, logged, None, True, None,
-                           f"the model failed: {err}", goal, pres)
+                           f"the model failed: {err}", goal, pres,
+                           _part60(test, t, logged, flown, cols, True))
     flown = pd.DataFrame({ch: sim.x[row, :, _STATE_INDEX[ch]] for ch in CHANNELS})
+    with np.errstate(all="ignore"):
+        flown[NZ_CHANNEL] = _flown_nz(sim, row, log)
     at, why = limits.first_violation(sim.x[row:row + 1], x0[None, _VT])[0]
     if at is not None:
         return FlownRecord(name, manoeuvre, t, flown, logged, None, True,
-                           float(t[at] - t[0]), why, goal, pres)
+                           float(t[at] - t[0]), why, goal, pres,
+                           _part60(test, t, logged, flown, cols, True))
     return FlownRecord(name, manoeuvre, t, flown, logged,
                        _metrics(flown, logged, truth, pres), goal_channels=goal,
-                       prescribed=pres)
+                       prescribed=pres, part60=_part60(test, t, logged, flown, cols, False))

@@ -143,3 +143,28 @@ def test_diagnosis_names_the_coefficient_that_breaks_the_match():
     line = conclusion_simulation({"network": {"a": _sim_entry(0.05, 0.2),
                                               "b": _sim_entry(0.01, 0.01)}}, 0.1)[0]
     assert line.startswith("network: 1 of 2 validation manoeuvres") and "a (q 0.2)" in line
+
+
+def test_part60_cells_and_conclusion_come_from_the_checks():
+    from sysid.compare.report import conclusion_part60, part60_cells
+    from sysid.identification.qualification import short_period_check
+
+    t = np.arange(0, 5, 0.02)
+    logged = {"theta_rad": 0.01 * np.sin(t), "q_rps": 0.01 * np.cos(t),
+              "nz_g": 1 + 0.1 * np.sin(t)}
+    off = dict(logged, nz_g=logged["nz_g"] + 0.12)
+    good, bad = (short_period_check(logged, f).to_dict() for f in (logged, off))
+    a = dict(_sim_entry(0.05, 0.05), part60=[good], part60_met=True, proof_met=True)
+    b = dict(_sim_entry(0.05, 0.2), part60=[bad], part60_met=False, proof_met=False)
+    c = dict(_sim_entry(0.01, 0.01), part60=[{"test": "dutch_roll", "met": False,
+                                               "error": "too short"}],
+             part60_met=False, proof_met=False)
+    assert part60_cells(a) == ("met", "pitch angle 0/1.5 deg or pitch rate 0/2 deg/s; "
+                                      "normal acceleration 0/0.1 g")
+    status, detail = part60_cells(b)
+    assert status == "missed" and "normal acceleration 0.12/0.1 g (out)" in detail
+    assert part60_cells(c) == ("missed", "dutch roll: too short")
+    assert part60_cells(_sim_entry(0.1, 0.1)) == ("-", "no test for this manoeuvre type")
+    (line,) = conclusion_part60({"network": {"a": a, "b": b, "c": c}}, 0.1)
+    assert line == ("network: 1 of 3 validation manoeuvres within the Part 60 tolerances; "
+                    "1 within them and Theil U <= 0.1 together (a).")

@@ -103,7 +103,7 @@ def test_part60_check_finds_the_free_response_after_the_input():
     logged = {"r_rps": r, "rudder_deg": rudder}
     (check,) = part60_check("dutch_roll", T, logged, {"r_rps": r})
     assert check.met and check.test == "dutch_roll"
-    assert_allclose(check.details["logged"]["period_s"], 3.0, rtol=1e-4)
+    assert_allclose(check.details["logged"]["period_s"], 3.0, rtol=1e-3)
     with pytest.raises(QualificationError, match="no Part 60 test for manoeuvre 'loop'; "
                                                  "valid: short_period, bank_to_bank"):
         part60_check("loop", T, logged, logged)

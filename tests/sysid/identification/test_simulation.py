@@ -204,3 +204,32 @@ def test_one_coefficient_at_a_time_with_the_tables_for_the_others(short_logs):
     assert off.metrics["alpha_rad"]["theil_u"] > 10 * one.metrics["alpha_rad"]["theil_u"]
     with pytest.raises(SimulationError, match="others must be"):
         fly_logs(logs, IdentifiedAeroModel({}, others="truth"))
+
+
+def test_the_tables_meet_the_part60_tolerances_and_the_accelerometer_is_flown(short_logs,
+                                                                            ideal_logs):
+    """Flown with its own tables, every record meets its Part 60 test; the flown normal
+    acceleration at the accelerometer is the logged one (ideal sensors) to 5e-4 g,
+    integration accuracy (measured 1.6e-4 g; the Part 60 tolerance is 0.1 g)."""
+    from sysid.identification.simulation import NZ_CHANNEL
+
+    recs = fly_logs(short_logs)
+    for r in recs:
+        assert_allclose(r.flown[NZ_CHANNEL], r.logged[NZ_CHANNEL], rtol=0, atol=5e-4)
+        if r.manoeuvre in ("short_period", "bank_to_bank"):
+            assert r.part60_met, (r.name, r.part60)
+            assert r.to_dict()["part60"][0]["test"] in ("short_period", "roll_response")
+        else:
+            # Cut at 8 s, a Dutch roll has no free response to measure: not met, said why.
+            assert r.part60_met is False and "samples after its input" in r.part60[0]["error"]
+    dutch = next(log for log in ideal_logs if log.meta["manoeuvre"] == "dutch_roll")
+    (r,) = fly_logs([dutch])
+    (check,) = r.part60
+    assert check["met"] and check["test"] == "dutch_roll"
+    flown, logged = check["details"]["flown"], check["details"]["logged"]
+    assert_allclose(flown["period_s"], logged["period_s"], rtol=1e-3)
+    assert_allclose(flown["damping_ratio"], logged["damping_ratio"], atol=1e-3)
+    assert 1.0 < logged["period_s"] < 6.0 and 0 < logged["damping_ratio"] < 0.5
+    # Decoupled flights are half prescribed: no Part 60 test.
+    (dec,) = fly_logs([dutch], mode="decoupled")
+    assert dec.part60 is None and dec.part60_met is None
