@@ -97,6 +97,10 @@ def parser():
                     help="what each coefficient's models train on: its own manoeuvre "
                          "types (per_type, the thesis') or every training manoeuvre "
                          "(global)")
+    ap.add_argument("--headline", action="store_true",
+                    help="choose one headline model per coefficient (feature set, family, "
+                         "training data) by grouped CV over the training manoeuvres, and "
+                         "train it on every seed (thesis preset)")
     ap.add_argument("--coefficients", nargs="+", metavar="COEF",
                     help="only these coefficients' feature-set models (e.g. CD CL Cm; "
                          "needs --no-checks)")

@@ -194,6 +194,12 @@ class RunConfig:
         them) train on: each coefficient's own manoeuvre types (the thesis') or every
         training manoeuvre (:func:`~sysid.identification.datasets.coefficient_data`).
         The envelope cases keep their own manoeuvres.
+    headline : bool
+        Choose one headline model per coefficient by grouped CV over the training
+        manoeuvres, among the run's feature sets on both training data
+        (:mod:`sysid.compare.headline`), and train it on every seed; needs the grouped
+        CV (a preset that cross-validates, without ``epochs`` or ``epochs_from``) and
+        the features comparison.
     """
 
     comparison: str = "all"
@@ -217,6 +223,7 @@ class RunConfig:
     coefficients: tuple | None = None
     feature_sets: tuple | None = None
     training_data: str = "per_type"
+    headline: bool = False
     network_settings: dict = field(default=None, init=False, compare=False, repr=False)
     network_file: str | None = field(default=None, init=False, compare=False, repr=False)
 
@@ -268,6 +275,10 @@ class RunConfig:
             raise CompareError(f"feature sets must be distinct names of "
                                f"{', '.join(FEATURE_CHOICES)}; got {list(choices)}.")
         put("feature_sets", choices)
+        if self.headline and not (self.cross_validates and self.comparison != "envelope"):
+            raise CompareError("--headline chooses among the candidates by the grouped CV: "
+                               "it needs a preset that cross-validates (thesis), without "
+                               "--epochs or --epochs-from, and the features comparison.")
         put("out", str(self.out) if self.out is not None else f"reports/{self.preset}")
         for name in ("beside", "epochs_from"):
             if getattr(self, name) is not None:
@@ -382,6 +393,8 @@ class RunConfig:
             args += ["--feature-sets", *self.feature_sets]
         if self.training_data != "per_type":
             args += ["--training-data", self.training_data]
+        if self.headline:
+            args.append("--headline")
         if not self.checks:
             args.append("--no-checks")
         if self.beside is not None:

@@ -27,13 +27,17 @@ __all__ = ["EpochChoice", "cv_jobs", "cv_config_key", "cv_cache_key", "cv_epochs
 
 class EpochChoice(dict):
     """``{("features", coef) | ("envelope", case): epochs}`` with ``records``: the CV
-    record of each curve, by label (``'features CD'``); ``from_cache``: how many curves
-    came from the cache, and ``computed_by`` the runs that drew them
+    record of each curve, by label (``'features CD'``); ``candidates``: the records of
+    the headline candidates' curves (``'candidate CD phys per_type'``,
+    :mod:`sysid.compare.headline`), kept apart; ``from_cache``: how many curves came
+    from the cache, and ``computed_by`` the runs that drew them
     (:func:`sysid.provenance.computed_by`)."""
 
-    def __init__(self, chosen=(), records=None, from_cache=0, computed_by=()):
+    def __init__(self, chosen=(), records=None, from_cache=0, computed_by=(),
+                 candidates=None):
         super().__init__(chosen)
         self.records = dict(records or {})
+        self.candidates = dict(candidates or {})
         self.from_cache = int(from_cache)
         self.computed_by = list(computed_by)
 
@@ -92,7 +96,7 @@ def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cf
 
 def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_dir,
               show=True, coefficients=None, run=None, feature_sets=(),
-              training_data="per_type"):
+              training_data="per_type", candidates=()):
     """Epoch counts by grouped CV over training manoeuvres, cached in ``cache_dir``.
 
     A coefficient's models train its best epoch; an envelope case's curve is reported,
@@ -101,61 +105,71 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
     (``<key>.provenance.json``, with the CV's wall time ``training_s``).
     ``feature_sets``: the run's choices (``struct`` adds the structured curves);
     ``training_data``: what the feature-set models train on (the envelope cases' curves
-    keep their manoeuvres).
+    keep their manoeuvres). ``candidates``: further curves, ``(label, coefficient,
+    FeatureSet, choice, training_data)`` (:func:`sysid.compare.headline.candidate_jobs`);
+    their records are in ``records`` under their label, their epochs in the choice.
+    A curve two jobs share (the same cache key) is drawn once.
     """
     from ..identification.crossval import cv_epochs as curves
     from ..identification.families import make
 
-    jobs = cv_jobs(campaign, comparisons, coefficients, feature_sets)
     base = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
-
-    def cfg_of(label):
-        return training_of(STRUCTURED_CHOICE if label[0] == "structured" else None, base)
-
-    def data_of(label):
-        return "per_type" if label[0] == "envelope" else training_data
-
+    # Every job as (label, coefficient, features, train points, choice, training data).
+    jobs = [(label, coef, fs, points,
+             STRUCTURED_CHOICE if label[0] == "structured" else None,
+             "per_type" if label[0] == "envelope" else training_data)
+            for label, coef, fs, points in cv_jobs(campaign, comparisons, coefficients,
+                                                   feature_sets)]
+    jobs += [(label, coef, fs, None, choice, td)
+             for label, coef, fs, choice, td in candidates]
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
-    found, todo, stamps = {}, [], []
+    found, todo, stamps, path_of = {}, {}, [], {}
     for job in jobs:
-        key = cv_cache_key(data_key, job[1], job[2], job[3], cfg_of(job[0]), cv_cfg,
-                           training_data=data_of(job[0]))
-        path = cache_dir / f"{key}.json"
+        label, coef, fs, points, choice, td = job
+        key = cv_cache_key(data_key, coef, fs, points, training_of(choice, base), cv_cfg,
+                           training_data=td)
+        path = path_of[label] = cache_dir / f"{key}.json"
+        if path in todo or path in found:
+            continue
         if path.exists():
-            found[job[0]] = json.loads(path.read_text())
+            found[path] = json.loads(path.read_text())
             try:
                 stamps.append(json.loads(path.with_suffix(".provenance.json").read_text()))
             except (OSError, ValueError):
                 stamps.append(None)           # drawn before provenance was recorded
         else:
-            todo.append((job, path))
+            todo[path] = job
     t0 = time.perf_counter()
     if todo:
-        say(f"choosing the epoch counts: {cv_cfg['folds']}-fold grouped CV over the "
-            f"training manoeuvres, {len(todo)} curve(s) of up to {cv_cfg['max_epochs']} "
-            f"epochs (patience {cv_cfg['patience']})", show)
+        say(f"grouped CV over the training manoeuvres ({cv_cfg['folds']} folds): "
+            f"{len(todo)} curve(s) of up to {cv_cfg['max_epochs']} epochs (patience "
+            f"{cv_cfg['patience']})", show)
         ests, frames = [], []
-        for (label, coef, fs, points), _ in todo:
-            cd = coefficient_data(data, coef, points, data_of(label))
-            ests.append(make(fs, cd.target, cfg_of(label)))
+        for label, coef, fs, points, choice, td in todo.values():
+            cd = coefficient_data(data, coef, points, td)
+            ests.append(make(fs, cd.target, training_of(choice, base)))
             frames.append(cd.train)
         with Progress(int(cv_cfg["max_epochs"]), "  grouped CV", unit="epoch",
                       enabled=show) as bar:
             recs = curves(ests, frames, int(cv_cfg["folds"]), int(train_cfg["seed"]),
                           int(cv_cfg["patience"]), progress=bar)
-        for ((label, coef, fs, points), path), rec in zip(todo, recs):
+        for (path, (label, coef, fs, points, choice, td)), rec in zip(todo.items(), recs):
             rec = dict(rec, coefficient=coef, feature_set=fs.name,
                        train_points=None if points is None else list(points),
-                       training_data=data_of(label))
+                       training_data=td)
             write_json(path, rec, default=float)
             if run is not None:
                 write_json(path.with_suffix(".provenance.json"),
                            dict(run, training_s=round(time.perf_counter() - t0, 1)))
-            found[label] = rec
-    return EpochChoice({label: int(rec["epochs"]) for label, rec in found.items()},
-                       {" ".join(label): dict(found[label]) for label, *_ in jobs},
-                       len(stamps), computed_by(stamps))
+            found[path] = rec
+    records = {job[0]: found[path_of[job[0]]] for job in jobs}
+    own = {label: rec for label, rec in records.items() if label[0] != "candidate"}
+    return EpochChoice({label: int(rec["epochs"]) for label, rec in own.items()},
+                       {" ".join(label): dict(rec) for label, rec in own.items()},
+                       len(stamps), computed_by(stamps),
+                       {" ".join(label): dict(rec) for label, rec in records.items()
+                        if label[0] == "candidate"})
 
 
 def envelope_epochs(campaign, data, epochs_of, batch_size):

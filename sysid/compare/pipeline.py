@@ -36,6 +36,7 @@ from .report import (
 )
 from .scores import Summary, aggregate_seeds, evaluate
 from .epochs import epochs_from
+from .headline import choose as choose_headline
 from .specs import ENVELOPE_FEATURE_SET, unique_specs
 from .stages import (
     campaign_of,
@@ -76,7 +77,7 @@ def config_record(config, campaign, campaign_file, chosen):
             "cv": p["cv"] if cv else None,
             "epochs_chosen": {" ".join(k): v for k, v in chosen.items()},
             "feature_sets": list(config.feature_sets),
-            "training_data": config.training_data,
+            "training_data": config.training_data, "headline": bool(config.headline),
             "coefficients": list(config.coefficients or COEFFICIENTS),
             "network": network_label(config.training), "network_file": config.network_file,
             "campaign": campaign.name, "campaign_file": campaign_file,
@@ -138,10 +139,13 @@ def run(config="all", preset=None, out=None, **overrides):
     with timer.stage("selection"):
         selections = {sd: select_features(cfg, mds[sd].data, sd) for sd in cfg.seeds}
     stamp = run_stamp(clock.provenance(command))
-    chosen = choose_epochs(cfg, camp, md0, cache, timer, borrowed, stamp)
+    first_sel = {c: r.feature_set for c, r in selections[cfg.seeds[0]].items()}
+    chosen = choose_epochs(cfg, camp, md0, cache, timer, borrowed, stamp, first_sel)
+    headlines = (choose_headline(chosen.candidates, cfg.coefficients or COEFFICIENTS)
+                 if cfg.headline else None)
 
     with timer.stage("training"):
-        specs_of = run_specs(cfg, camp, mds, selections, chosen)
+        specs_of = run_specs(cfg, camp, mds, selections, chosen, headlines)
         every = [s for sd in cfg.seeds for s in specs_of[sd]]
         unique = unique_specs(every)
         data_path = training_data_path(mds, cfg.seeds, cache)
@@ -161,6 +165,8 @@ def run(config="all", preset=None, out=None, **overrides):
                      show):
         results, predictions = _results(cfg, specs_of, trained.models, mds, selections,
                                         chosen, variant)
+        if headlines:
+            results["headline_choice"] = headlines
         record = config_record(cfg, camp, camp_source, chosen)
         figures = _figures(record, results, specs_of[cfg.seeds[0]], predictions, md0,
                            chosen, out / "figures")

@@ -23,7 +23,7 @@ __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
            "plot_cv_curves", "pm", "beyond_spread", "ranking", "follows_thesis",
            "seed_role", "thesis_feature_index", "conclusion_features",
            "conclusion_envelope", "conclusion_baselines", "conclusion_simulation",
-           "conclusion_part60", "part60_cells",
+           "conclusion_part60", "part60_cells", "write_headline",
            "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
 #: Channels of the simulation figures: log column -> (label, factor to the plotted unit).
@@ -576,6 +576,8 @@ def write_report(out, cfg, results, figures, timings, specs, cached, provenance=
         write_compat(rep, results["compat"])
     if results["features"]:
         _write_features(rep, out, cfg, results, figures)
+    if results.get("headline"):
+        write_headline(rep, results, len(seeds))
     if results.get("baselines"):
         _write_checks(rep, out, cfg, results, figures)
     if results["envelope"]:
@@ -621,6 +623,36 @@ def thesis_feature_index(fs_name):
         if fs_name.endswith(f"_fs{idx}"):
             return idx
     return None
+
+
+def write_headline(rep, results, n_seeds):
+    """The headline models: the choice by grouped CV and their validation losses."""
+    choice = results["headline_choice"]
+    rep.h(1, "Headline models (chosen by grouped CV on the training manoeuvres)")
+    rep.p("One model per coefficient, chosen without the validation manoeuvres: every "
+          "feature set of this run (the structured network with struct), on the "
+          "coefficient's own manoeuvre types (per_type) and on every training manoeuvre "
+          "(global), draws a grouped cross-validation curve over the first seed's "
+          "training manoeuvres; the lowest cross-validated loss is the headline, trained "
+          "for its curve's best epoch on every seed and scored on the validation "
+          "manoeuvres (mean over seeds, ± the sample s.d.).")
+    rows = []
+    for coef, e in results["headline"].items():
+        c = choice[coef]
+        vt = e.get("vs_truth")
+        rows.append([coef, e["family"], c["feature_set"], c["training_data"],
+                     str(c["epochs"]), c["cv_mse"],
+                     pm(e["overall"]["mse"], e.get("overall_sd", {}).get("mse"), n_seeds),
+                     pm(vt["mse"], e.get("vs_truth_sd", {}).get("mse"), n_seeds) if vt
+                     else "-"])
+    rep.table(["coefficient", "family", "feature set", "training data", "epochs",
+               "CV loss", "validation loss", "vs truth"], rows)
+    rows = [[coef, cand + (" (chosen)" if cand == f"{c['choice']} {c['training_data']}"
+                           else ""), r["cv_mse"], str(r["epochs"])]
+            for coef, c in choice.items() for cand, r in c["candidates"].items()]
+    rep.h(2, "The candidates' cross-validated losses")
+    rep.table(["coefficient", "candidate (choice, training data)", "CV loss", "best epoch"],
+              rows)
 
 
 def _write_features(rep, out, cfg, results, figures):

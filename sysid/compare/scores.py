@@ -49,6 +49,8 @@ class ModelScores:
     target_vs_truth_per_manoeuvre: dict | None = None
     model_config_key: str | None = None
     family: str = "network"
+    feature_set: str | None = None
+    training_data: str = "per_type"
 
     def to_dict(self):
         """The ``summary.json`` entry (keys in the schema's order)."""
@@ -65,21 +67,28 @@ class ModelScores:
                     "n_validation_samples": self.n_validation_samples,
                     "epochs_run": self.epochs_run, "model_key": self.model_key,
                     "model_config_key": self.model_config_key,
-                    "family": self.family, "features": list(self.features)})
+                    "family": self.family, "feature_set": self.feature_set,
+                    "training_data": self.training_data, "features": list(self.features)})
         return out
 
 
 @dataclass(frozen=True)
 class RunScores:
-    """One seed's scores: ``features[coef][feature_set]`` and ``envelope[case]``."""
+    """One seed's scores: ``features[coef][feature_set]``, ``envelope[case]`` and
+    ``headline[coef]`` (the model chosen per coefficient by grouped CV, when the run
+    chooses one)."""
 
     features: dict = field(default_factory=dict)
     envelope: dict = field(default_factory=dict)
+    headline: dict = field(default_factory=dict)
 
     def to_dict(self):
-        return {"features": {c: {fs: e.to_dict() for fs, e in by.items()}
-                             for c, by in self.features.items()},
-                "envelope": {c: e.to_dict() for c, e in self.envelope.items()}}
+        out = {"features": {c: {fs: e.to_dict() for fs, e in by.items()}
+                            for c, by in self.features.items()},
+               "envelope": {c: e.to_dict() for c, e in self.envelope.items()}}
+        if self.headline:
+            out["headline"] = {c: e.to_dict() for c, e in self.headline.items()}
+        return out
 
 
 def _scores(frame, target, pred):
@@ -113,7 +122,8 @@ def _score_model(spec, model, data):
                         parts["per_manoeuvre"], int(len(cd.train)), int(len(val)),
                         int(model.epochs_run_), spec.key,
                         tuple(spec.features["expressions"]), **truth,
-                        model_config_key=spec.config_key, family=spec.family)
+                        model_config_key=spec.config_key, family=spec.family,
+                        feature_set=spec.feature_set, training_data=spec.training_data)
     return entry, val
 
 
@@ -133,15 +143,17 @@ def evaluate(specs, models, data):
     (RunScores, dict)
         The scores, and per key the validation rows with a ``prediction`` column.
     """
-    features, envelope, predictions = {}, {}, {}
+    features, envelope, headline, predictions = {}, {}, {}, {}
     for s in specs:
         entry, val = _score_model(s, models[s.key], data)
         predictions[s.key] = val
         if s.kind == "features":
             features.setdefault(s.coefficient, {})[s.feature_set] = entry
+        elif s.kind == "headline":
+            headline[s.coefficient] = entry
         else:
             envelope[s.case] = entry
-    return RunScores(features, envelope), predictions
+    return RunScores(features, envelope, headline), predictions
 
 
 def beyond_spread(a, b):
@@ -199,8 +211,10 @@ def aggregate_seeds(per_seed, seeds):
                            f"{len(seeds)} seeds.")
     per_seed = [r.to_dict() if isinstance(r, RunScores) else r for r in per_seed]
     out = {"features": {}, "envelope": {}}
-    for kind in ("features", "envelope"):
-        names = [sorted(r[kind]) for r in per_seed]
+    kinds = ("features", "envelope") + (("headline",) if "headline" in per_seed[0] else ())
+    for kind in kinds:
+        out.setdefault(kind, {})
+        names = [sorted(r.get(kind, {})) for r in per_seed]
         if any(n != names[0] for n in names):
             raise CompareError(f"aggregate_seeds: the seeds' {kind} results differ in their "
                                f"models ({names}).")

@@ -169,20 +169,26 @@ def select_features(config, data, seed):
     return out
 
 
-def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None):
+def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None,
+                  selected=None):
     """The epoch count of each model (:class:`~sysid.compare.epochs.EpochChoice`): by
     grouped CV on the first seed's data (thesis preset), ``borrowed`` from another run
     (:func:`~sysid.compare.epochs.epochs_from` of ``config.epochs_from``), or none (every
-    model trains the preset's fixed count)."""
+    model trains the preset's fixed count). With ``config.headline`` the same CV draws
+    the headline candidates' curves (``selected``: the first seed's selected sets)."""
+    from .headline import candidate_jobs
+
     chosen = EpochChoice(borrowed or {})
     if config.cross_validates:
+        cands = (candidate_jobs(config.coefficients or COEFFICIENTS, config.feature_sets,
+                                selected or {}) if config.headline else ())
         with timer.stage("epoch choice (CV)"):
             chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,
                                dict(config.training, seed=config.seeds[0]),
                                config.preset_settings["cv"], Path(cache) / "cv",
                                config.show, config.coefficients, run,
                                feature_sets=config.feature_sets,
-                               training_data=config.training_data)
+                               training_data=config.training_data, candidates=cands)
     if "envelope" in config.comparisons and (config.cross_validates or borrowed is not None):
         chosen.update(envelope_epochs(campaign, md.data, chosen,
                                       config.training["batch_size"]))
@@ -191,15 +197,21 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None):
     return chosen
 
 
-def run_specs(config, campaign, mds, selections, chosen):
-    """``{seed: [ModelSpec]}``: every seed's models, labelled with their seed."""
+def run_specs(config, campaign, mds, selections, chosen, headlines=None):
+    """``{seed: [ModelSpec]}``: every seed's models, labelled with their seed (and the
+    headline models of ``headlines``, :func:`sysid.compare.headline.choose`'s result)."""
+    from .headline import headline_specs
+
     out = {}
     for sd in config.seeds:
+        selected = {c: r.feature_set for c, r in selections[sd].items()}
         specs = model_specs(campaign, config.comparisons, mds[sd].data_key,
                             dict(config.training, seed=sd), config.feature_sets,
-                            {c: r.feature_set for c, r in selections[sd].items()},
-                            chosen, config.coefficients, seed=sd,
+                            selected, chosen, config.coefficients, seed=sd,
                             training_data=config.training_data)
+        if headlines:
+            specs += headline_specs(headlines, mds[sd].data_key,
+                                    dict(config.training, seed=sd), selected, seed=sd)
         out[sd] = specs
     return out
 
