@@ -164,6 +164,82 @@ def verdicts(baselines):
     return out
 
 
+def over_seeds(per_seed):
+    """The baselines and verdicts of several seeds' checks, with their spread.
+
+    Parameters
+    ----------
+    per_seed : dict
+        Seed -> the :func:`run_checks` results of that seed (its data and its models).
+
+    Returns
+    -------
+    dict
+        ``baselines[coef][method]``: ``mse`` (mean over seeds), ``mse_sd`` (sample s.d.,
+        0 for one seed), ``per_seed``; ``verdicts[coef]``: ``best_classical`` (lowest
+        mean), ``network_loss``/``_sd``, ``best_classical_loss``/``_sd``, ``loss_ratio``
+        of the means and ``call``: ``'network'`` or ``'classical'`` when one is lower
+        beyond the spread (:func:`~sysid.compare.scores.beyond_spread`), else
+        ``'within the spread'``; ``seeds``.
+    """
+    from .scores import beyond_spread, mean_sd
+
+    seeds = list(per_seed)
+    first = per_seed[seeds[0]]["baselines"]
+    base, verdict = {}, {}
+    for coef, by in first.items():
+        base[coef] = {}
+        for m in FAMILIES:
+            vals = [{"mse": per_seed[sd]["baselines"][coef][m]["overall"]["mse"]}
+                    for sd in seeds]
+            mean, sd = mean_sd(vals)
+            base[coef][m] = {"mse": mean["mse"], "mse_sd": sd["mse"],
+                             "per_seed": [v["mse"] for v in vals]}
+        best = min(CLASSICAL, key=lambda m: base[coef][m]["mse"])
+        net, cls = base[coef]["network"], base[coef][best]
+        a, b = (net["mse"], net["mse_sd"]), (cls["mse"], cls["mse_sd"])
+        call = ("within the spread" if not beyond_spread(a, b)
+                else "network" if a[0] < b[0] else "classical")
+        verdict[coef] = {"best_classical": best, "network_loss": a[0],
+                         "network_loss_sd": a[1], "best_classical_loss": b[0],
+                         "best_classical_loss_sd": b[1],
+                         "loss_ratio": float(a[0] / b[0]) if b[0] > 0 else None,
+                         "call": call}
+    return {"baselines": base, "verdicts": verdict, "seeds": seeds}
+
+
+def proof_of_match(per_seed, family="network"):
+    """How many validation manoeuvres ``family`` flies within Theil U 0.1 on the excited
+    channels and within the Part 60 tolerances (free flight), over seeds.
+
+    Returns
+    -------
+    dict
+        ``met``: manoeuvres met on every seed; ``total``; ``met_per_seed``,
+        ``goal_met_per_seed`` (Theil U alone), ``part60_met_per_seed``; ``seeds``;
+        ``per_manoeuvre[test_point]``: ``manoeuvre_type``, ``met`` (every seed),
+        ``met_in_seeds`` (how many), and per seed ``goal_met``, ``part60_met``,
+        ``diverged``.
+    """
+    seeds = list(per_seed)
+    sims = [per_seed[sd]["simulation"][family] for sd in seeds]
+    per = {}
+    for tp in sims[0]:
+        rows = [s[tp] for s in sims]
+        ok = [bool(r.get("proof_met")) for r in rows]
+        per[tp] = {"manoeuvre_type": rows[0]["manoeuvre_type"], "met": all(ok),
+                   "met_in_seeds": int(sum(ok)),
+                   "goal_met": [bool(r["goal_met"]) for r in rows],
+                   "part60_met": [bool(r.get("part60_met")) for r in rows],
+                   "diverged": [bool(r["diverged"]) for r in rows]}
+    return {"met": int(sum(p["met"] for p in per.values())), "total": len(per),
+            "met_per_seed": [int(sum(bool(s[tp].get("proof_met")) for tp in s)) for s in sims],
+            "goal_met_per_seed": [int(sum(bool(s[tp]["goal_met"]) for tp in s)) for s in sims],
+            "part60_met_per_seed": [int(sum(bool(s[tp].get("part60_met")) for tp in s))
+                                    for s in sims],
+            "seeds": seeds, "per_manoeuvre": per}
+
+
 def _simulation_entry(rec):
     e = {"manoeuvre_type": rec.manoeuvre, "diverged": rec.diverged,
          "diverged_at_s": rec.diverged_at_s, "reason": rec.reason,

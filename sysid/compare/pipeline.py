@@ -174,8 +174,7 @@ def run(config="all", preset=None, out=None, **overrides):
     record["checks"] = bool(cfg.checks and "features" in cfg.comparisons)
     if record["checks"]:
         with timer.stage("checks"):
-            found, traces = check_models(cfg, md0, specs_of[cfg.seeds[0]], trained.models,
-                                         cache)
+            found, traces = check_models(cfg, mds, specs_of, trained.models, cache)
             results.update(found)
             figures["simulation"] = plot_simulation(
                 traces, results["simulation"], out / "figures",

@@ -867,7 +867,10 @@ def _write_checks(rep, out, cfg, results, figures):
     from .checks import FAMILIES, THEIL_U_GOAL
 
     rep.h(1, "Classical baselines")
-    rep.p("Each coefficient's feature-set-2 network beside three classical equation-error "
+    headline = results.get("checks_models") == "headline"
+    which = ("headline model (the network column; first seed here, every seed below)"
+             if headline else "feature-set-2 network (first seed)")
+    rep.p(f"Each coefficient's {which} beside three classical equation-error "
           "models fitted on the same training manoeuvres and scored on the same validation "
           "manoeuvres: OLS on feature set 2, stepwise regression (PSE) over its terms, and "
           "multivariate orthogonal functions (polynomials to degree 3 in the base "
@@ -886,6 +889,20 @@ def _write_checks(rep, out, cfg, results, figures):
     rep.h(2, "The network against regression (computed from the numbers above)")
     for line in conclusion_baselines(results["baseline_verdicts"]):
         rep.p(line)
+    if results.get("checks_over_seeds"):
+        over = results["checks_over_seeds"]
+        n = len(over["seeds"])
+        seeds = ", ".join(map(str, over["seeds"]))
+        rep.h(2, f"The headline models against regression over seeds {seeds}")
+        rep.p("Validation loss (MSE), mean ± s.d. over the seeds (each seed: its own data "
+              "and models); a side is called only when it is lower beyond the spread.")
+        rows = []
+        for coef, v in over["verdicts"].items():
+            b = over["baselines"][coef]
+            rows.append([coef] + [pm(b[m]["mse"], b[m]["mse_sd"], n) for m in FAMILIES]
+                        + [v["best_classical"], fmt(v["loss_ratio"]), v["call"]])
+        rep.table(["coefficient"] + [("headline" if m == "network" else m) for m in FAMILIES]
+                  + ["best classical", "headline / best", "lower beyond the spread"], rows)
     rep.h(1, "Simulation: flying the identified models")
     rep.p("Each family's six coefficient models replace the tables in the simulator, and "
           "every validation manoeuvre is flown again from the mean of its first second "
@@ -938,6 +955,15 @@ def _write_checks(rep, out, cfg, results, figures):
             rep.p(f"{title}, {line}")
     for line in conclusion_part60(results.get("simulation", {}), THEIL_U_GOAL):
         rep.p(f"Free, {line}")
+    pom = results.get("proof_of_match")
+    if pom:
+        rep.p(f"Proof of match of the headline models over seeds "
+              f"{', '.join(map(str, pom['seeds']))}: {pom['met']} of {pom['total']} "
+              f"validation manoeuvres flown within Theil U <= {THEIL_U_GOAL:g} and the "
+              f"Part 60 tolerances on every seed (per seed: "
+              f"{', '.join(map(str, pom['met_per_seed']))}; Theil U alone: "
+              f"{', '.join(map(str, pom['goal_met_per_seed']))}; Part 60 alone: "
+              f"{', '.join(map(str, pom['part60_met_per_seed']))}).")
     if results.get("simulation_diagnosis"):
         _write_diagnosis(rep, results["simulation_diagnosis"]["network"], THEIL_U_GOAL,
                          results["simulation"].get("network"))

@@ -305,22 +305,46 @@ def _stamp(folder):
         return None
 
 
-def check_models(config, md, specs, models, cache):
-    """The baselines and the proof of match on the first seed (:mod:`~sysid.compare.
-    checks`): ``(results, traces)``."""
-    from .checks import SIMULATION_FEATURE_SETS, run_checks
+def check_models(config, mds, specs_of, models, cache):
+    """The baselines and the proof of match (:mod:`~sysid.compare.checks`):
+    ``(results, traces)``.
 
-    net_keys = {s.coefficient: s.key for s in specs if s.kind == "features"
+    Without headline models: the first seed's feature-set-2 networks, on its data. With
+    them (``config.headline``): each seed's headline models on its own data, the tables,
+    figures, decoupled flights and diagnosis of the first seed, and over the seeds
+    ``checks_over_seeds`` (baselines and verdicts with their spread) and
+    ``proof_of_match``. ``results['checks_models']`` says which."""
+    from .checks import SIMULATION_FEATURE_SETS, over_seeds, proof_of_match, run_checks
+
+    def nets_of(specs):
+        if config.headline:
+            return {s.coefficient: s.key for s in specs if s.kind == "headline"}
+        return {s.coefficient: s.key for s in specs if s.kind == "features"
                 and s.feature_set == SIMULATION_FEATURE_SETS[
                     COEFFICIENTS[s.coefficient][2]].name}
+
     p = config.preset_settings
-    key_doc = {"data": md.data_key, "networks": net_keys, "code": code_fingerprint("checks")}
-    if config.training_data != "per_type":
-        key_doc["training_data"] = config.training_data
-    return run_checks(md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
-                      Path(cache) / "checks", key_doc, config.show,
-                      diagnose=p.get("diagnose", False), decoupled=p.get("decoupled", True),
-                      training_data=config.training_data)
+    seeds = config.seeds if config.headline else config.seeds[:1]
+    per_seed = {}
+    for i, sd in enumerate(seeds):
+        md, net_keys = mds[sd], nets_of(specs_of[sd])
+        key_doc = {"data": md.data_key, "networks": net_keys,
+                   "code": code_fingerprint("checks")}
+        if config.training_data != "per_type":
+            key_doc["training_data"] = config.training_data
+        per_seed[sd] = run_checks(
+            md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
+            Path(cache) / "checks", key_doc, config.show,
+            diagnose=p.get("diagnose", False) and i == 0,
+            decoupled=p.get("decoupled", True) and i == 0,
+            training_data=config.training_data)
+    results, traces = per_seed[seeds[0]]
+    results = dict(results, checks_models="headline" if config.headline else "fs2")
+    if config.headline:
+        found = {sd: r for sd, (r, _) in per_seed.items()}
+        results["checks_over_seeds"] = over_seeds(found)
+        results["proof_of_match"] = proof_of_match(found)
+    return results, traces
 
 
 def load_beside(path):
