@@ -25,18 +25,20 @@ from ..progress import StageTimer, say
 from ..provenance import RunClock, run_stamp
 from ..report import versions
 from .config import RunConfig, network_label
+from .derivatives import derivative_errors
 from .diagnosis import diagnose_run, plot_coverage
 from .engine import make_engine
+from .epochs import epochs_from
+from .headline import choose as choose_headline
 from .report import (
     plot_cv_curves,
+    plot_derivatives,
     plot_envelope,
     plot_features,
     plot_simulation,
     write_report,
 )
 from .scores import Summary, aggregate_seeds, evaluate
-from .epochs import epochs_from
-from .headline import choose as choose_headline
 from .specs import ENVELOPE_FEATURE_SET, unique_specs
 from .stages import (
     campaign_of,
@@ -167,10 +169,16 @@ def run(config="all", preset=None, out=None, **overrides):
                                         chosen, variant)
         if headlines:
             results["headline_choice"] = headlines
+        derivs = None
+        if "features" in cfg.comparisons:
+            results["derivatives"], derivs = derivative_errors(
+                specs_of[cfg.seeds[0]], trained.models, md0.data, cfg.fidelity)
         record = config_record(cfg, camp, camp_source, chosen)
         figures = _figures(record, results, specs_of[cfg.seeds[0]], predictions, md0,
                            chosen, out / "figures")
         results["diagnosis"] = diagnose_run(md0.data, results, specs_of[cfg.seeds[0]])
+        if derivs:
+            figures["derivatives"] = plot_derivatives(derivs, out / "figures")
     record["checks"] = bool(cfg.checks and "features" in cfg.comparisons)
     if record["checks"]:
         with timer.stage("checks"):

@@ -23,7 +23,8 @@ __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
            "plot_cv_curves", "pm", "beyond_spread", "ranking", "follows_thesis",
            "seed_role", "thesis_feature_index", "conclusion_features",
            "conclusion_envelope", "conclusion_baselines", "conclusion_simulation",
-           "conclusion_part60", "part60_cells", "write_headline",
+           "conclusion_part60", "part60_cells", "write_headline", "plot_derivatives",
+           "write_derivatives",
            "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
 #: Channels of the simulation figures: log column -> (label, factor to the plotted unit).
@@ -208,6 +209,63 @@ def plot_simulation(traces, simulation, figdir, decoupled=None):
                               "diverged flight ends at its divergence time (x). Free "
                               f"flight: {status}."))
     return out
+
+
+#: Units of the derivatives' variables, for the axis labels.
+_DERIVATIVE_UNITS = {"alpha_rad": "rad", "beta_rad": "rad", "elevator_deg": "deg",
+                     "aileron_deg": "deg", "rudder_deg": "deg", "lef_deg": "deg",
+                     "phat": "-", "qhat": "-", "rhat": "-"}
+
+
+def plot_derivatives(curves, figdir, names=None):
+    """Identified local derivatives against the plant's, over alpha, one figure per
+    coefficient (:func:`sysid.compare.derivatives.derivative_errors`' curves).
+
+    ``names``: the models drawn (default: the structured ones and the headline, else
+    every model). Returns ``[(coefficient, path, caption)]``.
+    """
+    out = []
+    for coef, c in curves.items():
+        models = c["models"]
+        drawn = names or [n for n in models if n == "headline" or "struct" in n] \
+            or list(models)
+        variables = list(c["truth"])
+        fig, axes = subplots(1, len(variables), figsize=(3.1 * len(variables), 3.2),
+                             squeeze=False)
+        for ax, v in zip(axes[0], variables):
+            ax.plot(c["alpha_deg"], c["truth"][v], ".", color="k", ms=2, label="plant")
+            for i, n in enumerate(drawn):
+                ax.plot(c["alpha_deg"], models[n][v], ".", color=f"C{i % 10}", ms=1.5,
+                        alpha=0.6, label=n)
+            ax.set_xlabel("alpha (deg)")
+            ax.set_title(f"d{coef}/d {v} (per {_DERIVATIVE_UNITS.get(v, '-')})", fontsize=8)
+        axes[0][0].legend(fontsize=7, markerscale=4)
+        fig.tight_layout()
+        path = Path(figdir) / f"derivatives_{coef}.png"
+        fig.savefig(path, dpi=80)
+        out.append((coef, path, f"{coef}: local derivatives on the validation manoeuvres, "
+                                f"identified ({', '.join(drawn)}) and the plant's own "
+                                "(black; central differences of the aerodynamic build-up)"))
+    return out
+
+
+def write_derivatives(rep, out, errors, figures):
+    """The derivatives section: RMS error of each model's local derivatives against the
+    plant's, relative to the plant's RMS, and the figures."""
+    rep.h(1, "Identified derivatives against the plant's")
+    rep.p("Local derivatives dC/dv of each first-seed model at the validation states "
+          "(central differences of its prediction) against the plant's own at the same "
+          "states (central differences of the aerodynamic build-up; rows at the tables' "
+          "edges left out). Each cell: RMS error / RMS of the plant's derivative.")
+    for coef, by in errors.items():
+        variables = list(next(iter(by.values())))
+        rows = [[name] + [fmt(e[v]["rmse"] / e[v]["truth_rms"]) if e.get(v) and
+                          e[v]["truth_rms"] > 0 else "-" for v in variables]
+                for name, e in by.items()]
+        rep.h(2, coef)
+        rep.table(["model"] + variables, rows)
+    for _, path, caption in figures or []:
+        rep.img(Path(path).relative_to(out), caption)
 
 
 def plot_cv_curves(records, figdir):
@@ -578,6 +636,8 @@ def write_report(out, cfg, results, figures, timings, specs, cached, provenance=
         _write_features(rep, out, cfg, results, figures)
     if results.get("headline"):
         write_headline(rep, results, len(seeds))
+    if results.get("derivatives"):
+        write_derivatives(rep, out, results["derivatives"], figures.get("derivatives"))
     if results.get("baselines"):
         _write_checks(rep, out, cfg, results, figures)
     if results["envelope"]:

@@ -94,13 +94,15 @@ def plant_coefficient(target, data, fidelity="hifi", data_dir=None):
 
 
 def _central(fn, data, variables, steps):
-    base = {k: np.asarray(v, float) for k, v in
-            (data.items() if hasattr(data, "items") else data.to_dict("series").items())}
+    # Columns as arrays (a DataFrame's too, text columns untouched); only the
+    # differentiated ones are perturbed.
+    base = {k: np.asarray(v) for k, v in data.items()}
     out = {}
     for v in variables:
         if v not in base:
             raise DerivativeError(f"the data have no column {v!r} to differentiate by; "
                                   f"columns: {', '.join(map(str, base))}.")
+        base[v] = base[v].astype(float)
         h = float(steps.get(v, STEPS.get(v, 0.0)))
         if not h > 0:
             raise DerivativeError(f"no finite-difference step for {v!r}; give one in "

@@ -100,7 +100,14 @@ def test_quick_run_has_baselines_and_simulation(quick_run):
                     assert e["reason"] and not e["goal_met"]
     md = (out / "report.md").read_text()
     assert "# Classical baselines" in md and "# Simulation: flying the identified models" in md
-    assert "Does the network beat regression?" in md
+    assert "The network against regression" in md
+    # Every free flight is judged against its Part 60 tolerances too.
+    for by_tp in res["simulation"].values():
+        for e in by_tp.values():
+            assert isinstance(e["part60_met"], bool) and e["part60"]
+            assert e["proof_met"] == (e["goal_met"] and e["part60_met"])
+    assert "Simulator-qualification tolerances (FAA 14 CFR Part 60" in md
+    assert res["checks_models"] == "fs2"
     figs = {p.name for p in (out / "figures").glob("simulation_*.png")}
     assert len(figs) == n_val
     assert {"baselines", "checks"} & set(summary["wall_times_s"]) == {"checks"}
@@ -312,6 +319,14 @@ def test_a_structured_model_on_global_training_data_runs_through_the_pipeline(tm
     data = pd.read_parquet(path)
     assert entry["n_train_samples"] == len(data[data.role == "train"]) > len(
         coefficient_data(data, "Cn").train)
+    # Its local derivatives against the plant's, in the summary and a figure.
+    d = first["results"]["derivatives"]["Cn"]["lat_struct"]
+    assert set(d) == {"beta_rad", "aileron_deg", "rudder_deg", "phat", "rhat"}
+    assert all(np.isfinite(e["rmse"]) and e["n"] > 0 and e["truth_rms"] > 0
+               for e in d.values())
+    assert (tmp_path / "st" / "figures" / "derivatives_Cn.png").is_file()
+    assert "Identified derivatives against the plant's" in (tmp_path / "st" / "report.md"
+                                                             ).read_text()
     assert entry["features"] == ["aileron", "rudder", "lef", "phat", "rhat"]
     assert np.isfinite(entry["overall"]["mse"]) and entry["n_validation_samples"] > 0
     meta = json.loads((tmp_path / "st" / "cache" / "models" / entry["model_key"]
