@@ -14,7 +14,13 @@ Writes into ``--out``:
 - ``results.csv``: one row per trial (configuration, best cross-validation MSE and the
   epoch it was reached, epochs run, whether ASHA stopped it), best first;
 - ``best.json``: the best trial's ``network`` settings (``python -m sysid.compare
-  --network best.json`` trains with them), its feature set, best epoch and score;
+  --network best.json`` trains with them), its feature set and family, best epoch and
+  score;
+
+A trial on a structured network's term set (``long_struct``, ``lat_struct`` in the
+space's ``feature_set`` list) trains a structured network
+(:class:`~sysid.identification.structured.StructuredRegressor`, scheduled on alpha and
+beta) of the trial's size; ``results.csv`` names each trial's ``family``.
 - ``report.md``: the table and the thesis configuration's rank;
 - ``ray_results/``: Ray Tune's own trial folders (not in ``~/ray_results``).
 
@@ -39,14 +45,19 @@ from ..flighttest.campaign import preset as campaign_preset
 from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import COEFFICIENTS, coefficient_data
 from ..identification.features import FEATURE_SETS
+from ..identification.structured import SCHEDULE
 from ..io import write_json, write_text
 from ..progress import StageTimer, say
 from ..provenance import RunClock, code_fingerprint, provenance_line
 from .config import PRESETS
-from .specs import FS_BY_GROUP
+from .specs import FS_BY_GROUP, STRUCTURED_CHOICE
 from .stages import modelling_data
 
-__all__ = ["SPACES", "THESIS_CONFIG", "run_tune", "main"]
+__all__ = ["SPACES", "THESIS_CONFIG", "STRUCTURED_SETS", "family_of_set", "run_tune",
+           "main"]
+
+#: The structured networks' term sets: a trial on one trains a structured network.
+STRUCTURED_SETS = tuple(g[STRUCTURED_CHOICE] for g in FS_BY_GROUP.values())
 
 #: The thesis' network and optimiser (section 4.2); always evaluated as the first trial.
 THESIS_CONFIG = {"hidden_layers": 10, "units": 128, "activation": "relu",
@@ -102,6 +113,13 @@ def _load_space(space, coefficient):
     return doc
 
 
+def family_of_set(name):
+    """``'structured'`` for a structured network's term set (``long_struct``,
+    ``lat_struct``: a trial on it trains a structured network of the trial's size), else
+    ``'network'``."""
+    return "structured" if name in STRUCTURED_SETS else "network"
+
+
 def _param_space(doc):
     from ray import tune
 
@@ -117,8 +135,11 @@ def _trial(config, data, coefficient, n_folds, epochs, seed):
 
     cd_target = COEFFICIENTS[coefficient][0]
     params = {k: config[k] for k in THESIS_CONFIG}
+    family = family_of_set(config["feature_set"])
+    if family == "structured":
+        params["schedule"] = list(SCHEDULE)
     for r in iter_cv(FEATURE_SETS[config["feature_set"]], cd_target, data, n_folds, seed,
-                     epochs=epochs, **params):
+                     epochs=epochs, family=family, **params):
         tune.report({"cv_mse": r["cv_mse"], "epoch": r["epoch"]})
 
 
@@ -130,6 +151,7 @@ def _summarise(grid, epochs):
         hist = res.metrics_dataframe
         i = int(np.argmin(hist["cv_mse"].to_numpy()))
         row = {k: res.config[k] for k in _KEYS}
+        row["family"] = family_of_set(row["feature_set"])
         row.update({"cv_mse": float(hist["cv_mse"].iloc[i]), "best_epoch": int(hist["epoch"].iloc[i]),
                     "epochs_run": int(hist["epoch"].max()),
                     "stopped_by_asha": bool(int(hist["epoch"].max()) < epochs),
@@ -231,7 +253,8 @@ def run_tune(coefficient="Cm", preset="quick", out="reports/tune_quick", space="
     best = {"coefficient": coefficient,
             "network": {k: (best_row[k].item() if hasattr(best_row[k], "item")
                             else best_row[k]) for k in THESIS_CONFIG},
-            "feature_set": str(best_row["feature_set"]), "best_epoch": int(best_row["best_epoch"]),
+            "feature_set": str(best_row["feature_set"]), "family": str(best_row["family"]),
+            "best_epoch": int(best_row["best_epoch"]),
             "cv_mse": float(best_row["cv_mse"]), "folds": folds, "epochs": epochs,
             "grace": grace, "samples": samples, "preset": preset, "seed": seed,
             "sensors": sensors, "fidelity": fidelity, "wall_time_s": wall,

@@ -32,15 +32,18 @@ def grouped_folds(points, n_folds, seed=0):
     return [sorted(names[i::n_folds].tolist()) for i in range(n_folds)]
 
 
-def iter_cv(features, target, data, n_folds=3, seed=0, fold_seed=None, **params):
+def iter_cv(features, target, data, n_folds=3, seed=0, fold_seed=None, family="network",
+            **params):
     """Train one model per fold, all at once; yield the mean held-out MSE after each epoch.
 
     Parameters
     ----------
     features, target, **params
-        As for :class:`~sysid.identification.regressor.CoefficientRegressor` (``epochs``
-        is the length of the curve; early stopping is off: ``patience`` and
-        ``validation_fraction`` are ignored).
+        As for the family's estimator (:mod:`~sysid.identification.families`: the
+        plain :class:`~sysid.identification.regressor.CoefficientRegressor`, or the
+        structured network with its ``schedule``); ``epochs`` is the length of the
+        curve; early stopping is off: ``patience`` and ``validation_fraction`` are
+        ignored.
     data : pandas.DataFrame
         Training manoeuvres only (``test_point`` column).
     n_folds : int
@@ -48,6 +51,7 @@ def iter_cv(features, target, data, n_folds=3, seed=0, fold_seed=None, **params)
         The networks' seed (each fold's model uses it).
     fold_seed : int, optional
         Seed of the fold assignment (default: ``seed``).
+    family : {'network', 'structured'}
 
     Yields
     ------
@@ -57,9 +61,12 @@ def iter_cv(features, target, data, n_folds=3, seed=0, fold_seed=None, **params)
     """
     params = {k: v for k, v in params.items() if k not in ("patience", "validation_fraction")}
     folds = grouped_folds(data["test_point"], n_folds, seed if fold_seed is None else fold_seed)
+    from .families import make
+
     epochs = int(params.get("epochs", CoefficientRegressor(features, target).epochs))
-    ests = [CoefficientRegressor(features, target, seed=seed, patience=epochs + 1,
-                                 validation_fraction=0.0, **params) for _ in folds]
+    settings = dict(params, family=family, seed=seed, patience=epochs + 1,
+                    validation_fraction=0.0)
+    ests = [make(features, target, settings) for _ in folds]
     groups = stack_groups(ests, data, holdout=folds)
     gens = [iter_stacked([ests[i] for i in g], data, holdout=[folds[i] for i in g])
             for g in groups]

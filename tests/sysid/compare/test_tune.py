@@ -70,3 +70,13 @@ def test_bad_space_and_network_files_are_clear_errors(tmp_path, capsys):
     with pytest.raises(CompareError, match=r"lr_decay .* must be in \(0, 1\]"):
         load_network({"lr_decay": 1.5})
     assert load_network({"lr_decay": 0.95})[0] == {"lr_decay": 0.95}
+
+
+def test_a_structured_term_set_makes_a_structured_trial():
+    from sysid.compare.tune import STRUCTURED_SETS, _load_space, family_of_set
+
+    assert STRUCTURED_SETS == ("long_struct", "lat_struct")
+    assert family_of_set("long_struct") == "structured"
+    assert family_of_set("long_fs2") == "network"
+    doc = _load_space({"feature_set": ["long_fs2", "long_struct"]}, "Cm")
+    assert doc["feature_set"] == ["long_fs2", "long_struct"]

@@ -152,3 +152,14 @@ def test_f16_term_sets_read_the_modelling_columns():
     assert LONGITUDINAL_TERMS.required_columns() == {"elevator_deg", "lef_deg", "qhat"}
     assert LATERAL_TERMS.required_columns() == {"aileron_deg", "rudder_deg", "lef_deg",
                                                 "phat", "rhat"}
+
+
+def test_grouped_cv_trains_structured_networks_too():
+    from sysid.identification.crossval import iter_cv
+
+    curve = list(iter_cv(TERMS, "y", TRAIN, n_folds=2, seed=0, family="structured",
+                         schedule=("alpha",), epochs=3, hidden_layers=1, units=8,
+                         batch_size=256))
+    assert [r["epoch"] for r in curve] == [1, 2, 3]
+    assert all(np.isfinite(r["cv_mse"]) and len(r["fold_mse"]) == 2 for r in curve)
+    assert curve[-1]["cv_mse"] < curve[0]["cv_mse"]
