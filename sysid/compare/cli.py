@@ -101,6 +101,9 @@ def parser():
                     help="choose one headline model per coefficient (feature set, family, "
                          "training data) by grouped CV over the training manoeuvres, and "
                          "train it on every seed (thesis preset)")
+    ap.add_argument("--headline-choices", nargs="+", choices=FEATURE_CHOICES,
+                    help="the headline's candidate feature-set choices (default: fs2 phys "
+                         "struct), each cross-validated on both training data")
     ap.add_argument("--coefficients", nargs="+", metavar="COEF",
                     help="only these coefficients' feature-set models (e.g. CD CL Cm; "
                          "needs --no-checks)")

@@ -25,7 +25,8 @@ from ..errors import CompareError
 from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import COEFFICIENTS, TRAINING_DATA
 
-__all__ = ["PRESETS", "WB_PRESET_NAMES", "FEATURE_CHOICES", "COMPARISONS", "NETWORK_KEYS",
+__all__ = ["PRESETS", "WB_PRESET_NAMES", "FEATURE_CHOICES", "HEADLINE_CHOICES",
+           "COMPARISONS", "NETWORK_KEYS",
            "RunConfig", "load_network", "network_label", "protocol_differences",
            "protocol_label"]
 
@@ -60,6 +61,9 @@ WB_PRESET_NAMES = ("quick", "paper")
 #: stepwise selection and ``struct``, the structured network on its excitation terms
 #: (:mod:`sysid.identification.structured`).
 FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel", "struct")
+#: The headline's default candidates (:mod:`sysid.compare.headline`): the thesis' fs2,
+#: the physics-informed plain network and the structured network.
+HEADLINE_CHOICES = ("fs2", "phys", "struct")
 #: Comparisons a :class:`RunConfig` runs (``all``: features and envelope).
 COMPARISONS = ("features", "envelope", "all")
 #: Network and optimiser settings a ``--network`` file may set (``sysid.tune`` writes one).
@@ -196,10 +200,15 @@ class RunConfig:
         The envelope cases keep their own manoeuvres.
     headline : bool
         Choose one headline model per coefficient by grouped CV over the training
-        manoeuvres, among the run's feature sets on both training data
+        manoeuvres, among ``headline_choices`` on both training data
         (:mod:`sysid.compare.headline`), and train it on every seed; needs the grouped
         CV (a preset that cross-validates, without ``epochs`` or ``epochs_from``) and
         the features comparison.
+    headline_choices : tuple of str
+        The headline's candidate feature-set choices (default :data:`HEADLINE_CHOICES`:
+        the thesis' fs2, the physics-informed plain network and the structured
+        network; each candidate costs one CV curve per training data, so the list is
+        short). ``sel`` needs ``sel`` among ``feature_sets``.
     """
 
     comparison: str = "all"
@@ -224,6 +233,7 @@ class RunConfig:
     feature_sets: tuple | None = None
     training_data: str = "per_type"
     headline: bool = False
+    headline_choices: tuple | None = None
     network_settings: dict = field(default=None, init=False, compare=False, repr=False)
     network_file: str | None = field(default=None, init=False, compare=False, repr=False)
 
@@ -275,6 +285,13 @@ class RunConfig:
             raise CompareError(f"feature sets must be distinct names of "
                                f"{', '.join(FEATURE_CHOICES)}; got {list(choices)}.")
         put("feature_sets", choices)
+        heads = tuple(self.headline_choices or HEADLINE_CHOICES)
+        bad = [c for c in heads if c not in FEATURE_CHOICES]
+        if bad or len(set(heads)) != len(heads) or ("sel" in heads and "sel" not in choices):
+            raise CompareError(f"headline choices must be distinct names of "
+                               f"{', '.join(FEATURE_CHOICES)} (sel only with sel among the "
+                               f"feature sets); got {list(heads)}.")
+        put("headline_choices", heads)
         if self.headline and not (self.cross_validates and self.comparison != "envelope"):
             raise CompareError("--headline chooses among the candidates by the grouped CV: "
                                "it needs a preset that cross-validates (thesis), without "
@@ -323,7 +340,7 @@ class RunConfig:
         if unknown:
             raise CompareError(f"unknown run settings {unknown}; valid: seed, "
                                f"{', '.join(valid)}.")
-        for k in ("coefficients", "feature_sets", "seeds"):
+        for k in ("coefficients", "feature_sets", "seeds", "headline_choices"):
             v = overrides.get(k)
             if v is not None and not isinstance(v, (int, np.integer)):
                 overrides[k] = tuple(v)
@@ -395,6 +412,8 @@ class RunConfig:
             args += ["--training-data", self.training_data]
         if self.headline:
             args.append("--headline")
+            if self.headline_choices != HEADLINE_CHOICES:
+                args += ["--headline-choices", *self.headline_choices]
         if not self.checks:
             args.append("--no-checks")
         if self.beside is not None:

@@ -1,8 +1,9 @@
 """One headline model per coefficient, chosen without validation data.
 
-Every candidate -- a feature-set choice of the run (the thesis' ``fs1``, ``fs2``, the
-physics-informed ``phys``, the stepwise-selected ``sel``, the structured network
-``struct``: the family comes with the choice) on each training data
+Every candidate -- a feature-set choice of ``RunConfig.headline_choices`` (default the
+thesis' ``fs2``, the physics-informed ``phys`` and the structured network ``struct``;
+also ``fs1`` or the stepwise-selected ``sel``: the family comes with the choice) on each
+training data
 (:data:`TRAINING_DATA`: the coefficient's own manoeuvre types, or every training
 manoeuvre) -- draws a grouped cross-validation curve over the training manoeuvres of the
 first seed (:func:`sysid.compare.epochs.cv_epochs`, the same folds and patience as the

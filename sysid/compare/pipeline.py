@@ -80,6 +80,7 @@ def config_record(config, campaign, campaign_file, chosen):
             "epochs_chosen": {" ".join(k): v for k, v in chosen.items()},
             "feature_sets": list(config.feature_sets),
             "training_data": config.training_data, "headline": bool(config.headline),
+            "headline_choices": list(config.headline_choices) if config.headline else None,
             "coefficients": list(config.coefficients or COEFFICIENTS),
             "network": network_label(config.training), "network_file": config.network_file,
             "campaign": campaign.name, "campaign_file": campaign_file,

@@ -690,7 +690,7 @@ def write_headline(rep, results, n_seeds):
     choice = results["headline_choice"]
     rep.h(1, "Headline models (chosen by grouped CV on the training manoeuvres)")
     rep.p("One model per coefficient, chosen without the validation manoeuvres: every "
-          "feature set of this run (the structured network with struct), on the "
+          "candidate feature-set choice (struct: the structured network), on the "
           "coefficient's own manoeuvre types (per_type) and on every training manoeuvre "
           "(global), draws a grouped cross-validation curve over the first seed's "
           "training manoeuvres; the lowest cross-validated loss is the headline, trained "

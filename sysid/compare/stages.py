@@ -180,8 +180,9 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None,
 
     chosen = EpochChoice(borrowed or {})
     if config.cross_validates:
-        cands = (candidate_jobs(config.coefficients or COEFFICIENTS, config.feature_sets,
-                                selected or {}) if config.headline else ())
+        cands = (candidate_jobs(config.coefficients or COEFFICIENTS,
+                                config.headline_choices, selected or {})
+                 if config.headline else ())
         with timer.stage("epoch choice (CV)"):
             chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,
                                dict(config.training, seed=config.seeds[0]),

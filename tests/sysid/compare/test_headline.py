@@ -69,7 +69,14 @@ def test_headline_needs_the_grouped_cv():
         RunConfig.from_preset("quick", headline=True)
     with pytest.raises(CompareError, match="--headline chooses among the candidates"):
         RunConfig.from_preset("thesis", headline=True, epochs=3)
-    assert "--headline" in RunConfig.from_preset("thesis", headline=True).default_command()
+    cfg = RunConfig.from_preset("thesis", headline=True)
+    assert cfg.headline_choices == ("fs2", "phys", "struct")
+    assert cfg.default_command().endswith("--headline")
+    other = RunConfig.from_preset("thesis", headline=True, headline_choices=["phys", "fs1"])
+    assert other.default_command().endswith("--headline --headline-choices phys fs1")
+    with pytest.raises(CompareError, match="headline choices must be distinct names"):
+        RunConfig.from_preset("thesis", headline=True, feature_sets=("fs1",),
+                              headline_choices=("sel",))
 
 
 def test_the_choice_never_reads_a_validation_manoeuvre(ideal_logs, tmp_path):
@@ -110,7 +117,8 @@ def test_a_headline_run_end_to_end(tmp_path):
     cfg = RunConfig.from_preset("thesis", comparison="features", out=tmp_path / "h",
                                 campaign=campaign_preset("reduced"), checks=False,
                                 coefficients=("Cn",), feature_sets=("phys", "struct"),
-                                headline=True, quiet=True)
+                                headline=True, headline_choices=("phys", "struct"),
+                                quiet=True)
     s = run(cfg)
     c = s["results"]["headline_choice"]["Cn"]
     assert set(c["candidates"]) == {"phys per_type", "phys global", "struct per_type",
