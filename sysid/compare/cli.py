@@ -104,6 +104,9 @@ def parser():
     ap.add_argument("--headline-choices", nargs="+", choices=FEATURE_CHOICES,
                     help="the headline's candidate feature-set choices (default: fs2 phys "
                          "struct), each cross-validated on both training data")
+    ap.add_argument("--ensemble", type=int, metavar="K",
+                    help="with --headline: also train each headline as a deep ensemble of "
+                         "K members from independent seeds (mean, spread, coverage)")
     ap.add_argument("--coefficients", nargs="+", metavar="COEF",
                     help="only these coefficients' feature-set models (e.g. CD CL Cm; "
                          "needs --no-checks)")

@@ -209,6 +209,11 @@ class RunConfig:
         the thesis' fs2, the physics-informed plain network and the structured
         network; each candidate costs one CV curve per training data, so the list is
         short). ``sel`` needs ``sel`` among ``feature_sets``.
+    ensemble : int
+        With ``headline``: also train each seed's headline as a deep ensemble of this
+        many members from independent seeds
+        (:func:`~sysid.identification.ensemble.member_seeds`), scored by its mean with
+        the members' spread against the error (0: none; at least 2).
     """
 
     comparison: str = "all"
@@ -234,6 +239,7 @@ class RunConfig:
     training_data: str = "per_type"
     headline: bool = False
     headline_choices: tuple | None = None
+    ensemble: int = 0
     network_settings: dict = field(default=None, init=False, compare=False, repr=False)
     network_file: str | None = field(default=None, init=False, compare=False, repr=False)
 
@@ -292,6 +298,13 @@ class RunConfig:
                                f"{', '.join(FEATURE_CHOICES)} (sel only with sel among the "
                                f"feature sets); got {list(heads)}.")
         put("headline_choices", heads)
+        if (isinstance(self.ensemble, bool) or not isinstance(self.ensemble, (int, np.integer))
+                or self.ensemble < 0 or self.ensemble == 1):
+            raise CompareError(f"ensemble must be 0 (none) or a number of members >= 2, got "
+                               f"{self.ensemble!r}.")
+        if self.ensemble and not self.headline:
+            raise CompareError("--ensemble makes deep ensembles of the headline models: give "
+                               "--headline too.")
         if self.headline and not (self.cross_validates and self.comparison != "envelope"):
             raise CompareError("--headline chooses among the candidates by the grouped CV: "
                                "it needs a preset that cross-validates (thesis), without "
@@ -414,6 +427,8 @@ class RunConfig:
             args.append("--headline")
             if self.headline_choices != HEADLINE_CHOICES:
                 args += ["--headline-choices", *self.headline_choices]
+        if self.ensemble:
+            args += ["--ensemble", str(self.ensemble)]
         if not self.checks:
             args.append("--no-checks")
         if self.beside is not None:

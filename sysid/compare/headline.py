@@ -19,7 +19,7 @@ from ..errors import CompareError
 from ..identification.datasets import TRAINING_DATA
 from .specs import ModelSpec, feature_sets_of, training_of
 
-__all__ = ["LABEL", "candidate_jobs", "choose", "headline_specs"]
+__all__ = ["LABEL", "candidate_jobs", "choose", "headline_specs", "member_specs"]
 
 #: First part of a candidate's CV label: ``("candidate", "CD phys per_type")``.
 LABEL = "candidate"
@@ -107,3 +107,21 @@ def headline_specs(chosen, data_key, train_cfg, selected, seed=None):
         specs.append(ModelSpec("headline", coef, fs.name, c["choice"], fs.to_dict(), None,
                                cfg, data_key, None, seed, training_data=c["training_data"]))
     return specs
+
+
+def member_specs(headlines, n_members):
+    """The deep-ensemble members of headline specs (kind ``member``, ``case``
+    ``'m<k>'``): the headline's settings with each member's own training seed
+    (:func:`~sysid.identification.ensemble.member_seeds` of the run seed), on the run
+    seed's data. They share rows and settings, so each coefficient's members train as
+    one stack."""
+    from ..identification.ensemble import member_seeds
+
+    out = []
+    for h in headlines:
+        for k, ms in enumerate(member_seeds(h.seed if h.seed is not None else h.train["seed"],
+                                            n_members)):
+            out.append(ModelSpec("member", h.coefficient, h.feature_set, h.choice,
+                                 h.features, None, dict(h.train, seed=ms), h.data_key,
+                                 f"m{k}", h.seed, training_data=h.training_data))
+    return out

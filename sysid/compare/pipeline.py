@@ -81,6 +81,7 @@ def config_record(config, campaign, campaign_file, chosen):
             "feature_sets": list(config.feature_sets),
             "training_data": config.training_data, "headline": bool(config.headline),
             "headline_choices": list(config.headline_choices) if config.headline else None,
+            "ensemble": int(config.ensemble),
             "coefficients": list(config.coefficients or COEFFICIENTS),
             "network": network_label(config.training), "network_file": config.network_file,
             "campaign": campaign.name, "campaign_file": campaign_file,

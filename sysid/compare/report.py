@@ -23,7 +23,7 @@ __all__ = ["write_report", "plot_features", "plot_envelope", "plot_simulation",
            "plot_cv_curves", "pm", "beyond_spread", "ranking", "follows_thesis",
            "seed_role", "thesis_feature_index", "conclusion_features",
            "conclusion_envelope", "conclusion_baselines", "conclusion_simulation",
-           "conclusion_part60", "part60_cells", "write_headline", "plot_derivatives",
+           "conclusion_part60", "part60_cells", "write_headline", "write_ensemble", "plot_derivatives",
            "write_derivatives",
            "diagnosis_lines", "thesis_inconsistencies", "REGIONS"]
 
@@ -247,6 +247,37 @@ def plot_derivatives(curves, figdir, names=None):
                                 f"identified ({', '.join(drawn)}) and the plant's own "
                                 "(black; central differences of the aerodynamic build-up)"))
     return out
+
+
+def write_ensemble(rep, results, n_seeds):
+    """The deep ensembles of the headline models: loss of the mean, and the members'
+    spread against the error (first seed's per-manoeuvre spread, largest first)."""
+    rep.h(1, "Deep ensembles of the headline models")
+    rep.p("Each seed's headline, trained again as members from independent seeds; the "
+          "prediction is their mean, sigma the members' sample s.d. Coverage: the share of "
+          "validation samples whose truth (the true coefficient where the data carry it) "
+          "lies within mean ± 2 sigma; Spearman: the rank correlation of sigma with the "
+          "error of the mean. Mean over seeds (± s.d.).")
+    rows = []
+    for coef, e in results["ensemble"].items():
+        per = [u["overall"] for u in e.get("uncertainty_per_seed", [e["uncertainty"]])]
+        cov = [u["coverage"] for u in per]
+        rho = [u["spearman"] for u in per]
+        rows.append([coef, str(e["uncertainty"]["n_members"]),
+                     pm(e["overall"]["mse"], e.get("overall_sd", {}).get("mse"), n_seeds),
+                     pm(float(np.mean(cov)), float(np.std(cov, ddof=1)) if len(cov) > 1
+                        else 0.0, n_seeds),
+                     pm(float(np.nanmean(rho)), float(np.nanstd(rho, ddof=1))
+                        if len(rho) > 1 else 0.0, n_seeds)])
+    rep.table(["coefficient", "members", "loss of the mean", "coverage (±2 sigma)",
+               "Spearman (sigma, |error|)"], rows)
+    rep.h(2, "Spread per validation manoeuvre (first seed, largest first)")
+    for coef, e in results["ensemble"].items():
+        per = e["uncertainty"]["per_manoeuvre"]
+        order = sorted(per, key=lambda tp: -per[tp]["mean_std"])
+        rep.p(f"{coef}: " + "; ".join(
+            f"{tp} sigma {fmt(per[tp]['mean_std'])}, RMSE {fmt(per[tp]['rmse'])}, "
+            f"coverage {fmt(per[tp]['coverage'])}" for tp in order))
 
 
 def write_derivatives(rep, out, errors, figures):
@@ -636,6 +667,8 @@ def write_report(out, cfg, results, figures, timings, specs, cached, provenance=
         _write_features(rep, out, cfg, results, figures)
     if results.get("headline"):
         write_headline(rep, results, len(seeds))
+    if results.get("ensemble"):
+        write_ensemble(rep, results, len(seeds))
     if results.get("derivatives"):
         write_derivatives(rep, out, results["derivatives"], figures.get("derivatives"))
     if results.get("baselines"):

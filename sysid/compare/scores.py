@@ -11,7 +11,7 @@ are :func:`sysid.identification.metrics.score`'s (mse, mae, rmse, r2, theil_u, n
 The JSON schema is documented in ``docs/modelling.md`` ("``summary.json``").
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +51,7 @@ class ModelScores:
     family: str = "network"
     feature_set: str | None = None
     training_data: str = "per_type"
+    uncertainty: dict | None = None
 
     def to_dict(self):
         """The ``summary.json`` entry (keys in the schema's order)."""
@@ -69,6 +70,8 @@ class ModelScores:
                     "model_config_key": self.model_config_key,
                     "family": self.family, "feature_set": self.feature_set,
                     "training_data": self.training_data, "features": list(self.features)})
+        if self.uncertainty is not None:
+            out["uncertainty"] = self.uncertainty
         return out
 
 
@@ -81,13 +84,15 @@ class RunScores:
     features: dict = field(default_factory=dict)
     envelope: dict = field(default_factory=dict)
     headline: dict = field(default_factory=dict)
+    ensemble: dict = field(default_factory=dict)
 
     def to_dict(self):
         out = {"features": {c: {fs: e.to_dict() for fs, e in by.items()}
                             for c, by in self.features.items()},
                "envelope": {c: e.to_dict() for c, e in self.envelope.items()}}
-        if self.headline:
-            out["headline"] = {c: e.to_dict() for c, e in self.headline.items()}
+        for kind in ("headline", "ensemble"):
+            if getattr(self, kind):
+                out[kind] = {c: e.to_dict() for c, e in getattr(self, kind).items()}
         return out
 
 
@@ -143,8 +148,11 @@ def evaluate(specs, models, data):
     (RunScores, dict)
         The scores, and per key the validation rows with a ``prediction`` column.
     """
-    features, envelope, headline, predictions = {}, {}, {}, {}
+    features, envelope, headline, members, predictions = {}, {}, {}, {}, {}
     for s in specs:
+        if s.kind == "member":
+            members.setdefault(s.coefficient, []).append(s)
+            continue
         entry, val = _score_model(s, models[s.key], data)
         predictions[s.key] = val
         if s.kind == "features":
@@ -153,7 +161,46 @@ def evaluate(specs, models, data):
             headline[s.coefficient] = entry
         else:
             envelope[s.case] = entry
-    return RunScores(features, envelope, headline), predictions
+    ensemble = {coef: _score_ensemble(ms, models, data) for coef, ms in members.items()}
+    return RunScores(features, envelope, headline, ensemble), predictions
+
+
+class _Mean:
+    """The members' mean as one model (for :func:`_score_model`), and their spread."""
+
+    def __init__(self, members):
+        self.members = members
+        self.epochs_run_ = int(members[0].epochs_run_)
+
+    def predict_members(self, data):
+        return np.stack([m.predict(data) for m in self.members])
+
+    def predict(self, data):
+        return self.predict_members(data).mean(axis=0)
+
+
+def _score_ensemble(specs, models, data):
+    """A deep ensemble's entry: its mean scored as any model, and ``uncertainty``: the
+    members' spread against the error of the mean (against the true coefficient where
+    the data carry it), overall and per validation manoeuvre
+    (:func:`~sysid.identification.ensemble.uncertainty_scores`)."""
+    from ..identification.ensemble import uncertainty_scores
+
+    mean = _Mean([models[s.key] for s in specs])
+    entry, val = _score_model(specs[0], mean, data)
+    p = mean.predict_members(val)
+    m, sd = p.mean(axis=0), p.std(axis=0, ddof=1)
+    target = specs[0].target
+    ref_col = TRUTH_PREFIX + target if TRUTH_PREFIX + target in val.columns else target
+    ref = val[ref_col].to_numpy(float)
+    points = val["test_point"].astype(str).to_numpy()
+    unc = {"against": ref_col, "n_members": len(specs),
+           "member_keys": [s.key for s in specs],
+           "overall": uncertainty_scores(ref, m, sd),
+           "per_manoeuvre": {tp: uncertainty_scores(ref[points == tp], m[points == tp],
+                                                    sd[points == tp])
+                             for tp in dict.fromkeys(points)}}
+    return replace(entry, uncertainty=unc)
 
 
 def beyond_spread(a, b):
@@ -179,6 +226,9 @@ def _merge(entries, seeds):
     for k, v in first.items():
         if k in ("overall", "vs_truth", "target_vs_truth"):
             out[k], out[k + "_sd"] = mean_sd([e[k] for e in entries])
+        elif k == "uncertainty":
+            out[k] = v
+            out["uncertainty_per_seed"] = [e[k] for e in entries]
         elif k.startswith(("per_region", "per_manoeuvre", "target_vs_truth_per")):
             out[k], out[k + "_sd"] = {}, {}
             for sub in v:
@@ -211,7 +261,8 @@ def aggregate_seeds(per_seed, seeds):
                            f"{len(seeds)} seeds.")
     per_seed = [r.to_dict() if isinstance(r, RunScores) else r for r in per_seed]
     out = {"features": {}, "envelope": {}}
-    kinds = ("features", "envelope") + (("headline",) if "headline" in per_seed[0] else ())
+    kinds = ("features", "envelope") + tuple(k for k in ("headline", "ensemble")
+                                             if k in per_seed[0])
     for kind in kinds:
         out.setdefault(kind, {})
         names = [sorted(r.get(kind, {})) for r in per_seed]

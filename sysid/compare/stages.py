@@ -201,7 +201,7 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None,
 def run_specs(config, campaign, mds, selections, chosen, headlines=None):
     """``{seed: [ModelSpec]}``: every seed's models, labelled with their seed (and the
     headline models of ``headlines``, :func:`sysid.compare.headline.choose`'s result)."""
-    from .headline import headline_specs
+    from .headline import headline_specs, member_specs
 
     out = {}
     for sd in config.seeds:
@@ -211,8 +211,11 @@ def run_specs(config, campaign, mds, selections, chosen, headlines=None):
                             selected, chosen, config.coefficients, seed=sd,
                             training_data=config.training_data)
         if headlines:
-            specs += headline_specs(headlines, mds[sd].data_key,
-                                    dict(config.training, seed=sd), selected, seed=sd)
+            heads = headline_specs(headlines, mds[sd].data_key,
+                                   dict(config.training, seed=sd), selected, seed=sd)
+            specs += heads
+            if config.ensemble:
+                specs += member_specs(heads, config.ensemble)
         out[sd] = specs
     return out
 

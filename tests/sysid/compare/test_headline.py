@@ -74,6 +74,13 @@ def test_headline_needs_the_grouped_cv():
     assert cfg.default_command().endswith("--headline")
     other = RunConfig.from_preset("thesis", headline=True, headline_choices=["phys", "fs1"])
     assert other.default_command().endswith("--headline --headline-choices phys fs1")
+    assert RunConfig.from_preset("thesis", headline=True, ensemble=5).default_command(
+    ).endswith("--headline --ensemble 5")
+    with pytest.raises(CompareError, match="give --headline too"):
+        RunConfig.from_preset("thesis", ensemble=5)
+    with pytest.raises(CompareError, match="ensemble must be 0 \\(none\\) or a number of "
+                                           "members >= 2, got 1"):
+        RunConfig.from_preset("thesis", headline=True, ensemble=1)
     with pytest.raises(CompareError, match="headline choices must be distinct names"):
         RunConfig.from_preset("thesis", headline=True, feature_sets=("fs1",),
                               headline_choices=("sel",))
@@ -129,3 +136,41 @@ def test_a_headline_run_end_to_end(tmp_path):
     assert h["epochs_run"] == c["epochs"] and np.isfinite(h["overall"]["mse"])
     assert s["config"]["headline"] is True
     assert "Headline models" in (tmp_path / "h" / "report.md").read_text()
+
+
+class _Offset:
+    """A stand-in member: the true coefficient plus a constant."""
+
+    def __init__(self, target, offset):
+        self.target, self.offset, self.epochs_run_ = target, offset, 3
+
+    def predict(self, data):
+        return data["true_" + self.target].to_numpy(float) + self.offset
+
+
+def test_an_ensemble_is_scored_by_its_mean_with_its_spread(ideal_logs):
+    from sysid.compare.headline import member_specs
+    from sysid.compare.scores import aggregate_seeds, evaluate
+    from sysid.identification.ensemble import member_seeds
+
+    data = preprocess_logs(ideal_logs)
+    cfg = RunConfig.from_preset("thesis")
+    (h,) = headline_specs({"Cm": {"choice": "phys", "training_data": "per_type",
+                                  "epochs": 3}}, {"d": 1}, dict(cfg.training, seed=2), {},
+                          seed=2)
+    members = member_specs([h], 3)
+    assert [m.case for m in members] == ["m0", "m1", "m2"] and {m.kind for m in members} == {
+        "member"}
+    assert [m.train["seed"] for m in members] == member_seeds(2, 3)
+    assert len({m.key for m in members}) == 3 and h.key not in {m.key for m in members}
+    models = {m.key: _Offset("cm_ref", off) for m, off in zip(members, (-1e-3, 0.0, 2e-3))}
+    scores, _ = evaluate(members, models, data)
+    e = scores.ensemble["Cm"].to_dict()
+    # The mean is the truth + 1/3e-3; sigma is the s.d. of the offsets, everywhere.
+    assert e["vs_truth"]["mse"] == pytest.approx((1e-3 / 3) ** 2, rel=1e-9)
+    u = e["uncertainty"]
+    assert u["against"] == "true_cm_ref" and u["n_members"] == 3
+    assert u["overall"]["mean_std"] == pytest.approx(np.std([-1e-3, 0, 2e-3], ddof=1))
+    assert u["overall"]["coverage"] == 1.0
+    agg = aggregate_seeds([scores], [2])
+    assert agg["ensemble"]["Cm"]["uncertainty_per_seed"][0] == u
