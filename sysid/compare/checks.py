@@ -179,10 +179,11 @@ def over_seeds(per_seed):
         0 for one seed), ``per_seed``; ``verdicts[coef]``: ``best_classical`` (lowest
         mean), ``network_loss``/``_sd``, ``best_classical_loss``/``_sd``, ``loss_ratio``
         of the means and ``call``: ``'network'`` or ``'classical'`` when one is lower
-        beyond the spread (:func:`~sysid.compare.scores.beyond_spread`), else
-        ``'within the spread'``; ``seeds``.
+        beyond the spread (the means differ by more than the sum of the two s.d.; a
+        classical fit on data without noise has none, and its s.d. 0 over two seeds or
+        more is known), else ``'within the spread'`` (always, for one seed); ``seeds``.
     """
-    from .scores import beyond_spread, mean_sd
+    from .scores import mean_sd
 
     seeds = list(per_seed)
     first = per_seed[seeds[0]]["baselines"]
@@ -198,7 +199,8 @@ def over_seeds(per_seed):
         best = min(CLASSICAL, key=lambda m: base[coef][m]["mse"])
         net, cls = base[coef]["network"], base[coef][best]
         a, b = (net["mse"], net["mse_sd"]), (cls["mse"], cls["mse_sd"])
-        call = ("within the spread" if not beyond_spread(a, b)
+        beyond = len(seeds) >= 2 and abs(a[0] - b[0]) > a[1] + b[1]
+        call = ("within the spread" if not beyond
                 else "network" if a[0] < b[0] else "classical")
         verdict[coef] = {"best_classical": best, "network_loss": a[0],
                          "network_loss_sd": a[1], "best_classical_loss": b[0],

@@ -28,6 +28,10 @@ def test_a_verdict_is_called_only_beyond_the_spread():
     worse = {0: _seed({"network": 5.0, "ols": 3.0, "stepwise": 2.0, "mof": 2.5}, {}),
              1: _seed({"network": 5.2, "ols": 3.1, "stepwise": 2.2, "mof": 2.6}, {})}
     assert over_seeds(worse)["verdicts"]["Cm"]["call"] == "classical"
+    # Classical fits of noise-free data do not move with the seed: their s.d. 0 is known.
+    fixed = {0: _seed({"network": 1.0, "ols": 3.0, "stepwise": 2.0, "mof": 2.5}, {}),
+             1: _seed({"network": 1.4, "ols": 3.0, "stepwise": 2.0, "mof": 2.5}, {})}
+    assert over_seeds(fixed)["verdicts"]["Cm"]["call"] == "network"
     one = over_seeds({0: tight[0]})
     assert one["verdicts"]["Cm"]["call"] == "within the spread"     # one seed calls none
     assert one["baselines"]["Cm"]["mof"] == {"mse": 2.5, "mse_sd": 0.0, "per_seed": [2.5]}
