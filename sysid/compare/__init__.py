@@ -4,6 +4,8 @@
 :mod:`~sysid.compare.specs` (:class:`ModelSpec` and its cache key),
 :mod:`~sysid.compare.stages` (campaign, modelling data, selection, epochs, training,
 checks), :mod:`~sysid.compare.epochs` (grouped-CV epoch choice),
+:mod:`~sysid.compare.headline` (the headline model per coefficient, chosen by grouped CV),
+:mod:`~sysid.compare.derivatives` (identified derivatives against the plant's),
 :mod:`~sysid.compare.scores` (typed scores, seed aggregation, ``summary.json``),
 :mod:`~sysid.compare.pipeline` (:func:`run`: the stages in order),
 :mod:`~sysid.compare.cli` (the command line; ``python -m sysid.compare`` runs

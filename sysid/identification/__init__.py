@@ -6,7 +6,8 @@ user expressions) and :mod:`~sysid.identification.validation` (the one validator
 feature matrices and targets).
 
 Estimators, all on :mod:`~sysid.identification.base` (scikit-learn's rules:
-``get_params``/``set_params``, :func:`clone`, :func:`check_is_fitted`):
+``get_params``/``set_params``, :func:`clone`, :func:`check_is_fitted`), their families
+by name in :mod:`~sysid.identification.families`:
 :mod:`~sysid.identification.regressor` (the Keras coefficient regressor, with
 :mod:`~sysid.identification.networks` and :mod:`~sysid.identification.stacked`: several
 networks trained as one computation), :mod:`~sysid.identification.structured` (structured
@@ -21,6 +22,8 @@ Selection: :mod:`~sysid.identification.candidates` (candidate term libraries),
 :mod:`~sysid.identification.crossval` (grouped CV of the epoch count).
 
 Scoring: :mod:`~sysid.identification.metrics` (MSE, MAE, R², Theil U...),
+:mod:`~sysid.identification.derivatives` (local derivatives of a model and of the
+plant),
 :mod:`~sysid.identification.simulation` (proof of match: the models flown) and
 :mod:`~sysid.identification.qualification` (the FAA Part 60 tolerances of a flown
 record).
