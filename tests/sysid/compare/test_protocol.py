@@ -344,3 +344,28 @@ def test_envelope_cases_train_the_full_models_gradient_steps():
     # full: 1800 rows = 8 batches of 256; "two": 600 rows = 3 batches -> 10 * 8 / 3
     assert got == {("envelope", "two"): 27}
     assert envelope_epochs(camp, data, {}, 256) == {}
+
+
+def test_the_new_validation_campaign_has_the_thesis_training_and_its_own_validation():
+    from pathlib import Path
+
+    from f16_model import trim
+    from sysid.flighttest.campaign import THESIS_VALIDATION, load_campaign, thesis_campaign
+
+    path = Path(__file__).resolve().parents[3] / "campaigns" / "thesis_new_validation.toml"
+    camp, thesis = load_campaign(path), thesis_campaign()
+    assert [p for p in camp.points if p.role == "train"] == [
+        p for p in thesis.points if p.role == "train"]
+    val = [p for p in camp.points if p.role == "validation"]
+    conditions = {(p.mach, p.alt_ft) for p in val}
+    assert conditions == {(0.45, 15000.0), (0.60, 25000.0), (0.75, 20000.0),
+                          (0.35, 15000.0)}
+    assert not conditions & set(THESIS_VALIDATION)
+    assert {p.manoeuvre for p in val} == {"short_period", "bank_to_bank", "dutch_roll"}
+    train = [p for p in camp.points if p.role == "train"]
+    lo, hi = min(p.mach for p in train), max(p.mach for p in train)
+    assert all(lo <= m <= hi and 10000 <= h <= 30000 for m, h in conditions)
+    # Every new condition trims (straight and level flight exists there; trim raises
+    # where none does).
+    m, h = (np.array(v) for v in zip(*sorted(conditions)))
+    assert np.isfinite(trim.trim(mach=m, alt_ft=h).residual).all()
