@@ -210,6 +210,29 @@ def over_seeds(per_seed):
     return {"baselines": base, "verdicts": verdict, "seeds": seeds}
 
 
+def fly_members(members, logs, show=True):
+    """Fly every deep-ensemble member set free: member ``k`` of each coefficient together.
+
+    Parameters
+    ----------
+    members : dict
+        Coefficient -> list of fitted members (the same length for every coefficient).
+    logs : sequence of FlightLog
+        The validation logs.
+
+    Returns
+    -------
+    (dict, list of pandas.DataFrame)
+        ``{"member_<k>": {test_point: entry}}`` (entries as ``results["simulation"]``)
+        and the flown traces (``family`` ``member_<k>``, ``mode`` ``free``): the band
+        of the simulated responses.
+    """
+    n = min(len(v) for v in members.values())
+    sets = {f"member_{k}": IdentifiedAeroModel({c: v[k].to_numpy() for c, v in
+                                                members.items()}) for k in range(n)}
+    return _fly(sets, logs, "free", show)
+
+
 def proof_of_match(per_seed, family="network"):
     """How many validation manoeuvres ``family`` flies within Theil U 0.1 on the excited
     channels and within the Part 60 tolerances (free flight), over seeds.

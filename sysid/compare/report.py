@@ -163,9 +163,14 @@ def plot_simulation(traces, simulation, figdir, decoupled=None):
         fig, axes = subplots(4, 2, figsize=(10, 8.5), squeeze=False)
         goal = simulation[families[0]][tp]["goal_channels"]
         logged = sub[sub["family"] == "logged"]
+        band = _member_band(sub)
         for ax, (ch, (label, k)) in zip(axes.ravel(), _PLOT_CHANNELS.items()):
             ax.plot(logged["t_s"], logged[ch] * k, "k", lw=1.4, label="logged")
             lim = _logged_limits(logged[ch] * k)
+            if band is not None:
+                with np.errstate(all="ignore"):
+                    ax.fill_between(band[0], band[1][ch] * k, band[2][ch] * k, color="C0",
+                                    alpha=0.2, lw=0, label=f"ensemble members ({band[3]})")
             for n, fam in enumerate(families):
                 for mode, style in zip(modes, ("-", "--")):
                     entry = by_mode[mode].get(fam, {}).get(tp)
@@ -202,6 +207,9 @@ def plot_simulation(traces, simulation, figdir, decoupled=None):
         status = "; ".join(_flight_status(fam, simulation[fam][tp]) for fam in families)
         flown = ("free (solid) and decoupled (dashed)" if len(modes) > 1
                  else "free (all six degrees of freedom)")
+        if band is not None:
+            flown += (f"; the shaded band spans the {band[3]} ensemble members of the "
+                      "headline models flown free (each ended at its divergence)")
         out.append((tp, path, f"{tp}: logged flight (black) and each identified model "
                               f"flown from the trimmed hold with the logged surfaces and "
                               f"thrust, {flown}; * marks the channels the manoeuvre "
@@ -209,6 +217,24 @@ def plot_simulation(traces, simulation, figdir, decoupled=None):
                               "diverged flight ends at its divergence time (x). Free "
                               f"flight: {status}."))
     return out
+
+
+def _member_band(sub):
+    """``(t_s, low, high, n)`` over the deep-ensemble members flown free in one
+    manoeuvre's traces (``family`` ``member_<k>``), or None without them; non-finite
+    samples (a member that failed) are left out."""
+    members = sub[sub["family"].astype(str).str.startswith("member_")]
+    if members.empty:
+        return None
+    chans = list(_PLOT_CHANNELS)
+    stack = []
+    for _, g in members.groupby("family", sort=True):
+        stack.append(g.sort_values("t_s")[chans].to_numpy(float))
+    arr = np.stack(stack)                              # (members, T, channels)
+    t = members[members["family"] == members["family"].iloc[0]].sort_values("t_s")["t_s"]
+    with np.errstate(all="ignore"):
+        lo, hi = np.nanmin(arr, axis=0), np.nanmax(arr, axis=0)
+    return (t.to_numpy(float), dict(zip(chans, lo.T)), dict(zip(chans, hi.T)), len(stack))
 
 
 #: Units of the derivatives' variables, for the axis labels.

@@ -344,6 +344,19 @@ def check_models(config, mds, specs_of, models, cache):
             training_data=config.training_data)
     results, traces = per_seed[seeds[0]]
     results = dict(results, checks_models="headline" if config.headline else "fs2")
+    if config.ensemble:
+        from .checks import fly_members
+
+        first = seeds[0]
+        members = {}
+        for s in specs_of[first]:
+            if s.kind == "member":
+                members.setdefault(s.coefficient, []).append(models[s.key])
+        say(f"simulation: flying the {config.ensemble} ensemble members of the first "
+            "seed's headline models, free", config.show)
+        val_logs = [log for log in mds[first].logs if log.meta.get("role") == "validation"]
+        results["simulation_members"], more = fly_members(members, val_logs, config.show)
+        traces = pd.concat([traces, *more], ignore_index=True)
     if config.headline:
         found = {sd: r for sd, (r, _) in per_seed.items()}
         results["checks_over_seeds"] = over_seeds(found)

@@ -293,3 +293,23 @@ def test_decoupled_flights_are_named_only_when_flown(tmp_path, captured):
     ((_, _, caption),) = plot_simulation(_traces(decoupled=True), sim, tmp_path)
     assert "(solid: free, dashed: decoupled)" in captured[0][0].get_suptitle()
     assert "free (solid) and decoupled (dashed)" in caption
+
+
+def test_the_ensemble_members_are_drawn_as_a_band(tmp_path, captured):
+    t = np.arange(301) * 0.01
+    base = _traces()
+    members = [pd.DataFrame({ch: 0.1 * np.sin(t) + d for ch in CHANNELS}).assign(
+        family=f"member_{k}", mode="free", test_point="sp_a", t_s=t)
+        for k, d in enumerate((-0.01, 0.02, 0.005))]
+    sim = {"network": {"sp_a": _sim(True)}, "ols": {"sp_a": _sim(False)}}
+    ((_, _, caption),) = plot_simulation(pd.concat([base, *members], ignore_index=True),
+                                         sim, tmp_path)
+    _, axes = captured[0]
+    ax = axes.ravel()[0]                                   # alpha, deg
+    (band,) = [c for c in ax.collections if c.get_label() == "ensemble members (3)"]
+    y = band.get_paths()[0].vertices[:, 1]
+    k = report._PLOT_CHANNELS["alpha_rad"][1]
+    assert y.min() == pytest.approx((0.1 * np.sin(t) - 0.01).min() * k)
+    assert y.max() == pytest.approx((0.1 * np.sin(t) + 0.02).max() * k)
+    assert "shaded band spans the 3 ensemble members" in caption
+    assert report._member_band(base) is None
