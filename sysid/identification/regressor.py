@@ -224,11 +224,7 @@ class CoefficientRegressor(BaseRegressor):
         ModelError
             The network's input width differs from the feature set's.
         """
-        names = tuple(feature_set(self.features).names)
-        n_in = int(model.inputs[0].shape[-1])
-        if n_in != len(names):
-            raise ModelError(f"the network takes {n_in} inputs but the feature set gives "
-                             f"{len(names)} features {list(names)}.")
+        names = self._check_network(model)
         self.model_ = model
         self.x_scaler_, self.y_scaler_ = x_scaler, y_scaler
         self.history_ = history
@@ -236,10 +232,31 @@ class CoefficientRegressor(BaseRegressor):
         self.fit_time_s_ = fit_time_s
         if stack_size is not None:
             self.stack_size_ = stack_size
-        self.n_features_in_ = n_in
+        self.n_features_in_ = len(names)
         self.feature_names_in_ = names
         self.epochs_run_ = len(history.get("loss", []))
         return self
+
+    def _check_network(self, model):
+        """The input names of a network that fits this estimator (else ModelError)."""
+        names = tuple(feature_set(self.features).names)
+        n_in = int(model.inputs[0].shape[-1])
+        if n_in != len(names):
+            raise ModelError(f"the network takes {n_in} inputs but the feature set gives "
+                             f"{len(names)} features {list(names)}.")
+        return names
+
+    def _dense_arrays(self):
+        """``(weights, biases)`` of the fitted network's Dense layers, for NumPy export."""
+        weights, biases = [], []
+        for layer in self.model_.layers:
+            w = layer.get_weights()
+            if len(w) != 2:
+                raise ModelError(f"to_numpy handles Dense layers only; layer "
+                                 f"{layer.name!r} has {len(w)} weight arrays.")
+            weights.append(w[0])
+            biases.append(w[1])
+        return weights, biases
 
     def predict(self, data):
         """Predicted coefficient, shape (n_samples,)."""
@@ -258,14 +275,7 @@ class CoefficientRegressor(BaseRegressor):
     def to_numpy(self):
         """The fitted network as a :class:`NumpyNetwork` (float64 NumPy inference)."""
         self._check_fitted()
-        weights, biases = [], []
-        for layer in self.model_.layers:
-            w = layer.get_weights()
-            if len(w) != 2:
-                raise ModelError(f"to_numpy handles Dense layers only; layer "
-                                 f"{layer.name!r} has {len(w)} weight arrays.")
-            weights.append(w[0])
-            biases.append(w[1])
+        weights, biases = self._dense_arrays()
         return NumpyNetwork(self.features, weights, biases, self.activation,
                             self.x_scaler_, self.y_scaler_)
 

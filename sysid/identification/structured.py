@@ -154,33 +154,16 @@ class StructuredRegressor(CoefficientRegressor):
         scaler.scale_[n_s:] = np.where(rms > 0, rms, 1.0)
         return scaler
 
-    def set_fitted_state(self, model, x_scaler, y_scaler, history, held_out_points,
-                         fit_time_s=None, stack_size=None):
-        """As :meth:`CoefficientRegressor.set_fitted_state`; the network maps the schedule
-        to ``1 + n_terms`` functions.
-
-        Raises
-        ------
-        ModelError
-            The network's input or output width differs from the schedule's or terms'.
-        """
+    def _check_network(self, model):
+        """The network maps the schedule to ``1 + n_terms`` functions (else ModelError,
+        from :meth:`set_fitted_state`); returns the input names, schedule then terms."""
         n_s, n_t = self.tower_layout()
         n_in, n_out = int(model.inputs[0].shape[-1]), int(model.outputs[0].shape[-1])
         if (n_in, n_out) != (n_s, 1 + n_t):
             raise ModelError(f"the network maps {n_in} inputs to {n_out} outputs; the "
                              f"structure needs {n_s} scheduling variables to 1 + {n_t} "
                              "functions.")
-        self.model_ = model
-        self.x_scaler_, self.y_scaler_ = x_scaler, y_scaler
-        self.history_ = history
-        self.held_out_points_ = held_out_points
-        self.fit_time_s_ = fit_time_s
-        if stack_size is not None:
-            self.stack_size_ = stack_size
-        self.n_features_in_ = n_s + n_t
-        self.feature_names_in_ = self._names()
-        self.epochs_run_ = len(history.get("loss", []))
-        return self
+        return self._names()
 
     # -- prediction ------------------------------------------------------------------
     def _scaled_functions(self, xs):
@@ -222,14 +205,7 @@ class StructuredRegressor(CoefficientRegressor):
     def to_numpy(self):
         """The fitted model as a :class:`NumpyStructured` (float64 NumPy inference)."""
         self._check_fitted()
-        weights, biases = [], []
-        for layer in self.model_.layers:
-            w = layer.get_weights()
-            if len(w) != 2:
-                raise ModelError(f"to_numpy handles Dense layers only; layer "
-                                 f"{layer.name!r} has {len(w)} weight arrays.")
-            weights.append(w[0])
-            biases.append(w[1])
+        weights, biases = self._dense_arrays()
         return NumpyStructured(self.features, self.schedule, weights, biases,
                                self.activation, self.x_scaler_, self.y_scaler_)
 
