@@ -7,7 +7,9 @@ the F-16 aerodynamic build-up (:func:`f16_model.aero.hifi_coefficients` or the l
 model) at the same states; :func:`model_derivatives` gives the same finite differences
 of any fitted model's ``predict``. For a structured model
 (:class:`~sysid.identification.structured.StructuredRegressor`) with a term linear in
-``v`` the finite difference equals the identified function ``g_v`` exactly.
+``v`` the finite difference equals the identified function ``g_v`` exactly. A step in
+a nondimensional rate moves its dimensional column with it (:data:`RATE_PAIRS`), so a
+model of ``q`` and a model of ``qhat`` are differentiated alike.
 
 The coefficients are the modelling data set's targets (:data:`TARGETS`): drag and lift
 in stability axes (``cd``, ``clift``), side force ``cy``, and the moments about the
@@ -22,8 +24,8 @@ from f16_model.units import RAD2DEG
 
 from ..errors import SysidError
 
-__all__ = ["DerivativeError", "TARGETS", "STEPS", "plant_coefficient", "plant_derivatives",
-           "model_derivatives"]
+__all__ = ["DerivativeError", "TARGETS", "STEPS", "RATE_PAIRS", "plant_coefficient",
+           "plant_derivatives", "model_derivatives"]
 
 #: Targets :func:`plant_coefficient` computes.
 TARGETS = ("cd", "clift", "cy", "cl_ref", "cm_ref", "cn_ref")
@@ -36,6 +38,24 @@ STEPS = {"alpha_rad": 0.05 / RAD2DEG, "beta_rad": 0.05 / RAD2DEG, "elevator_deg"
          "qhat": 1e-4, "rhat": 1e-4}
 _INPUTS = ("alpha_rad", "beta_rad", "elevator_deg", "aileron_deg", "rudder_deg", "lef_deg",
            "phat", "qhat", "rhat")
+
+
+#: A nondimensional rate and its dimensional column: ``p_rps = phat * 2 V / b`` (and q
+#: with cbar, r with b). Perturbing one perturbs the other, so that a model reading the
+#: dimensional rate (the thesis' feature sets read ``q``) sees the same change.
+RATE_PAIRS = {"phat": "p_rps", "qhat": "q_rps", "rhat": "r_rps"}
+
+
+def _rate_factor(base, hat, rate):
+    """``d rate / d hat`` per row, ``2 V / length``, with the reference length fitted by
+    least squares to ``rate / (2 V) = hat / length`` over the data's own rows."""
+    v = np.asarray(base["vt_fps"], float)
+    x, y = np.asarray(base[hat], float), np.asarray(base[rate], float) / (2 * v)
+    den = float(np.sum(y * y))
+    if den <= 0:
+        return None
+    length = float(np.sum(x * y)) / den
+    return 2 * v / length
 
 
 class DerivativeError(SysidError, ValueError):
@@ -109,6 +129,12 @@ def _central(fn, data, variables, steps):
                                   "steps.")
         up, down = dict(base), dict(base)
         up[v], down[v] = base[v] + h, base[v] - h
+        rate = RATE_PAIRS.get(v)
+        if rate in base and "vt_fps" in base:
+            k = _rate_factor(base, v, rate)
+            if k is not None:
+                up[rate] = np.asarray(base[rate], float) + h * k
+                down[rate] = np.asarray(base[rate], float) - h * k
         out[v] = (np.asarray(fn(up), float) - np.asarray(fn(down), float)) / (2 * h)
     return out
 

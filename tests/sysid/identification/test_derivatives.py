@@ -90,3 +90,15 @@ def test_bad_requests_are_named():
     with pytest.raises(DerivativeError, match="no finite-difference step for 'vt_fps'"):
         model_derivatives(SimpleNamespace(predict=lambda d: d["vt_fps"]),
                           dict(STATES, vt_fps=np.ones(N)), ["vt_fps"])
+
+
+def test_a_model_reading_the_dimensional_rate_sees_the_nondimensional_step():
+    # q_rps = qhat * 2 V / cbar with the F-16's cbar 11.32 ft; a model of q alone has the
+    # derivative by qhat of the chain rule, as a model of qhat has.
+    cbar, vt = 11.32, np.linspace(400, 900, N)
+    states = dict(STATES, vt_fps=vt, q_rps=STATES["qhat"] * 2 * vt / cbar)
+    by_q = SimpleNamespace(predict=lambda d: 3.0 * np.asarray(d["q_rps"], float))
+    d = model_derivatives(by_q, states, ["qhat"])["qhat"]
+    assert_allclose(d, 3.0 * 2 * vt / cbar, rtol=1e-9)
+    by_hat = SimpleNamespace(predict=lambda d: 3.0 * np.asarray(d["qhat"], float))
+    assert_allclose(model_derivatives(by_hat, states, ["qhat"])["qhat"], 3.0, rtol=1e-9)
