@@ -147,10 +147,13 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
             holdout.append(fold)
             owner.append(i)
     groups = stack_groups(towers, frames, holdout=holdout)
-    gens = [iter_stacked([towers[j] for j in g], [frames[j] for j in g],
-                         holdout=[holdout[j] for j in g]) for g in groups]
     curves = [[] for _ in ests]
     done = [False] * len(ests)
+    # An ended curve's folds leave their stack, which then compacts: the other curves
+    # continue unchanged, and no epoch is spent on a curve that is over.
+    gens = [iter_stacked([towers[j] for j in g], [frames[j] for j in g],
+                         holdout=[holdout[j] for j in g],
+                         stop=lambda k, g=g: done[owner[g[k]]]) for g in groups]
     owner = np.asarray(owner)
     for latest in _lockstep(groups, gens, len(towers)):
         for i in range(len(ests)):

@@ -331,11 +331,14 @@ class EpochResult:
         self.val_mse, self.stopped = val_mse, stopped
 
 
-def iter_stacked(estimators, data, compact=True, holdout=None):
+def iter_stacked(estimators, data, compact=True, holdout=None, stop=None):
     """:func:`fit_stacked` one epoch at a time: yields a list of :class:`EpochResult`.
 
     The estimators are fitted when the generator is exhausted (the loop ends at the epoch
     limit or when every tower has stopped). Closing it early leaves them unfitted.
+    ``stop``: optional callable of a tower's index, asked after each yielded epoch for
+    every running tower; True stops that tower there, as its early stopping would (a
+    grouped CV ends a curve's folds this way), so the stack compacts without it.
     """
     keras = load_keras()
 
@@ -401,6 +404,10 @@ def iter_stacked(estimators, data, compact=True, holdout=None):
                            t.val_loss[-1] if len(t.val_loss) == epoch + 1 else None,
                            t.val_mse[-1] if len(t.val_mse) == epoch + 1 else None,
                            t.stopped is not None) for t in towers]
+        if stop is not None:
+            for k in active:
+                if towers[k].stopped is None and stop(k):
+                    towers[k].stopped = epoch
         running = [k for k in active if towers[k].stopped is None]
         if not running:
             break

@@ -80,6 +80,32 @@ def test_cv_curve_ends_patience_epochs_after_its_best():
     assert min(curve[rec["epochs"]:] or [np.inf]) >= rec["cv_mse"]
 
 
+def test_cv_curves_drawn_together_equal_each_drawn_alone():
+    """A curve that ends early leaves the stack (its folds stop, the stack compacts); the
+    curves that go on, and their epochs, are those each draws alone."""
+    data = _synthetic()
+    train = data[(data.manoeuvre == "short_period") & (data.role == "train")]
+
+    def ests():
+        # The large step makes the first curve end after a few epochs; the others run on.
+        return [CoefficientRegressor(LONGITUDINAL_PHYS, "cd", epochs=30, seed=0,
+                                     **dict(TINY, learning_rate=0.3)),
+                CoefficientRegressor(LONGITUDINAL_PHYS, "cm_ref", epochs=30, seed=1, **TINY),
+                CoefficientRegressor(LONGITUDINAL_PHYS, "clift", epochs=30, seed=2, **TINY)]
+
+    together = cv_epochs(ests(), [train] * 3, n_folds=3, fold_seed=0, patience=2)
+    alone = [cv_epochs([e], [train], n_folds=3, fold_seed=0, patience=2)[0]
+             for e in ests()]
+    lengths = [len(r["curve"]) for r in together]
+    assert lengths[0] < max(lengths), lengths        # one curve ended while others ran
+    for t, a in zip(together, alone):
+        assert t["epochs"] == a["epochs"]
+        assert len(t["curve"]) == len(a["curve"])
+        # Measured bit-identical on TensorFlow's CPU kernels (the stack's towers are
+        # independent); the tolerance allows for another backend's operation order.
+        assert_allclose(t["curve"], a["curve"], rtol=2e-4)
+
+
 def test_epoch_choice_never_reads_a_validation_manoeuvre(tmp_path):
     """Poison every validation row: the CV curves and chosen epochs are unchanged."""
     data = _synthetic()

@@ -77,3 +77,24 @@ def test_learning_rate_decay_per_epoch_is_applied_and_stacks():
     assert abs(const.history_["loss"][-1] - stacked[0].history_["loss"][-1]) > 1e-6
     assert stack_groups([stacked[0], const], data) == [[0], [1]]
     assert CoefficientRegressor(FS2, "y", **decay).get_params()["lr_decay"] == 0.5
+
+
+def test_a_tower_stopped_from_outside_leaves_the_others_unchanged():
+    """``iter_stacked(stop=...)`` ends a tower at the epoch it is told (a grouped CV's
+    ended curve); the stack compacts and the others train on as they would alone."""
+    from sysid.identification.stacked import iter_stacked
+
+    data = _synthetic(6, 256)
+    cfg = dict(SMALL, epochs=8, validation_fraction=0.0)
+    stacked = [CoefficientRegressor(FS2, "y", seed=s, **cfg) for s in (0, 1, 2)]
+    seen = []
+    for epoch in iter_stacked(stacked, data, stop=lambda k: k == 1 and len(seen) >= 3):
+        seen.append([r.stopped for r in epoch])
+    assert len(seen) == 8
+    assert [s[1] for s in seen] == [False] * 3 + [True] * 5
+    assert len(stacked[1].history_["loss"]) == 3
+    for k in (0, 2):
+        alone = CoefficientRegressor(FS2, "y", seed=k, **cfg).fit(data)
+        assert len(stacked[k].history_["loss"]) == 8
+        assert_allclose(stacked[k].history_["loss"], alone.history_["loss"], rtol=2e-4)
+        assert_allclose(stacked[k].predict(data), alone.predict(data), rtol=0, atol=2e-4)
