@@ -6,7 +6,8 @@
 * :mod:`sysid.compare`: the thesis comparisons and their reports;
 * :mod:`sysid.weight_balance`: in-flight weight and balance with structured networks.
 
-Below them all: :mod:`~sysid.errors`, :mod:`~sysid.kinematics`, :mod:`~sysid.report`,
+Below them all: :mod:`~sysid.errors`, :mod:`~sysid.kinematics`, :mod:`~sysid.earth` (the
+Earth of real logs), :mod:`~sysid.report`,
 :mod:`~sysid.progress`, :mod:`~sysid.provenance` (code fingerprints and provenance
 records), :mod:`~sysid.io` and :mod:`~sysid.backend`. ``docs/architecture.md`` shows the data
 flow. Command lines: ``python -m sysid.fly``, ``python -m sysid.compare`` and

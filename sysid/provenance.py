@@ -38,7 +38,7 @@ __all__ = ["CODE_SCOPES", "LIBRARY_SCOPES", "REPO_ROOT", "code_fingerprint", "gi
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 _DATA = ("f16_model", "sysid/flighttest", "sysid/coefficients", "sysid/reconstruction",
-         "sysid/differentiate.py", "sysid/kinematics.py", "sysid/errors.py")
+         "sysid/differentiate.py", "sysid/kinematics.py", "sysid/earth.py", "sysid/errors.py")
 _MODEL = _DATA + ("sysid/identification", "sysid/backend.py", "sysid/compare/engine.py")
 
 #: Scope -> the source paths (relative to :data:`REPO_ROOT`) whose code produces a cached

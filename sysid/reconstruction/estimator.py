@@ -1,8 +1,9 @@
 """Data compatibility check: flight-path reconstruction by output error.
 
-The measured specific forces and angular rates drive the flat-earth kinematic equations
-of a rigid body (the same equations the plant integrates, with its gravity
-``G_DYNAMICS_FPS2``); the integrated airspeed, angles of attack and sideslip, Euler
+The measured specific forces and angular rates drive the kinematic equations of a rigid
+body (over the F-16 plant's flat Earth, the same equations the plant integrates, with its
+gravity ``G_DYNAMICS_FPS2``; over a round, rotating one, with the log's local gravity and
+the Earth's rotation, below); the integrated airspeed, angles of attack and sideslip, Euler
 angles and altitude are fitted to the measured ones. The unknowns are
 
 * per record, the initial states ``u, v, w`` (body-axis velocity, ft/s), ``phi, theta,
@@ -29,6 +30,14 @@ measured rates::
 
 and the air-relative velocity is ``(u, v, w)`` less the wind in body axes, from which
 ``V``, ``alpha = atan2(w_a, u_a)`` and ``beta = asin(v_a / V)``.
+
+``g`` is each record's gravity (:func:`~sysid.reconstruction.records.local_gravity`).
+Over a rotating Earth (the log's ``latitude_deg``, ``earth_rotation``), the gyros read
+``w_ib``, the body's rate against inertial space: the Euler-angle equations take
+``w_ib - C_bn (w_ie + w_en)`` (the Earth's rate and the transport rate of the NED frame,
+``sysid.earth``), and the velocity equation takes ``-(w_ib + C_bn w_ie) x v`` in place of
+``-w x v`` (the Coriolis term). ``docs/compatibility.md`` gives what each assumption
+costs.
 
 Estimation: maximum likelihood with unknown diagonal noise covariance, by the
 relaxation strategy (Jategaonkar, *Flight Vehicle System Identification*, ch. 4 and
@@ -69,7 +78,7 @@ __all__ = ["reconstruct", "reconstruct_flights", "correct_logs", "group_by_fligh
 
 
 def reconstruct(log_or_logs, *, wind=False, delay=False, fixed=(), max_iter=50, tol=1e-7,
-                n_draws=64, seed=0):
+                n_draws=64, seed=0, earth_rotation=None):
     """Estimate the sensor errors of one flight and correct its logs.
 
     Parameters
@@ -98,6 +107,14 @@ def reconstruct(log_or_logs, *, wind=False, delay=False, fixed=(), max_iter=50, 
         accelerometer bias errors several times over).
     seed : int
         Seed of those draws (with the flight's first record name).
+    earth_rotation : bool or None
+        Model the rotating Earth under each record: the gyros read the body's inertial
+        rate, from which the Earth's and the transport rate are taken out, and the
+        velocity equation gains the Coriolis term. True needs ``meta['latitude_deg']``;
+        None (default) models it for the logs that give their latitude; False never.
+        The gravity is always the record's own (:func:`~sysid.reconstruction.records.
+        local_gravity`: the log's ``gravity_fps2``, its latitude's normal gravity, or the
+        F-16 plant's 32.17 ft/s^2).
 
     Returns
     -------
@@ -113,11 +130,12 @@ def reconstruct(log_or_logs, *, wind=False, delay=False, fixed=(), max_iter=50, 
     """
     logs = [log_or_logs] if isinstance(log_or_logs, FlightLog) else list(log_or_logs)
     return reconstruct_flights([logs], wind=wind, delay=delay, fixed=fixed,
-                               max_iter=max_iter, tol=tol, n_draws=n_draws, seed=seed)[0]
+                               max_iter=max_iter, tol=tol, n_draws=n_draws, seed=seed,
+                               earth_rotation=earth_rotation)[0]
 
 
 def reconstruct_flights(flights, *, wind=False, delay=False, fixed=(), max_iter=50, tol=1e-7,
-                        n_draws=64, seed=0):
+                        n_draws=64, seed=0, earth_rotation=None):
     """:func:`reconstruct` for several flights at once, as one batch.
 
     Parameters
@@ -126,7 +144,7 @@ def reconstruct_flights(flights, *, wind=False, delay=False, fixed=(), max_iter=
         Each inner sequence is one flight (records sharing their sensor errors); see
         :func:`group_by_flight`. The flights are independent estimates, computed
         together (one vectorised integration per iteration).
-    wind, delay, fixed, max_iter, tol, n_draws, seed
+    wind, delay, fixed, max_iter, tol, n_draws, seed, earth_rotation
         As :func:`reconstruct`, for every flight.
 
     Returns
@@ -149,11 +167,15 @@ def reconstruct_flights(flights, *, wind=False, delay=False, fixed=(), max_iter=
         raise CompatError(f"n_draws must be a non-negative integer, got {n_draws!r}.")
     if not (np.isfinite(tol) and tol > 0):
         raise CompatError(f"tol must be a positive number, got {tol!r}.")
+    if earth_rotation not in (None, True, False):
+        raise CompatError(f"earth_rotation must be True, False or None (when the log gives "
+                          f"its latitude), got {earth_rotation!r}.")
     for f in flights:
         for log in f:
             if not isinstance(log, FlightLog):
                 raise CompatError(f"expected FlightLog objects, got {type(log).__name__}.")
-    recs = [[read_record(log, len(names) + 7 * len(f)) for log in f] for f in flights]
+    recs = [[read_record(log, len(names) + 7 * len(f), earth_rotation) for log in f]
+            for f in flights]
     fixed_f = [set(fixed) for _ in flights]
     flagged = [set() for _ in flights]
     done = [None] * len(flights)

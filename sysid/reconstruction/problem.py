@@ -10,7 +10,7 @@ the output parameters (vanes, wind, delay) have analytic or re-evaluated sensiti
 import numpy as np
 
 from ..differentiate import DEFAULT_METHOD, differentiate
-from .model import inputs, integrate, outputs, residual
+from .model import earth_group, earth_of, inputs, integrate, outputs, residual
 from .parameters import INPUT_BIASES, OUTPUT_PARAMS, WIND, flight_names
 
 __all__ = ["Problem"]
@@ -64,8 +64,9 @@ class Problem:
         out = {f: [None] * len(self.flights[f]) for f in thetas}
         by_len = {}
         for job in jobs:
-            by_len.setdefault((job[2].y.shape[0], job[2].dt), []).append(job)
-        for (n, dt), group in by_len.items():
+            by_len.setdefault((job[2].y.shape[0], job[2].dt, earth_group(job[2])),
+                              []).append(job)
+        for (n, dt, _), group in by_len.items():
             self._evaluate_group(group, n, dt, jacobian, out)
         return out
 
@@ -92,7 +93,8 @@ class Problem:
         # Inputs per trajectory: each record's rows repeated for its trajectories.
         u = np.concatenate([inputs(rec, bb) for rec, bb in
                             zip(recs, np.split(biases, np.cumsum(counts)[:-1]))], axis=2)
-        xs = integrate(x0s.T.copy(), u, dt)
+        g, earth = earth_of(recs, counts)
+        xs = integrate(x0s.T.copy(), u, dt, g, earth)
         y = outputs(xs, outp, dt)
         start = 0
         for (gi, n_traj, pert_b), (f, j, rec, full, x0) in zip(owners, group):
@@ -170,15 +172,16 @@ class Problem:
         out = [None] * len(recs)
         groups = {}
         for j, rec in enumerate(recs):
-            groups.setdefault((rec.y.shape[0], rec.dt), []).append(j)
+            groups.setdefault((rec.y.shape[0], rec.dt, earth_group(rec)), []).append(j)
         per = max(1, 4096 // (n_draws + 1))
-        for (n, dt), idx in groups.items():
+        for (n, dt, _), idx in groups.items():
             for c in range(0, len(idx), per):
                 chunk = idx[c:c + per]
                 ub = np.concatenate([prepared[j] for j in chunk], axis=2)
                 x0 = np.concatenate([np.repeat(x0s[j][:, None], n_draws + 1, 1)
                                      for j in chunk], axis=1)
-                xs = integrate(x0, ub, dt)
+                g, earth = earth_of([recs[j] for j in chunk], [n_draws + 1] * len(chunk))
+                xs = integrate(x0, ub, dt, g, earth)
                 y = outputs(xs, np.repeat(o[None], xs.shape[2], 0), dt)
                 for k, j in enumerate(chunk):
                     yj = y[:, :, k * (n_draws + 1):(k + 1) * (n_draws + 1)]

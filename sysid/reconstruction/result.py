@@ -65,6 +65,11 @@ class CompatResult:
         Correlation matrix of the estimated flight parameters.
     reconstructed : list of pandas.DataFrame
         Per record, the reconstructed observed channels (``t_s`` and :data:`OBSERVED`).
+    earth : pandas.DataFrame
+        One row per record, the Earth it was reconstructed over: ``record``, ``g_fps2``,
+        ``gravity_source`` (``log``, ``latitude`` or ``flat``:
+        :func:`~sysid.reconstruction.records.local_gravity`) and ``rotating_latitude_deg``
+        (NaN: flat and at rest).
     """
 
     biases: dict
@@ -81,6 +86,7 @@ class CompatResult:
     iterations: int
     correlation: pd.DataFrame
     reconstructed: list = field(repr=False, default_factory=list)
+    earth: pd.DataFrame = field(repr=False, default_factory=pd.DataFrame)
 
     def parameters(self):
         """A table of the flight parameters: ``parameter``, ``estimate``, ``std``,
@@ -166,4 +172,11 @@ def build_result(problem, f, fit, stats, flagged, wind, delay):
                         wind_fps=wind_v, delay_s=delay_v, unidentifiable=tuple(sorted(flagged)),
                         noise_std=noise, iterations=iters,
                         correlation=pd.DataFrame(corr, index=free, columns=free),
-                        reconstructed=recon)
+                        reconstructed=recon,
+                        earth=pd.DataFrame({
+                            "record": [r.log.name for r in recs],
+                            "g_fps2": [r.g_fps2 for r in recs],
+                            "gravity_source": [r.gravity_source for r in recs],
+                            "rotating_latitude_deg": [np.nan if r.rotating_latitude_deg is None
+                                                      else r.rotating_latitude_deg
+                                                      for r in recs]}))

@@ -4,7 +4,7 @@ Every ``import`` and ``from ... import`` of every module under ``sysid/`` is rea
 :mod:`ast` (function-level imports included, since they run too), resolved to the module
 it loads and checked against the stage order of ``docs/architecture.md``::
 
-    base (errors, io, kinematics, differentiate, report, progress, backend)
+    base (errors, io, kinematics, earth, differentiate, report, progress, backend)
       -> flighttest -> reconstruction -> coefficients -> identification -> compare
       -> flighttest -> reconstruction -> weight_balance ------------------> compare
 """
@@ -34,7 +34,7 @@ ALLOWED = {
 #: top-level modules of ``sysid`` that are command shims (``python -m sysid.fly``).
 COMMAND_SHIMS = {"fly", "wb_estimate", "tune"}
 #: modules holding numerical kernels: no printing, no files, no plotting.
-KERNELS = ["sysid/kinematics.py", "sysid/differentiate.py",
+KERNELS = ["sysid/kinematics.py", "sysid/earth.py", "sysid/differentiate.py",
            "sysid/identification/metrics.py", "sysid/weight_balance/physics.py"]
 
 
@@ -127,7 +127,8 @@ def test_layout_has_the_stage_packages():
                 "weight_balance"):
         assert f"sysid.{pkg}" in MODULES and MODULES[f"sysid.{pkg}"][1], pkg
     flat = [m for m in MODULES if m.count(".") == 1 and not MODULES[m][1]]
-    assert sorted(flat) == ["sysid.backend", "sysid.differentiate", "sysid.errors", "sysid.fly",
+    assert sorted(flat) == ["sysid.backend", "sysid.differentiate", "sysid.earth", "sysid.errors",
+                            "sysid.fly",
                             "sysid.io", "sysid.kinematics", "sysid.progress",
                             "sysid.provenance", "sysid.report", "sysid.tune", "sysid.wb_estimate"]
 
