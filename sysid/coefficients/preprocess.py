@@ -15,7 +15,9 @@ Conventions (stated once; ``docs/preprocessing.md`` derives them):
   signs contradict the rigid-body kinematics above and are typos.
 * Forces (thesis eq. 3.4-3.6): ``C_i = (m a_i,cg - T_i - LG_i) / (qbar S)``, with the
   thrust vector ``T = thrust * meta['thrust_dir']``; landing-gear forces are taken
-  from optional ``lg_fx_lbf``... columns, else 0.
+  from optional ``lg_fx_lbf``... columns, else 0. A log with the propulsion block
+  (:data:`PROP_COLUMNS`, the engines' forces and moments about the c.g.) has those
+  subtracted in place of the thrust line.
 * Lift and drag (thesis eq. 3.7-3.8): ``CD = -CX cos(alpha) - CZ sin(alpha)``,
   ``CL = CX sin(alpha) - CZ cos(alpha)`` (the thesis numbers them 3.6-3.7).
 * Moments about the c.g. (Euler's equations, thesis eq. 3.10-3.12, with the engine's
@@ -26,7 +28,10 @@ Conventions (stated once; ``docs/preprocessing.md`` derives them):
       N = Iz r_dot - Ixz p_dot + Ixz qr - (Ix - Iy) pq - Heng q
 
   less the thrust moment ``r_T x T`` and gear moments, over ``qbar S b`` (roll, yaw)
-  and ``qbar S cbar`` (pitch).
+  and ``qbar S cbar`` (pitch). With the optional ``ixy_slugft2``, ``iyz_slugft2`` the
+  full tensor's terms are added (``L -= Ixy q_dot + Iyz q^2 - Ixy pr - Iyz r^2``,
+  ``M -= Ixy p_dot + Iyz r_dot + Ixy qr - Iyz pq``,
+  ``N -= Iyz q_dot + Ixy p^2 + Iyz pr - Ixy q^2``).
 * Transfer to the aerodynamic reference point ``r_ref = (-(xcg_ref - xcg) cbar, 0, 0)``
   relative to the c.g. (thesis eq. 3.13-3.15 with ``x_ACCG = r_ref``; note that the
   reference point of this aircraft lies **aft** of the c.g., so ``x_ACCG`` is
@@ -50,7 +55,7 @@ from ..flighttest.flightlog import TRUTH_PREFIX, FlightLog, checked_columns
 from ..kinematics import accel_to_cg, cross
 
 __all__ = ["preprocess", "preprocess_logs", "STATE_COLUMNS", "RATE_COLUMNS",
-           "COEFFICIENT_COLUMNS"]
+           "COEFFICIENT_COLUMNS", "PROP_COLUMNS", "PRODUCT_COLUMNS"]
 
 #: States and controls carried into the modelling data set.
 STATE_COLUMNS = ("t_s", "alpha_rad", "beta_rad", "vt_fps", "mach", "alt_ft", "qbar_psf",
@@ -65,12 +70,18 @@ COEFFICIENT_COLUMNS = ("cx", "cy", "cz", "cd", "clift", "cl_cg", "cm_cg", "cn_cg
                        "cl_ref", "cm_ref", "cn_ref")
 _LG_FORCES = ("lg_fx_lbf", "lg_fy_lbf", "lg_fz_lbf")
 _LG_MOMENTS = ("lg_l_ftlbf", "lg_m_ftlbf", "lg_n_ftlbf")
+#: The optional propulsion block: the engines' forces and moments about the c.g., body
+#: axes, when the source knows them (a simulator's); it replaces the thrust line.
+PROP_COLUMNS = ("prop_fx_lbf", "prop_fy_lbf", "prop_fz_lbf", "prop_l_ftlbf", "prop_m_ftlbf",
+                "prop_n_ftlbf")
+#: The optional products of inertia of an aircraft that is not symmetric about x-z.
+PRODUCT_COLUMNS = ("ixy_slugft2", "iyz_slugft2")
 
 
 _TRUTH_PASSTHROUGH = ("pdot_rps2", "qdot_rps2", "rdot_rps2", "ax_cg_fps2", "ay_cg_fps2",
                       "az_cg_fps2")
 _TRUTH_COEFFS = ("cx", "cy", "cz", "cl", "cm", "cn", "cl_ref", "cm_ref", "cn_ref", "alpha_rad")
-_LG = _LG_FORCES + _LG_MOMENTS
+_LG = _LG_FORCES + _LG_MOMENTS + PROP_COLUMNS + PRODUCT_COLUMNS
 
 
 def _meta_array(logs, key, size=None):
@@ -127,6 +138,12 @@ def _preprocess_batch(logs, method, angular_accel_rps2, diff_options):
     r_thrust = _meta_array(logs, "thrust_pos_ft", 3)[:, None]
     lg_f = np.stack([get(k, 0.0) for k in _LG_FORCES], axis=-1)
     lg_m = np.stack([get(k, 0.0) for k in _LG_MOMENTS], axis=-1)
+    has_prop = np.array([all(k in c for k in PROP_COLUMNS) for c in cols])
+    if has_prop.any():
+        # The propulsion block is the whole of the engines' forces and moments.
+        thrust_vec = np.where(has_prop[:, None, None], 0.0, thrust_vec)
+        lg_f = lg_f + np.stack([get(k, 0.0) for k in PROP_COLUMNS[:3]], axis=-1)
+        lg_m = lg_m + np.stack([get(k, 0.0) for k in PROP_COLUMNS[3:]], axis=-1)
 
     qs = get("qbar_psf") * s
     c_force = (m[..., None] * a_cg - thrust_vec - lg_f) / qs[..., None]
@@ -138,6 +155,12 @@ def _preprocess_batch(logs, method, angular_accel_rps2, diff_options):
     roll = ix * pd_ - ixz * rd - ixz * p * q - (iy - iz) * q * r
     pitch = iy * qd + ixz * (p * p - r * r) - (iz - ix) * p * r + heng * r
     yaw = iz * rd - ixz * pd_ + ixz * q * r - (ix - iy) * p * q - heng * q
+    if any(k in c for c in cols for k in PRODUCT_COLUMNS):
+        # The full tensor [[Ix, -Ixy, -Ixz], [-Ixy, Iy, -Iyz], [-Ixz, -Iyz, Iz]].
+        ixy, iyz = get("ixy_slugft2", 0.0), get("iyz_slugft2", 0.0)
+        roll = roll - ixy * qd - iyz * q * q + ixy * p * r + iyz * r * r
+        pitch = pitch - ixy * pd_ - iyz * rd - ixy * q * r + iyz * p * q
+        yaw = yaw - iyz * qd - ixy * p * p - iyz * p * r + ixy * q * q
     moments = np.stack([roll, pitch, yaw], axis=-1) - cross(r_thrust, thrust_vec) - lg_m
     scale = np.stack([b, c, b], axis=-1)                                      # (L, 1, 3)
     c_mom_cg = moments / (qs[..., None] * scale)

@@ -4,9 +4,10 @@ Modules, in import order: :mod:`~sysid.flighttest.campaign` (campaigns as frozen
 dataclasses or TOML), :mod:`~sysid.flighttest.sensors` (sensor error presets),
 :mod:`~sysid.flighttest.flightlog` (the log schema), :mod:`~sysid.flighttest.logfiles`
 (the Parquet and ``.mat`` files of one log), :mod:`~sysid.flighttest.campaign_store`
-(resumable campaign folders; both read and write only) and
+(resumable campaign folders; both read and write only),
 :mod:`~sysid.flighttest.flight` (trimming, sizing and flying campaigns, into a folder
-when asked). Command line: ``python -m sysid.fly`` (:mod:`~sysid.flighttest.fly`).
+when asked) and :mod:`~sysid.flighttest.jsbsim_plant` (a JSBSim aircraft as the plant:
+trim, fly, log; needs the optional ``jsbsim``). Command line: ``python -m sysid.fly`` (:mod:`~sysid.flighttest.fly`).
 """
 
 from .campaign import (

@@ -1,0 +1,75 @@
+"""The JSBSim plant (sysid.flighttest.jsbsim_plant): trim, a flown record in the
+flight-log schema, and its coefficients reconstructed to JSBSim's truth."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+pytest.importorskip("jsbsim")
+
+from sysid.coefficients.preprocess import preprocess  # noqa: E402
+from sysid.earth import normal_gravity_fps2  # noqa: E402
+from sysid.errors import CampaignError  # noqa: E402
+from sysid.flighttest.flightlog import validate_log  # noqa: E402
+from sysid.flighttest.jsbsim_plant import (JSBSimPlant, fly_record,  # noqa: E402
+                                           trim_point)
+
+PLANT = JSBSimPlant("c172p", latitude_deg=37.6, longitude_deg=-122.4)
+T = np.arange(0.0, 16.0, 0.02)
+
+
+def _pulse(t, start, width, amp):
+    """A doublet of ``amp`` from ``start``, each half ``width`` s."""
+    return np.where((t >= start) & (t < start + width), amp,
+                    np.where((t >= start + width) & (t < start + 2 * width), -amp, 0.0))
+
+
+@pytest.fixture(scope="module")
+def record():
+    inputs = {"elevator": _pulse(T, 1.0, 1.0, 0.1), "aileron": _pulse(T, 5.0, 1.5, 0.1),
+              "rudder": _pulse(T, 10.0, 1.5, 0.1)}
+    return fly_record(PLANT, 0.16, 5000.0, T, inputs)
+
+
+def test_trim_leaves_a_residual_below_jsbsims_tolerance():
+    trim = trim_point(PLANT, 0.16, 5000.0)
+    res = trim["residual"]
+    assert max(abs(res[k]) for k in ("udot", "vdot", "wdot")) < 1e-3       # ft/s^2
+    assert max(abs(res[k]) for k in ("pdot", "qdot", "rdot")) < 1e-4       # rad/s^2
+    assert 0.0 < trim["throttle"] <= 1.0 and -5.0 < trim["alpha_deg"] < 10.0
+    with pytest.raises(CampaignError, match="no level trim|leaves"):
+        trim_point(PLANT, 0.05, 5000.0)                 # 33 kn: below the stall speed
+
+
+def test_a_record_is_a_valid_log_with_the_metadata_of_a_real_one(record):
+    validate_log(record)
+    meta = record.meta
+    assert meta["plant"] == "jsbsim:c172p" and meta["latitude_deg"] == 37.6
+    assert_allclose(meta["gravity_fps2"], normal_gravity_fps2(37.6, 5000.0), rtol=1e-6)
+    assert meta["s_ft2"] == 174.0 and meta["b_ft"] == 35.8 and meta["cbar_ft"] == 4.9
+    d = record.data
+    assert len(d) == T.size and np.isfinite(d.select_dtypes("number").to_numpy()).all()
+    # The inputs excite every axis; the schema's signs: a positive aileron rolls left.
+    assert d["q_rps"].abs().max() > 0.05 and d["p_rps"].abs().max() > 0.05
+    first = d["t_s"].between(5.0, 5.3)
+    assert (d.loc[first, "aileron_deg"] > 0.5).all() and d.loc[first, "p_rps"].iloc[-1] < 0
+    # The gyros read the inertial rate: at trim, the Earth's rate (7.3e-5 rad/s) shows.
+    w0 = d.loc[0, ["p_rps", "q_rps", "r_rps"]].to_numpy(float)
+    assert 5e-5 < np.linalg.norm(w0) < 1e-4
+
+
+def test_coefficients_reconstruct_to_jsbsims_truth(record):
+    d = record.data
+    omega_dot = d[["true_pdot_rps2", "true_qdot_rps2", "true_rdot_rps2"]].to_numpy()
+    exact = preprocess(record, angular_accel_rps2=omega_dot)
+    # With JSBSim's own angular accelerations the reconstruction is the truth (the
+    # issue's goal: 1e-8; measured 1e-16).
+    for c in ("cx", "cy", "cz", "cd", "clift", "cl_cg", "cm_cg", "cn_cg", "cm_ref"):
+        assert_allclose(exact[c], exact["true_" + c], rtol=0, atol=1e-8, err_msg=c)
+    # The truth is JSBSim's aerodynamics, not a copy of the reconstruction: the
+    # products of inertia and the propulsion moments are in it.
+    assert np.abs(d["ixy_slugft2"]).max() > 1.0 and np.abs(d["prop_m_ftlbf"]).max() > 10.0
+    no_products = record.data.drop(columns=["ixy_slugft2", "iyz_slugft2"])
+    from sysid.flighttest.flightlog import FlightLog
+    rough = preprocess(FlightLog(no_products, record.meta), angular_accel_rps2=omega_dot)
+    assert np.abs(rough["cn_cg"] - rough["true_cn_cg"]).max() > 1e-6
