@@ -27,7 +27,7 @@ __all__ = [
     "MANOEUVRE_TYPES", "REGIONS", "ROLES", "TestPoint", "Campaign", "classify_region",
     "thesis_campaign", "reduced_campaign", "quick_campaign", "load_campaign",
     "campaign_to_toml", "preset", "REQUIREMENTS", "REDUCED_TRAIN", "REDUCED_VALIDATION",
-    "POINT_KEYS", "POINT_REQUIRED", "CAMPAIGN_KEYS", "FILE_TABLES",
+    "POINT_KEYS", "POINT_REQUIRED", "CAMPAIGN_KEYS", "FILE_TABLES", "PLANT_KEYS",
 ]
 
 #: Manoeuvre type -> (excited control, input shape, measured response).
@@ -76,7 +76,16 @@ CAMPAIGN_KEYS = {
     "record_s": ("number", "the record length in s, longer than hold_s"),
     "log_rate_hz": ("number", "the log rate in Hz, positive"),
     "substeps": ("integer", "the RK4 steps per logged sample, a positive integer"),
+    "plant": ("string", "the plant: 'f16' (the built-in F-16, the default) or "
+                        "'jsbsim:<aircraft>' (a JSBSim model, e.g. 'jsbsim:c172p')"),
+    "latitude_deg": ("number", "a JSBSim plant's geodetic latitude in deg, in [-90, 90]"),
+    "longitude_deg": ("number", "a JSBSim plant's longitude in deg"),
+    "heading_deg": ("number", "a JSBSim plant's true heading at each start, in deg"),
 }
+#: The plant settings of a campaign, kept out of its TOML when they are the defaults (the
+#: built-in F-16), so that an F-16 campaign's text, and every cache key made from it,
+#: stays what it was.
+PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg")
 #: The top-level tables of a campaign file.
 FILE_TABLES = ("campaign", "cases", "points")
 
@@ -193,6 +202,13 @@ class Campaign:
     cases : dict of str -> tuple of str
         Named subsets of the training points (e.g. the envelope-coverage cases of the
         thesis, chapter 6), by test-point name.
+    plant : str
+        ``'f16'``, the built-in F-16 plant, or ``'jsbsim:<aircraft>'``
+        (:mod:`sysid.flighttest.jsbsim_plant`; the inputs are then the aircraft's
+        normalised pilot commands, and ``amplitude`` is in those units).
+    latitude_deg, longitude_deg, heading_deg : float or None
+        Where and which way a JSBSim plant starts each record (defaults: those of
+        :class:`~sysid.flighttest.jsbsim_plant.JSBSimPlant`); not for the F-16.
     """
 
     name: str
@@ -202,6 +218,10 @@ class Campaign:
     log_rate_hz: float = 100.0
     substeps: int = 2
     cases: dict = field(default_factory=dict)
+    plant: str = "f16"
+    latitude_deg: float = None
+    longitude_deg: float = None
+    heading_deg: float = None
 
     def __post_init__(self):
         bad = _field_problems({k: getattr(self, k) for k in CAMPAIGN_KEYS}, CAMPAIGN_KEYS)
@@ -210,6 +230,17 @@ class Campaign:
         if self.substeps < 1:
             raise CampaignError(f"campaign {self.name!r}: substeps = {self.substeps}: "
                                 "expected a positive integer (RK4 steps per logged sample).")
+        if self.plant != "f16" and not (self.plant.startswith("jsbsim:")
+                                        and len(self.plant) > len("jsbsim:")):
+            raise CampaignError(f"campaign {self.name!r}: plant = {self.plant!r}: expected "
+                                f"{CAMPAIGN_KEYS['plant'][1]}.")
+        placed = [k for k in PLANT_KEYS[1:] if getattr(self, k) is not None]
+        if self.plant == "f16" and placed:
+            raise CampaignError(f"campaign {self.name!r}: {', '.join(placed)} are a JSBSim "
+                                "plant's; the built-in F-16 flies a flat Earth without them.")
+        if self.latitude_deg is not None and not -90.0 <= self.latitude_deg <= 90.0:
+            raise CampaignError(f"campaign {self.name!r}: latitude_deg = "
+                                f"{_shown(self.latitude_deg)}: expected a latitude in [-90, 90].")
         object.__setattr__(self, "points", tuple(self.points))
         strays = [plain(p) for p in self.points if not isinstance(p, TestPoint)]
         if strays:
@@ -515,6 +546,9 @@ def campaign_to_toml(campaign):
     lines = ["[campaign]"]
     for k in ("name", "hold_s", "record_s", "log_rate_hz", "substeps"):
         lines.append(f"{k} = {_toml_value(getattr(campaign, k))}")
+    if campaign.plant != "f16":
+        lines += [f"{k} = {_toml_value(getattr(campaign, k))}" for k in PLANT_KEYS
+                  if getattr(campaign, k) is not None]
     if campaign.cases:
         lines += ["", "[cases]"]
         for k, v in campaign.cases.items():

@@ -31,7 +31,8 @@ from .campaign_store import CampaignStore
 from .flightlog import MEASURED_COLUMNS, TRUTH_PREFIX, FlightLog
 from .sensors import DEFAULT_ACCEL_POS_FT, apply_sensors, sensor_preset
 
-__all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "flight_of", "SizingResult", "size_inputs",
+__all__ = ["fly_points", "fly_campaign", "logs_from_simulation", "point_rng", "flight_of",
+           "jsbsim_plant_of", "SizingResult", "size_inputs",
            "requirement_met", "INPUT_START_S", "RESPONSE_WINDOW_S", "DEFAULT_BATCH_SIZE"]
 
 #: Control array position of each surface a manoeuvre excites (f16_model.state).
@@ -172,6 +173,8 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
     points = list(points)
     if not points:
         return []
+    if campaign.plant != "f16":
+        return _fly_jsbsim(points, campaign, sensors, seed, accel_pos_ft)
     params = AircraftParams() if params is None else params
     prepared = _prepare(points, campaign, fidelity, params) if prepared is None \
         else prepared()
@@ -292,6 +295,100 @@ def logs_from_simulation(sim, params, sensors, rngs, accel_pos_ft=DEFAULT_ACCEL_
     return [_log(sim, i, preset, rng, accel_pos_ft,
                  {c: float(v[i]) for c, v in mass_block.items()}, dict(meta) | geometry, erng)
             for i, (rng, meta, erng) in enumerate(zip(rngs, metas, erngs))]
+
+
+#: A JSBSim manoeuvre's first guess of its input amplitude (normalised command).
+_FIRST_GUESS_NORM = {"short_period": 0.05, "bank_to_bank": 0.1, "dutch_roll": 0.1}
+
+
+def jsbsim_plant_of(campaign, accel_pos_ft=None):
+    """The :class:`~sysid.flighttest.jsbsim_plant.JSBSimPlant` a campaign names."""
+    from .jsbsim_plant import JSBSimPlant
+
+    kw = {k: getattr(campaign, k) for k in ("latitude_deg", "longitude_deg", "heading_deg")
+          if getattr(campaign, k) is not None}
+    if accel_pos_ft is not None:
+        kw["accel_pos_ft"] = tuple(float(v) for v in accel_pos_ft)
+    return JSBSimPlant(campaign.plant.removeprefix("jsbsim:"),
+                       dt_s=1.0 / (campaign.log_rate_hz * campaign.substeps), **kw)
+
+
+def _jsbsim_peak_deg(point, log, start_s):
+    """Peak excursion from trim of a JSBSim record's response (deg), as
+    :func:`_peak_response_deg` judges it."""
+    col = {"alpha": "alpha_rad", "phi": "phi_rad", "beta": "beta_rad"}[
+        MANOEUVRE_TYPES[point.manoeuvre][2]]
+    t = log.data["t_s"].to_numpy()
+    v = log.data[TRUTH_PREFIX + col].to_numpy()
+    window = (t >= start_s) & (t <= start_s + _input_duration_s(point) + RESPONSE_WINDOW_S)
+    return float(np.max(np.abs(v[window] - v[0])) * RAD2DEG)
+
+
+def _size_jsbsim(plant, point, dt_s, iterations=6):
+    """``(amplitude, peak_deg)``: the secant search of :func:`size_inputs` for one
+    JSBSim point, on its normalised command (at most 0.9 of the travel)."""
+    from .jsbsim_plant import fly_record
+
+    t = np.arange(int(round((INPUT_START_S + _input_duration_s(point) + RESPONSE_WINDOW_S)
+                            / dt_s)) + 1) * dt_s
+    control = point.control.removesuffix("_deg")
+    amp = point.amplitude if point.amplitude is not None else _FIRST_GUESS_NORM[point.manoeuvre]
+    aim, prev = _aim(point), None
+    peak = None
+    for _ in range(1 if point.amplitude is not None else iterations):
+        log = fly_record(plant, point.mach, point.alt_ft, t,
+                         {control: _input_shape(point, t, amp, INPUT_START_S)})
+        peak = _jsbsim_peak_deg(point, log, INPUT_START_S)
+        if point.amplitude is not None:
+            break
+        if prev is not None and amp != prev[0] and peak > prev[1]:
+            new = amp + (aim - peak) * (amp - prev[0]) / (peak - prev[1])
+        else:
+            new = amp * aim / max(peak, 1e-6)
+        prev = (amp, peak)
+        amp = float(np.clip(new, 1e-3, 0.9))
+    return amp, peak
+
+
+def _fly_jsbsim(points, campaign, sensors, seed, accel_pos_ft):
+    """:func:`fly_points` on a JSBSim plant: each point trimmed by JSBSim, its input
+    sized and flown, one at a time (JSBSim flies one aircraft per instance), then through
+    the sensor model as the F-16's."""
+    from .jsbsim_plant import fly_record
+
+    plant = jsbsim_plant_of(campaign, accel_pos_ft)
+    preset = sensor_preset(sensors)
+    dt = 1.0 / campaign.log_rate_hz
+    t = np.arange(int(round(campaign.record_s / dt)) + 1) * dt
+    logs = []
+    for p in points:
+        amp, _ = _size_jsbsim(plant, p, dt)
+        control = p.control.removesuffix("_deg")
+        rec = fly_record(plant, p.mach, p.alt_ft, t,
+                         {control: _input_shape(p, t, amp, campaign.hold_s)}, name=p.name)
+        peak = _jsbsim_peak_deg(p, rec, campaign.hold_s)
+        met, desired = requirement_met(p, peak)
+        d = rec.data.copy()
+        true = {k: d[TRUTH_PREFIX + k].to_numpy() for k in MEASURED_COLUMNS if k != "t_s"}
+        drawn = {}
+        erng = point_rng(seed, flight_of(p)) if preset.per_flight else None
+        meas = apply_sensors(true, preset, point_rng(seed, p.name), t, errors=drawn,
+                             error_rng=erng)
+        for k, v in meas.items():
+            d[k] = v
+        meta = dict(rec.meta)
+        meta.update({
+            "campaign": campaign.name, "test_point": p.name, "manoeuvre": p.manoeuvre,
+            "region": p.region, "role": p.role, "target_deg": p.target,
+            "pulse_width_s": p.pulse_width_s, "amplitude_norm": amp,
+            "amplitude_sized": p.amplitude is None, "control": p.control,
+            "peak_response_deg": peak, "requirement_met": met, "requirement_desired": desired,
+            "left_tables": False, "fidelity": "hifi", "seed": int(seed),
+            "hold_s": campaign.hold_s, "sensor_preset": preset.name, "sensor_errors": drawn})
+        if preset.per_flight:
+            meta["flight"] = flight_of(p)
+        logs.append(FlightLog(d, meta))
+    return logs
 
 
 def flight_of(point):

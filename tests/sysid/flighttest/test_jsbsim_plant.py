@@ -73,3 +73,48 @@ def test_coefficients_reconstruct_to_jsbsims_truth(record):
     from sysid.flighttest.flightlog import FlightLog
     rough = preprocess(FlightLog(no_products, record.meta), angular_accel_rps2=omega_dot)
     assert np.abs(rough["cn_cg"] - rough["true_cn_cg"]).max() > 1e-6
+
+
+def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
+    from pathlib import Path
+
+    from sysid.flighttest.campaign import campaign_to_toml, load_campaign
+    from sysid.flighttest.flight import fly_campaign
+
+    camp = load_campaign(Path(__file__).parents[2] / "data" / "c172p_tiny.toml")
+    assert camp.plant == "jsbsim:c172p" and camp.latitude_deg == 37.6
+    assert load_campaign_text(tmp_path, campaign_to_toml(camp)) == camp   # round trip
+    logs = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
+    assert [lg.name for lg in logs] == [p.name for p in camp.points]
+    for lg in logs:
+        validate_log(lg)
+        # Sized to the targets (alpha 4 deg, bank 30 deg, sideslip 4 deg: within 20 %).
+        assert lg.meta["requirement_met"], (lg.name, lg.meta["peak_response_deg"])
+        assert lg.meta["plant"] == "jsbsim:c172p" and lg.meta["sensor_preset"] == "flight_test"
+        # The sensors measure the truth with their errors.
+        err = lg.data["alpha_rad"] - lg.data["true_alpha_rad"]
+        assert 0 < err.abs().max() < 0.01
+    again = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
+    for a, b in zip(logs, again):
+        assert a.data.equals(b.data)
+
+
+def load_campaign_text(tmp_path, text):
+    from sysid.flighttest.campaign import load_campaign
+
+    path = tmp_path / "round_trip.toml"
+    path.write_text(text)
+    return load_campaign(path)
+
+
+def test_plant_settings_are_checked_and_leave_f16_campaigns_as_they_were():
+    from sysid.flighttest.campaign import campaign_to_toml, thesis_campaign
+
+    thesis = thesis_campaign()
+    assert thesis.plant == "f16" and "plant" not in campaign_to_toml(thesis)
+    with pytest.raises(CampaignError, match="plant"):
+        thesis.replace(plant="xplane:c172")
+    with pytest.raises(CampaignError, match="JSBSim plant's"):
+        thesis.replace(latitude_deg=10.0)
+    with pytest.raises(CampaignError, match="latitude"):
+        thesis.replace(plant="jsbsim:c172p", latitude_deg=100.0)
