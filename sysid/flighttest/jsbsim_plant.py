@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..earth import normal_gravity_fps2
+from ..earth import WGS84, body_from_ned
 from ..errors import CampaignError
 from ..kinematics import accelerometer_reading
 from .flightlog import TRUTH_PREFIX, FlightLog
@@ -50,6 +50,11 @@ COMMANDS = {"elevator": ("fcs/elevator-cmd-norm", 1.0),
             "rudder": ("fcs/rudder-cmd-norm", 1.0)}
 
 _IN2FT = 1.0 / 12.0
+_INTEGRATORS = ("simulation/integrator/rate/rotational",
+                "simulation/integrator/rate/translational",
+                "simulation/integrator/position/rotational",
+                "simulation/integrator/position/translational")
+_ADAMS_BASHFORTH_4 = 5                    # FGPropagate::eIntegrateType
 # JSBSim's trim tolerance on the translational (ft/s^2) and rotational (rad/s^2)
 # accelerations of its full trim (FGTrim, mode 1): reported with a trim.
 _TRIM_TOL = {"udot": 1e-3, "vdot": 1e-3, "wdot": 1e-3, "pdot": 1e-4, "qdot": 1e-4,
@@ -138,6 +143,11 @@ def _load(plant):
         raise CampaignError(f"JSBSim cannot load the aircraft {plant.aircraft!r}; the "
                             f"bundled ones are under {jsbsim.get_default_root_dir()}/aircraft.")
     fdm.set_dt(float(plant.dt_s))
+    # JSBSim's default integrators (rectangular Euler for the attitude and the body
+    # rates) lag the states by half a step against their rates; a log that must obey
+    # the kinematics to its sampling takes 4th-order Adams-Bashforth for all four.
+    for prop in _INTEGRATORS:
+        fdm[prop] = _ADAMS_BASHFORTH_4
     return fdm
 
 
@@ -208,8 +218,10 @@ _READ = [
     ("ixy_slugft2", "inertia/ixy-slugs_ft2", 1.0), ("iyz_slugft2", "inertia/iyz-slugs_ft2", 1.0),
     ("cg_x_in", "inertia/cg-x-in", 1.0), ("cg_y_in", "inertia/cg-y-in", 1.0),
     ("cg_z_in", "inertia/cg-z-in", 1.0),
-] + [(f"f{a}_{kind}", f"forces/fb{a}-{kind}-lbs", 1.0) for kind in ("total", "aero", "prop", "gear")
-     for a in "xyz"] + [
+    ("ecef_x", "position/ecef-x-ft", 1.0), ("ecef_y", "position/ecef-y-ft", 1.0),
+    ("lat_deg", "position/lat-geod-deg", 1.0), ("lon_deg", "position/long-gc-deg", 1.0),
+] + [(f"f{a}_{kind}", f"forces/fb{a}-{kind}-lbs", 1.0)
+     for kind in ("total", "aero", "prop", "gear", "weight") for a in "xyz"] + [
     (f"m{a}_{kind}", f"moments/{a}-{kind}-lbsft", 1.0) for kind in ("aero", "prop", "gear")
     for a in "lmn"]
 
@@ -303,6 +315,20 @@ def _products(v, omega, omega_dot, plant):
     return ixy, ixz, iyz
 
 
+def _local_gravity_fps2(v):
+    """Per sample, the gravity JSBSim applies along the local geodetic down (ft/s^2):
+    its gravitation (the weight over the mass, WGS-84 J2) plus the centrifugal term of
+    the Earth's rotation. It differs from the WGS-84 normal gravity by about 1e-5 of
+    itself (the normal field's higher harmonics)."""
+    c = body_from_ned(v["phi_rad"], v["theta_rad"], v["psi_rad"])
+    w_ned = np.einsum("tji,tj->ti", c, np.stack([v[f"f{a}_weight"] for a in "xyz"], -1))
+    lat, lon = np.radians(v["lat_deg"]), np.radians(v["lon_deg"])
+    down = -np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], -1)
+    centrifugal = WGS84.omega_rps ** 2 * np.stack([v["ecef_x"], v["ecef_y"],
+                                                  np.zeros_like(lat)], -1)
+    return w_ned[:, 2] / v["mass_slug"] + np.sum(centrifugal * down, axis=-1)
+
+
 def _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name):
     v = {k: rows[:, j] for j, (k, _, _) in enumerate(_READ)}
     s, b, cbar = (float(fdm[p]) for p in ("metrics/Sw-sqft", "metrics/bw-ft", "metrics/cbarw-ft"))
@@ -355,14 +381,14 @@ def _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name):
     for j, k in enumerate(("cl", "cm", "cn")):
         d[TRUTH_PREFIX + k] = c_mom[:, j]
         d[TRUTH_PREFIX + k + "_ref"] = c_ref[:, j]
-    lat, alt0 = float(plant.latitude_deg), float(v["alt_ft"][0])
+    lat = float(plant.latitude_deg)
     meta = {"plant": plant.name, "aircraft": plant.aircraft, "fcs": plant.fcs,
             "s_ft2": s, "b_ft": b, "cbar_ft": cbar, "xcg_ref_cbar": 0.25,
             "accel_pos_ft": [float(x) for x in plant.accel_pos_ft],
             # The propulsion block (prop_*) carries the engines' forces and moments.
             "thrust_pos_ft": [0.0, 0.0, 0.0], "thrust_dir": [1.0, 0.0, 0.0],
             "latitude_deg": lat, "longitude_deg": float(plant.longitude_deg),
-            "gravity_fps2": float(normal_gravity_fps2(lat, alt0)),
+            "gravity_fps2": float(np.mean(_local_gravity_fps2(v))),
             "test_point": name or f"{plant.aircraft}_m{mach:.3f}_h{alt_ft / 1000:g}k",
             "mach": float(mach), "alt_ft": float(alt_ft), "dt_s": float(t[1] - t[0]),
             "trim": {k: trim[k] for k in ("alpha_deg", "theta_deg", "elevator_deg",

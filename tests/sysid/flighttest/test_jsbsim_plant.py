@@ -45,7 +45,9 @@ def test_a_record_is_a_valid_log_with_the_metadata_of_a_real_one(record):
     validate_log(record)
     meta = record.meta
     assert meta["plant"] == "jsbsim:c172p" and meta["latitude_deg"] == 37.6
-    assert_allclose(meta["gravity_fps2"], normal_gravity_fps2(37.6, 5000.0), rtol=1e-6)
+    # JSBSim's own gravity (J2 gravitation and the centrifugal term) along the local
+    # down, within 1e-5 of WGS-84's normal gravity (measured 5.6e-6 here).
+    assert_allclose(meta["gravity_fps2"], normal_gravity_fps2(37.6, 5000.0), rtol=1e-5)
     assert meta["s_ft2"] == 174.0 and meta["b_ft"] == 35.8 and meta["cbar_ft"] == 4.9
     d = record.data
     assert len(d) == T.size and np.isfinite(d.select_dtypes("number").to_numpy()).all()
@@ -118,3 +120,35 @@ def test_plant_settings_are_checked_and_leave_f16_campaigns_as_they_were():
         thesis.replace(latitude_deg=10.0)
     with pytest.raises(CampaignError, match="latitude"):
         thesis.replace(plant="jsbsim:c172p", latitude_deg=100.0)
+
+
+def test_the_compatibility_check_on_jsbsim_logs_recovers_injected_errors():
+    """JSBSim flies a rotating WGS-84 Earth: with the log's latitude and gravity, the
+    check recovers known vane, gyro and accelerometer errors under flight-test noise
+    within 3 standard errors (measured: 2.0 at most); ignoring the Earth's rotation
+    puts ay 18 and p 3.4 standard errors off. The corrected coefficients are closer to
+    JSBSim's truth than the uncorrected ones on every record."""
+    from pathlib import Path
+
+    from sysid.coefficients.preprocess import preprocess_logs
+    from sysid.flighttest.campaign import load_campaign
+    from sysid.flighttest.flight import fly_campaign
+    from sysid.reconstruction import reconstruct, sensor_error_table
+
+    from ..reconstruction.test_estimator import KNOWN, KNOWN_SCALE, _with_errors
+
+    camp = load_campaign(Path(__file__).parents[2] / "data" / "c172p_tiny.toml")
+    logs = [_with_errors(lg, KNOWN, KNOWN_SCALE, noise="flight_test_noise", seed=i)
+            for i, lg in enumerate(fly_campaign(camp, sensors="ideal", seed=0))]
+    res = reconstruct(logs)
+    assert (res.earth["gravity_source"] == "log").all()
+    tab = sensor_error_table(res, logs[0])
+    assert tab.identified.all() and (tab.error_in_std < 3.0).all(), tab
+    flat = sensor_error_table(reconstruct(logs, earth_rotation=False), logs[0])
+    assert flat.error_in_std.max() > 10.0, flat
+    raw, fixed = preprocess_logs(logs), preprocess_logs(res.logs)
+    for name in raw["test_point"].unique():
+        r, f = raw[raw.test_point == name], fixed[fixed.test_point == name]
+        for c in ("cd", "clift", "cy"):
+            err = lambda d: np.sqrt(np.mean((d[c] - d["true_" + c]) ** 2))  # noqa: E731
+            assert err(f) < err(r), (name, c, err(f), err(r))
