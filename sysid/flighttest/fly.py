@@ -33,7 +33,8 @@ def _batch_size(text):
 def _parser():
     ap = argparse.ArgumentParser(
         prog="python -m sysid.fly",
-        description="Trim, size and fly a flight-test campaign through the F-16 model; "
+        description="Trim, size and fly a flight-test campaign through its plant (the F-16 "
+                    "model, or a JSBSim aircraft the campaign file names); "
                     "write one Parquet file per manoeuvre and a manifest into FOLDER "
                     "(an interrupted run resumes where it stopped, losing at most one "
                     "chunk of --batch-size manoeuvres). Progress goes to stderr.")
@@ -75,14 +76,17 @@ def main(argv=None):
     except F16Error as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print(f"{'test point':28s} {'role':10s} {'region':9s} {'amp [deg]':>9s} "
+    # A JSBSim plant's inputs are its normalised pilot commands.
+    unit = "deg" if camp.plant == "f16" else "cmd"
+    print(f"{'test point':28s} {'role':10s} {'region':9s} {f'amp [{unit}]':>9s} "
           f"{'peak [deg]':>10s}  requirement")
     for lg in logs:
         m = lg.meta
         verdict = ("desired" if m["requirement_desired"] else "met") if m["requirement_met"] \
             else "NOT MET"
+        amp = m["amplitude_deg"] if unit == "deg" else m["amplitude_norm"]
         print(f"{m['test_point']:28s} {m['role']:10s} {m['region']:9s} "
-              f"{m['amplitude_deg']:9.3f} {m['peak_response_deg']:10.3f}  {verdict}")
+              f"{amp:9.3f} {m['peak_response_deg']:10.3f}  {verdict}")
     met = sum(lg.meta["requirement_met"] for lg in logs)
     print(f"\n{len(logs)} manoeuvres in {args.folder}; requirement met by {met}")
     return 0

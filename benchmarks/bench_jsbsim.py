@@ -1,0 +1,54 @@
+"""Flying a JSBSim campaign: 50 manoeuvres against the goal of 2 minutes, beside the
+built-in F-16 plant on the same points (issue 23).
+
+The points: the first 50 of ``campaigns/jsbsim_f16.toml`` (the thesis' test points that
+JSBSim's F-16 trims: short periods, bank-to-banks and Dutch rolls), flown with ideal
+sensors, each trimmed, sized and flown: by JSBSim's ``f16`` (one aircraft at a time, its
+fly-by-wire kept) and by the built-in F-16 plant (one vectorised batch). Also the 42 manoeuvres
+of ``campaigns/jsbsim_c172p.toml``. Every flight is timed from an empty start (no
+campaign folder), in this process; JSBSim's first load is included.
+
+Run: ``python benchmarks/bench_jsbsim.py``
+"""
+
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+GOAL_S = 120.0
+
+
+def main():
+    from sysid.flighttest.campaign import load_campaign, thesis_campaign
+    from sysid.flighttest.flight import fly_campaign
+
+    jsb = load_campaign(ROOT / "campaigns" / "jsbsim_f16.toml")
+    jsb_f16 = jsb.replace(name="jsbsim_f16_first_50", points=jsb.points[:50])
+    thesis = thesis_campaign()
+    fifty = thesis.replace(name="thesis_first_50", points=jsb_f16.points, cases={})
+    c172 = load_campaign(ROOT / "campaigns" / "jsbsim_c172p.toml")
+    rows = []
+    for label, camp in (("built-in F-16, 50 thesis points", fifty),
+                        ("JSBSim f16, the same 50 points", jsb_f16),
+                        ("JSBSim c172p, campaigns/jsbsim_c172p.toml", c172)):
+        t0 = time.perf_counter()
+        logs = fly_campaign(camp, sensors="ideal", seed=0)
+        wall = time.perf_counter() - t0
+        met = sum(lg.meta["requirement_met"] for lg in logs)
+        rows.append((label, len(logs), wall, met))
+    base = rows[0][2]
+    print(f"{'campaign':45s} {'manoeuvres':>10s} {'wall s':>8s} {'s each':>7s} "
+          f"{'x F-16':>7s} {'target met':>10s}")
+    for label, n, wall, met in rows:
+        print(f"{label:45s} {n:10d} {wall:8.1f} {wall / n:7.2f} {wall / base:7.2f} "
+              f"{met:>6d}/{n}")
+    jsb = rows[1]
+    print(f"\nJSBSim, 50 manoeuvres: {jsb[2]:.1f} s (goal < {GOAL_S:.0f} s): "
+          f"{'met' if jsb[2] < GOAL_S else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
