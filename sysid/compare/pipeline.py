@@ -85,6 +85,7 @@ def config_record(config, campaign, campaign_file, chosen):
             "coefficients": list(config.coefficients or COEFFICIENTS),
             "network": network_label(config.training), "network_file": config.network_file,
             "campaign": campaign.name, "campaign_file": campaign_file,
+            "plant": campaign.plant,
             "campaign_counts": "; ".join(f"{m.replace('_', ' ')} {c['train']} training + "
                                          f"{c['validation']} validation"
                                          for m, c in counts.items()),

@@ -676,7 +676,9 @@ def write_report(out, cfg, results, figures, timings, specs, cached, provenance=
     seeds = cfg.get("seeds", [cfg["seed"]])
     rep.p(f"Configuration: comparison {cfg['comparison']}, campaign {cfg.get('campaign')}"
           + (f" (file {cfg['campaign_file']})" if cfg.get("campaign_file") else "")
-          + f", fidelity {cfg['fidelity']}, sensors {cfg['sensors']}, "
+          + (f", plant {cfg['plant']}" if cfg.get("plant", "f16") != "f16"
+             else f", fidelity {cfg['fidelity']}")
+          + f", sensors {cfg['sensors']}, "
           f"seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}, differentiator "
           f"{cfg['differentiator']}, network {net}"
           + (f" (from {cfg['network_file']})" if cfg.get("network_file") else "")
