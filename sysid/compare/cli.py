@@ -13,7 +13,7 @@ from f16_model.errors import F16Error
 from ..errors import CompareError
 from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import TRAINING_DATA
-from .config import FEATURE_CHOICES, WB_PRESET_NAMES, RunConfig
+from .config import FEATURE_CHOICES, HEADLINE_CHOICES, WB_PRESET_NAMES, RunConfig
 from .engine import ENGINES
 
 __all__ = ["main", "parser", "config_from_args"]
@@ -101,9 +101,11 @@ def parser():
                     help="choose one headline model per coefficient (feature set, family, "
                          "training data) by grouped CV over the training manoeuvres, and "
                          "train it on every seed (thesis preset)")
-    ap.add_argument("--headline-choices", nargs="+", choices=FEATURE_CHOICES,
-                    help="the headline's candidate feature-set choices (default: fs2 phys "
-                         "struct), each cross-validated on both training data")
+    ap.add_argument("--headline-choices", nargs="+", metavar="CHOICE[:DATA]",
+                    help="the headline's candidates: feature-set choices "
+                         f"({', '.join(FEATURE_CHOICES)}), each cross-validated on both "
+                         "training data, or on one with ':per_type' or ':global' (default: "
+                         f"{' '.join(HEADLINE_CHOICES)})")
     ap.add_argument("--ensemble", type=int, metavar="K",
                     help="with --headline: also train each headline as a deep ensemble of "
                          "K members from independent seeds (mean, spread, coverage)")

@@ -61,9 +61,15 @@ WB_PRESET_NAMES = ("quick", "paper")
 #: stepwise selection and ``struct``, the structured network on its excitation terms
 #: (:mod:`sysid.identification.structured`).
 FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel", "struct")
-#: The headline's default candidates (:mod:`sysid.compare.headline`): the thesis' fs2,
-#: the physics-informed plain network and the structured network.
-HEADLINE_CHOICES = ("fs2", "phys", "struct")
+#: The headline's default candidates (:mod:`sysid.compare.headline`): the
+#: physics-informed plain network on the thesis' per-type data (the epoch choice's own
+#: curve, drawn anyway) and the structured network on both training data. A candidate
+#: is a feature-set choice, tried on both training data, or ``choice:training_data``.
+#: The plain network on every manoeuvre is left out by default: its curves cost about
+#: as much as all the others together (3 times the rows at a quarter of the structured
+#: network's speed; the thesis run's CV drew 25 epochs in 2,841 s with them), and on Cm
+#: the structured network beat it 3 to 1 in CV (``reports/thesis_Cm_headline``).
+HEADLINE_CHOICES = ("phys:per_type", "struct")
 #: Comparisons a :class:`RunConfig` runs (``all``: features and envelope).
 COMPARISONS = ("features", "envelope", "all")
 #: Network and optimiser settings a ``--network`` file may set (``sysid.tune`` writes one).
@@ -292,11 +298,16 @@ class RunConfig:
                                f"{', '.join(FEATURE_CHOICES)}; got {list(choices)}.")
         put("feature_sets", choices)
         heads = tuple(self.headline_choices or HEADLINE_CHOICES)
-        bad = [c for c in heads if c not in FEATURE_CHOICES]
-        if bad or len(set(heads)) != len(heads) or ("sel" in heads and "sel" not in choices):
+        parsed = [h.split(":") for h in heads]
+        bad = [h for h, p in zip(heads, parsed)
+               if p[0] not in FEATURE_CHOICES or len(p) > 2
+               or (len(p) == 2 and p[1] not in TRAINING_DATA)]
+        names = [p[0] for p in parsed]
+        if bad or len(set(names)) != len(names) or ("sel" in names and "sel" not in choices):
             raise CompareError(f"headline choices must be distinct names of "
-                               f"{', '.join(FEATURE_CHOICES)} (sel only with sel among the "
-                               f"feature sets); got {list(heads)}.")
+                               f"{', '.join(FEATURE_CHOICES)}, each optionally with one "
+                               f"training data (':' and one of {', '.join(TRAINING_DATA)}; "
+                               f"sel only with sel among the feature sets); got {list(heads)}.")
         put("headline_choices", heads)
         if (isinstance(self.ensemble, bool) or not isinstance(self.ensemble, (int, np.integer))
                 or self.ensemble < 0 or self.ensemble == 1):

@@ -1,11 +1,11 @@
 """One headline model per coefficient, chosen without validation data.
 
 Every candidate -- a feature-set choice of ``RunConfig.headline_choices`` (default the
-thesis' ``fs2``, the physics-informed ``phys`` and the structured network ``struct``;
-also ``fs1`` or the stepwise-selected ``sel``: the family comes with the choice) on each
-training data
+physics-informed plain network ``phys`` on the per-type data and the structured network
+``struct``; also ``fs1``, ``fs2`` or the stepwise-selected ``sel``: the family comes with
+the choice) on each training data
 (:data:`TRAINING_DATA`: the coefficient's own manoeuvre types, or every training
-manoeuvre) -- draws a grouped cross-validation curve over the training manoeuvres of the
+manoeuvre; ``'phys:per_type'`` names one) -- draws a grouped cross-validation curve over the training manoeuvres of the
 first seed (:func:`sysid.compare.epochs.cv_epochs`, the same folds and patience as the
 epoch choice, cached; a candidate that is the epoch choice's own curve is drawn once).
 The headline of a coefficient is the candidate with the lowest cross-validated loss, and
@@ -33,16 +33,19 @@ def candidate_jobs(coefficients, choices, selected, training_data=TRAINING_DATA)
     ----------
     coefficients : sequence of str
     choices : sequence of str
-        The run's feature-set choices.
+        The run's headline choices: a feature-set choice (tried on every one of
+        ``training_data``) or ``'choice:training_data'`` (on that one only).
     selected : dict
         Coefficient -> the first seed's stepwise-selected :class:`FeatureSet` (``sel``).
     training_data : sequence of str
         The training data to try each choice on.
     """
+    only = {c.split(":")[0]: (c.split(":")[1],) for c in choices if ":" in c}
+    names = [c.split(":")[0] for c in choices]
     jobs = []
     for coef in coefficients:
-        for choice, fs in feature_sets_of(coef, choices, selected):
-            for td in training_data:
+        for choice, fs in feature_sets_of(coef, names, selected):
+            for td in only.get(choice, training_data):
                 jobs.append(((LABEL, f"{coef} {choice} {td}"), coef, fs, choice, td))
     return jobs
 

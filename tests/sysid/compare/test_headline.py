@@ -70,7 +70,7 @@ def test_headline_needs_the_grouped_cv():
     with pytest.raises(CompareError, match="--headline chooses among the candidates"):
         RunConfig.from_preset("thesis", headline=True, epochs=3)
     cfg = RunConfig.from_preset("thesis", headline=True)
-    assert cfg.headline_choices == ("fs2", "phys", "struct")
+    assert cfg.headline_choices == ("phys:per_type", "struct")
     assert cfg.default_command().endswith("--headline")
     other = RunConfig.from_preset("thesis", headline=True, headline_choices=["phys", "fs1"])
     assert other.default_command().endswith("--headline --headline-choices phys fs1")
@@ -84,6 +84,20 @@ def test_headline_needs_the_grouped_cv():
     with pytest.raises(CompareError, match="headline choices must be distinct names"):
         RunConfig.from_preset("thesis", headline=True, feature_sets=("fs1",),
                               headline_choices=("sel",))
+    for bad in (("phys:both",), ("phys", "phys:global"), ("phys:per_type:global",)):
+        with pytest.raises(CompareError, match="headline choices must be distinct names"):
+            RunConfig.from_preset("thesis", headline=True, headline_choices=bad)
+
+
+def test_a_candidate_may_name_its_training_data():
+    from sysid.compare.headline import candidate_jobs
+
+    jobs = candidate_jobs(["Cm", "Cn"], ("phys:per_type", "struct"), {})
+    assert [j[0][1] for j in jobs] == ["Cm phys per_type", "Cm struct per_type",
+                                       "Cm struct global", "Cn phys per_type",
+                                       "Cn struct per_type", "Cn struct global"]
+    assert {j[3] for j in jobs} == {"phys", "struct"}
+    assert [j[4] for j in jobs[:3]] == ["per_type", "per_type", "global"]
 
 
 def test_the_choice_never_reads_a_validation_manoeuvre(ideal_logs, tmp_path):
