@@ -174,7 +174,7 @@ def fly_points(points, campaign, fidelity="hifi", sensors="ideal", seed=0, param
     if not points:
         return []
     if campaign.plant != "f16":
-        return _fly_jsbsim(points, campaign, sensors, seed, accel_pos_ft)
+        return _fly_jsbsim(points, campaign, fidelity, sensors, seed, accel_pos_ft)
     params = AircraftParams() if params is None else params
     prepared = _prepare(points, campaign, fidelity, params) if prepared is None \
         else prepared()
@@ -350,10 +350,11 @@ def _size_jsbsim(plant, point, dt_s, iterations=6):
     return amp, peak
 
 
-def _fly_jsbsim(points, campaign, sensors, seed, accel_pos_ft):
+def _fly_jsbsim(points, campaign, fidelity, sensors, seed, accel_pos_ft):
     """:func:`fly_points` on a JSBSim plant: each point trimmed by JSBSim, its input
-    sized and flown, one at a time (JSBSim flies one aircraft per instance), then through
-    the sensor model as the F-16's."""
+    sized and flown, one at a time (JSBSim flies one aircraft per instance; each flight
+    loads it afresh, so that a record depends on its own point only), then through the
+    sensor model as the F-16's. ``fidelity`` is recorded, not used (the F-16 tables')."""
     from .jsbsim_plant import fly_record
 
     plant = jsbsim_plant_of(campaign, accel_pos_ft)
@@ -383,7 +384,7 @@ def _fly_jsbsim(points, campaign, sensors, seed, accel_pos_ft):
             "pulse_width_s": p.pulse_width_s, "amplitude_norm": amp,
             "amplitude_sized": p.amplitude is None, "control": p.control,
             "peak_response_deg": peak, "requirement_met": met, "requirement_desired": desired,
-            "left_tables": False, "fidelity": "hifi", "seed": int(seed),
+            "left_tables": False, "fidelity": fidelity, "seed": int(seed),
             "hold_s": campaign.hold_s, "sensor_preset": preset.name, "sensor_errors": drawn})
         if preset.per_flight:
             meta["flight"] = flight_of(p)
