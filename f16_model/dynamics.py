@@ -131,7 +131,10 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     hifi : bool or ndarray of bool, shape (n,)
         :func:`fidelity_mask`'s result.
     p : dict
-        :meth:`AircraftParams.broadcast_flat` of the batch.
+        :meth:`AircraftParams.broadcast_flat` of the batch; an ``'external'`` entry, an
+        array (6, n), adds other known forces (body axes, lbf) and moments about the
+        c.g. (ft lbf) to the aerodynamic and thrust ones (e.g. a propeller's whole
+        forces and moments, :func:`~f16_model.simulate.simulate`'s ``external``).
     out_of_range : {'raise', 'clamp'}
     data_dir : path, optional
     full : bool
@@ -282,6 +285,12 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     ax += t
     mul(qS_m, cy, out=ay)
     mul(qS_m, cz, out=az)
+    ext = p.get("external")
+    if ext is not None:
+        # Other known forces (a propeller's, say), body axes, lbf: specific forces too.
+        ax += ext[0] / m
+        ay += ext[1] / m
+        az += ext[2] / m
     gcth = mul(cth, g, out=sc)
     qw, rv = mul(qr, wb, out=ss), mul(rr, vb, out=cs)
     pw, ru = mul(pr, wb, out=cc), mul(rr, ub, out=ct)
@@ -328,6 +337,11 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     pitch *= cbar
     yaw = mul(cn, qS, out=qS)
     yaw *= b_ft
+    if ext is not None:
+        # ... and their moments about the c.g. (ft lbf).
+        roll += ext[3]
+        pitch += ext[4]
+        yaw += ext[5]
     den = jx * jz - jxz * jxz
     k_qr = jz * (jz - jy) + jxz * jxz
     k_pq = jxz * (jx - jy + jz)

@@ -149,7 +149,7 @@ class _Progress:
 def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
              actuators=DEFAULT_ACTUATORS, lef="dynamic", lef_spec=DEFAULT_LEF,
              out_of_range="raise", progress=False, aero_model=None, hold="zero",
-             prescribed=None):
+             prescribed=None, external=None):
     """Fly a batch of flights with fixed-step RK4.
 
     Parameters
@@ -198,6 +198,11 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         them (interpolated as ``hold`` says) and they are logged as given. This is the
         "measured states as pseudo-inputs" of decoupled model validation (e.g. the
         lateral-directional equations flown with the recorded alpha, airspeed and pitch).
+    external : array_like, shape (B, T, 6) or (T, 6), optional
+        Other known forces (body axes, lbf) and moments about the c.g. (ft lbf) at the log
+        times, acting beside the aerodynamics and the thrust and interpolated as ``hold``
+        says: e.g. another aircraft's propeller, logged (thrust then 0). ``None``: the
+        F-16's own forces only.
 
     Returns
     -------
@@ -242,6 +247,18 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
             pres_idx.append(STATE_NAMES.index(name))
             rows.append(v)
         cmd = np.concatenate([cmd, np.stack(rows, axis=-1)], axis=-1)
+    ext_row = None
+    if external is not None:
+        v = np.asarray(external, float)
+        try:
+            v = np.broadcast_to(v, (nb, nt, 6))
+        except ValueError:
+            raise InputError(f"external has shape {v.shape}; it must be (B, T, 6) = "
+                             f"({nb}, {nt}, 6) or (T, 6).") from None
+        if not np.isfinite(v).all():
+            raise InputError("external must be finite (no NaN or inf).")
+        ext_row = cmd.shape[-1]
+        cmd = np.concatenate([cmd, v], axis=-1)
     params = DEFAULT_PARAMS if params is None else params
     p = params.broadcast_flat((nb,))
     hifi = fidelity_mask(fidelity, (nb,))
@@ -274,7 +291,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     y = np.zeros((N_SIM_ROWS, nb))
     y[SIM_PLANT] = x0.T
     if pres_idx:
-        y[pres_idx] = cmd_t[ncol:, :, 0]
+        y[pres_idx] = cmd_t[ncol:ncol + len(pres_idx), :, 0]
     y[SIM_SURFACES] = np.clip(cmd_t[SURFACES, :, 0], -plim, plim) if actuators is not None \
         else cmd_t[SURFACES, :, 0]
     if commanded_lef:
@@ -288,7 +305,8 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     def rhs(y, c):
         if pres_idx:
             y = y.copy()
-            y[pres_idx] = c[ncol:]
+            y[pres_idx] = c[ncol:ncol + len(pres_idx)]
+        pc = p if ext_row is None else dict(p, external=c[ext_row:ext_row + 6])
         dy = np.empty_like(y)
         if actuators is not None:
             surf = y[SIM_SURFACES]
@@ -307,7 +325,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         else:
             dy[SIM_LEF] = dy[SIM_LEF_FILTER] = 0.0
             flap = held_flap(y, c, lef_mask)
-        out = plant_flat(tuple(y[SIM_PLANT]), (c[_THRUST], *surf, flap), hifi, p,
+        out = plant_flat(tuple(y[SIM_PLANT]), (c[_THRUST], *surf, flap), hifi, pc,
                          out_of_range, None, full=False, aero_model=aero_model)
         dy[SIM_PLANT] = out["xdot"]
         return dy
@@ -334,7 +352,7 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
                 k4 = rhs(y + h * k3, c1)
                 y = y + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
             if pres_idx:
-                y[pres_idx] = cmd_t[ncol:, :, k + 1]
+                y[pres_idx] = cmd_t[ncol:ncol + len(pres_idx), :, k + 1]
             hist[k + 1] = y
             bar.update(k + 1)
     except OutOfTableRangeError as err:
@@ -366,6 +384,8 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         flap_cmd = flap
     hifi_flat = hifi if isinstance(hifi, bool) else np.repeat(hifi, nt)
     p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()}
+    if ext_row is not None:
+        p_flat["external"] = cmd_t[ext_row:ext_row + 6].reshape(6, -1)
     try:
         out = plant_flat(tuple(flat[SIM_PLANT]), (c_flat[_THRUST], *surf, flap),
                          hifi_flat, p_flat, "clamp", None, full=True, aero_model=aero_model)

@@ -180,3 +180,44 @@ def test_prescribed_states_follow_their_histories():
         simulate(r.state, cmd, prescribed={"alpha": free.state("alpha_rad")})
     with pytest.raises(InputError, match="shape"):
         simulate(r.state, cmd, prescribed={"alpha_rad": np.zeros(7)})
+
+
+def test_external_forces_and_moments_act_as_thrust_and_aerodynamics_would():
+    """``external`` (B, T, 6): a force along body x flies as the same thrust would, a
+    pitching moment as the same moment added to the aerodynamics; none leaves the flight
+    bit for bit as it was."""
+    r = trim(500.0, 10000.0)
+    t = np.arange(301) * 0.01
+    cmd = np.repeat(r.controls.to_array()[None, :4], t.size, axis=0)
+    cmd[:, 1] += three_two_one_one(t, 1.0, 0.3, start_s=0.2)
+    x0 = r.state.to_array()[None]
+    base = simulate(x0, cmd, actuators=None)
+    assert np.array_equal(simulate(x0, cmd, actuators=None, external=None).x, base.x)
+    ext = np.zeros((t.size, 6))
+    ext[:, 0] = 500.0                               # lbf along x
+    more = cmd.copy()
+    more[:, 0] += 500.0
+    assert_allclose(simulate(x0, cmd, actuators=None, external=ext).x,
+                    simulate(x0, more, actuators=None).x, rtol=1e-10, atol=1e-9)
+    # A pitching moment of 2,000 ft lbf against Cm + M / (qbar S cbar).
+    from f16_model.aero_model import TableAeroModel
+
+    moment = 2000.0
+    ext = np.zeros((t.size, 6))
+    ext[:, 4] = moment
+    tables = TableAeroModel()
+
+    def with_moment(state, controls, ctx):
+        c = np.array(tables(state, controls, ctx), float)
+        p = ctx.params
+        c[:, 4] += moment / (ctx.qbar_psf * p["s_ft2"] * p["cbar_ft"])
+        return c
+
+    got = simulate(x0, cmd, actuators=None, external=ext)
+    want = simulate(x0, cmd, actuators=None, aero_model=with_moment)
+    assert_allclose(got.x, want.x, rtol=1e-10, atol=1e-9)
+    assert np.abs(got.x[:, -1, 7] - base.x[:, -1, 7]).max() > 1e-3   # it does act
+    with pytest.raises(InputError, match="external has shape"):
+        simulate(x0, cmd, external=np.zeros((t.size, 5)))
+    with pytest.raises(InputError, match="external must be finite"):
+        simulate(x0, cmd, external=np.full((t.size, 6), np.nan))
