@@ -12,7 +12,12 @@ the logged surfaces and thrust, it reproduces the logged response. This module
   hold that starts every flight-test record), with the logged thrust, elevator, aileron
   and rudder fed straight to the plant (no actuator model) and interpolated linearly
   between samples (``hold='linear'``); the leading-edge flap follows its law on the
-  flown state (or the log, ``flap='logged'``);
+  flown state (or the log, ``flap='logged'``). The plant is the project's equations of
+  motion with the log's mass, inertia and geometry: a log of another aircraft (its
+  propulsion block, ``docs/flight-log.md``, e.g. JSBSim's) flies with its engines'
+  logged forces and moments (``simulate(external=...)``) and its logged flap, over the
+  plant's flat Earth (its products of inertia ``Ixy``, ``Iyz`` are left out: 0.2 and
+  0.5 % of ``Ixx`` on JSBSim's c172p);
 * scores each flown channel against the logged one: Theil's U and the RMSE
   (:mod:`sysid.identification.metrics`), and against the simulator's truth where the
   log carries it;
@@ -42,7 +47,7 @@ from f16_model.simulate import COMMAND_NAMES, simulate
 from f16_model.state import CONTROL_NAMES, StateIndex
 from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
-from ..coefficients.preprocess import RATE_COLUMNS
+from ..coefficients.preprocess import PROP_COLUMNS, RATE_COLUMNS
 from ..errors import SysidError
 from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
 from ..kinematics import accelerometer_reading
@@ -85,6 +90,8 @@ _ALPHA, _BETA, _VT = (int(StateIndex.alpha_rad), int(StateIndex.beta_rad),
                       int(StateIndex.vt_fps))
 #: Inputs fed to the plant: the commands (thrust and the surfaces), and the flap.
 _INPUTS = CONTROL_NAMES
+#: The landing-gear terms that go with the propulsion block's (0 when a log has none).
+_GEAR = ("lg_fx_lbf", "lg_fy_lbf", "lg_fz_lbf", "lg_l_ftlbf", "lg_m_ftlbf", "lg_n_ftlbf")
 _MASS = (("mass_slug", "mass_slug"), ("ixx_slugft2", "jx_slugft2"),
          ("iyy_slugft2", "jy_slugft2"), ("izz_slugft2", "jz_slugft2"),
          ("ixz_slugft2", "jxz_slugft2"), ("xcg_cbar", "xcg"))
@@ -400,23 +407,33 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     if flap not in FLAP_SOURCES:
         raise SimulationError(f"flap must be one of {', '.join(FLAP_SOURCES)}, got {flap!r}.")
     # The schema's checks (missing column, NaN, units) before anything is flown.
-    cols = [checked_columns(log) for log in logs]
+    cols = [checked_columns(log, PROP_COLUMNS + _GEAR) for log in logs]
     groups = {}
     for i, (log, c) in enumerate(zip(logs, cols)):
         fid = fidelity or log.meta.get("fidelity", "hifi")
         dt = float(c["t_s"][1] - c["t_s"][0])
         pres = PRESCRIBED_CHANNELS.get(log.meta.get("manoeuvre"), ()) \
             if mode == "decoupled" else ()
-        groups.setdefault((c["t_s"].size, round(dt, 12), fid, pres), []).append(i)
+        prop = all(k in log.data.columns for k in PROP_COLUMNS)
+        groups.setdefault((c["t_s"].size, round(dt, 12), fid, pres, prop), []).append(i)
     out = [None] * len(logs)
-    for (_, dt, fid, pres), idx in groups.items():
+    for (_, dt, fid, pres, prop), idx in groups.items():
         x0 = np.stack([_initial_state(cols[i], init_window_s) for i in idx])
-        inputs = _INPUTS if flap == "logged" else COMMAND_NAMES
+        # Another aircraft's log (its propulsion block): its flap is logged, not the
+        # F-16's law, and its engines act through their logged forces and moments.
+        logged_flap = flap == "logged" or prop
+        inputs = _INPUTS if logged_flap else COMMAND_NAMES
         cmd = np.stack([np.stack([cols[i][c] for c in inputs], -1) for i in idx])
+        external = None
+        if prop:
+            cmd[:, :, 0] = 0.0                          # the thrust is in the block
+            external = np.stack([np.stack([cols[i][c] + cols[i].get(g, 0.0)
+                                           for c, g in zip(PROP_COLUMNS, _GEAR)], -1)
+                                 for i in idx])
         params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
         kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
-                  lef="commanded" if flap == "logged" else "dynamic", hold="linear",
-                  out_of_range=out_of_range, aero_model=aero_model)
+                  lef="commanded" if logged_flap else "dynamic", hold="linear",
+                  out_of_range=out_of_range, aero_model=aero_model, external=external)
         given = {ch: np.stack([cols[i][ch] for i in idx]) for ch in pres}
         for ch in pres:             # the prescribed states start on the log too
             x0[:, _STATE_INDEX[ch]] = given[ch][:, 0]
@@ -434,8 +451,9 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
                         sims.append((simulate(
                             x0[j:j + 1], cmd[j:j + 1],
                             params=_params_of([logs[idx[j]]], [cols[idx[j]]]),
-                            prescribed={ch: v[j:j + 1] for ch, v in given.items()}, **kw),
-                            None))
+                            prescribed={ch: v[j:j + 1] for ch, v in given.items()},
+                            **dict(kw, external=None if external is None
+                                   else external[j:j + 1])), None))
                 except F16Error as err:
                     sims.append((None, str(err)))
                 rows.append((j, 0))

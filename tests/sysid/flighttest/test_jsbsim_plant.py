@@ -152,3 +152,41 @@ def test_the_compatibility_check_on_jsbsim_logs_recovers_injected_errors():
         for c in ("cd", "clift", "cy"):
             err = lambda d: np.sqrt(np.mean((d[c] - d["true_" + c]) ** 2))  # noqa: E731
             assert err(f) < err(r), (name, c, err(f), err(r))
+
+
+def test_the_plant_with_the_logged_propulsion_reproduces_jsbsims_accelerations(record):
+    """The project's equations of motion with the log's mass, inertia, geometry and
+    propulsion block (``simulate(external=...)``, as ``fly_logs`` flies another
+    aircraft), evaluated at the logged states with JSBSim's true coefficients, give
+    JSBSim's angular accelerations up to the terms the plant leaves out: the products
+    of inertia Ixy and Iyz (0.2 and 0.5 % of Ixx here). Without the propulsion's
+    moments the pitch acceleration would be off by 0.1 rad/s^2."""
+    from f16_model.dynamics import plant_flat
+
+    from sysid.coefficients.preprocess import PROP_COLUMNS
+    from sysid.flighttest.flightlog import checked_columns
+    from sysid.identification.simulation import _STATE_INDEX, _params_of
+
+    d, n = record.data, len(record.data)
+    p = _params_of([record], [checked_columns(record)]).broadcast_flat((1,))
+    p = {k: (np.repeat(v, n) if np.ndim(v) else v) for k, v in p.items()}
+    x = [np.zeros(n)] * 12
+    for col, i in _STATE_INDEX.items():
+        x[i] = d[col].to_numpy()
+    coeffs = np.stack([d["true_" + k].to_numpy()
+                       for k in ("cx", "cy", "cz", "cl_ref", "cm_ref", "cn_ref")], 1)
+    u = (np.zeros(n), *(d[k].to_numpy() for k in ("elevator_deg", "aileron_deg",
+                                                   "rudder_deg", "lef_deg")))
+    truth = d[["true_pdot_rps2", "true_qdot_rps2", "true_rdot_rps2"]].to_numpy()
+
+    def rates_dot(external):
+        q = dict(p, external=external) if external is not None else p
+        out = plant_flat(tuple(x), u, True, q, "clamp", None, full=False,
+                         aero_model=lambda s, c, ctx: coeffs)
+        return np.asarray(out["xdot"])[9:12].T
+
+    err = rates_dot(d[list(PROP_COLUMNS)].to_numpy().T) - truth
+    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    assert rms.max() < 3e-3, rms                      # measured 4e-4 to 1.7e-3 rad/s^2
+    without = rates_dot(None) - truth
+    assert np.sqrt(np.mean(without[:, 1] ** 2)) > 0.05
