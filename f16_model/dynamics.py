@@ -117,6 +117,26 @@ _EVAL_ROWS_EOM = 32
 _EVAL_ROWS_LOFI = max(6 + LOFI_WORK_ROWS, _EVAL_ROWS_EOM)
 
 
+def _full_tensor_rates(res, moments, p, q, r, jx, jy, jz, jxz, heng, products):
+    """Angular accelerations with the whole inertia tensor: ``J w_dot = M - w x (J w +
+    h_eng)``, ``J = [[Ix, -Ixy, -Ixz], [-Ixy, Iy, -Iyz], [-Ixz, -Iyz, Iz]]``, written
+    into the rate rows of ``res`` (an aircraft that is not symmetric about x-z)."""
+    jxy, jyz = products
+    n = moments.shape[0]
+    j = np.empty((n, 3, 3))
+    j[:, 0, 0], j[:, 1, 1], j[:, 2, 2] = jx, jy, jz
+    j[:, 0, 1] = j[:, 1, 0] = -np.broadcast_to(jxy, (n,))
+    j[:, 0, 2] = j[:, 2, 0] = -np.broadcast_to(jxz, (n,))
+    j[:, 1, 2] = j[:, 2, 1] = -np.broadcast_to(jyz, (n,))
+    w = np.stack([np.broadcast_to(p, (n,)), np.broadcast_to(q, (n,)),
+                  np.broadcast_to(r, (n,))], axis=-1)
+    h = np.einsum("nij,nj->ni", j, w)
+    h[:, 0] += heng
+    rhs = moments - np.cross(w, h)
+    w_dot = np.linalg.solve(j, rhs[..., None])[..., 0]
+    res[_ROW.p_rps], res[_ROW.q_rps], res[_ROW.r_rps] = w_dot.T
+
+
 def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
                aero_model=None, res=None, extras=True):
     """The plant on flat arrays: the kernel behind :func:`plant`, ``nlplant``, trim and
@@ -134,7 +154,9 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
         :meth:`AircraftParams.broadcast_flat` of the batch; an ``'external'`` entry, an
         array (6, n), adds other known forces (body axes, lbf) and moments about the
         c.g. (ft lbf) to the aerodynamic and thrust ones (e.g. a propeller's whole
-        forces and moments, :func:`~f16_model.simulate.simulate`'s ``external``).
+        forces and moments, :func:`~f16_model.simulate.simulate`'s ``external``); a
+        ``'products'`` entry ``(Ixy, Iyz)`` (slug ft^2) solves the moment equations with
+        the whole inertia tensor (another aircraft's; the F-16 has only ``Ixz``).
     out_of_range : {'raise', 'clamp'}
     data_dir : path, optional
     full : bool
@@ -342,6 +364,9 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
         roll += ext[3]
         pitch += ext[4]
         yaw += ext[5]
+    products = p.get("products")
+    if products is not None:
+        moments = np.stack([roll, pitch, yaw], axis=-1)      # the buffers are reused below
     den = jx * jz - jxz * jxz
     k_qr = jz * (jz - jy) + jxz * jxz
     k_pq = jxz * (jx - jy + jz)
@@ -383,6 +408,8 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     t *= heng
     r_dot += t
     r_dot /= den
+    if products is not None:
+        _full_tensor_rates(res, moments, pr, qr, rr, jx, jy, jz, jxz, heng, products)
 
     out = {"xdot": res[XU_STATES]}
     if not full:

@@ -149,7 +149,7 @@ class _Progress:
 def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
              actuators=DEFAULT_ACTUATORS, lef="dynamic", lef_spec=DEFAULT_LEF,
              out_of_range="raise", progress=False, aero_model=None, hold="zero",
-             prescribed=None, external=None):
+             prescribed=None, external=None, inertia_products=None):
     """Fly a batch of flights with fixed-step RK4.
 
     Parameters
@@ -203,6 +203,11 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         times, acting beside the aerodynamics and the thrust and interpolated as ``hold``
         says: e.g. another aircraft's propeller, logged (thrust then 0). ``None``: the
         F-16's own forces only.
+    inertia_products : array_like, shape (B, 2) or (2,), optional
+        ``(Ixy, Iyz)`` (slug ft^2) of an aircraft not symmetric about its x-z plane: the
+        moment equations are solved with the whole inertia tensor
+        ``[[Ix, -Ixy, -Ixz], [-Ixy, Iy, -Iyz], [-Ixz, -Iyz, Iz]]``. ``None``: the F-16's
+        (``Ixz`` only, its own formulas).
 
     Returns
     -------
@@ -261,6 +266,16 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
         cmd = np.concatenate([cmd, v], axis=-1)
     params = DEFAULT_PARAMS if params is None else params
     p = params.broadcast_flat((nb,))
+    if inertia_products is not None:
+        v = np.asarray(inertia_products, float)
+        try:
+            v = np.broadcast_to(v, (nb, 2))
+        except ValueError:
+            raise InputError(f"inertia_products has shape {v.shape}; it must be (B, 2) = "
+                             f"({nb}, 2) or (2,).") from None
+        if not np.isfinite(v).all():
+            raise InputError("inertia_products must be finite (no NaN or inf).")
+        p = dict(p, products=(v[:, 0].copy(), v[:, 1].copy()))
     hifi = fidelity_mask(fidelity, (nb,))
     hifi_rows = np.broadcast_to(np.asarray(hifi), (nb,))
     h = dt_s / substeps
@@ -383,7 +398,10 @@ def simulate(x0, commands, dt_s=0.01, substeps=2, params=None, fidelity="hifi",
     else:
         flap_cmd = flap
     hifi_flat = hifi if isinstance(hifi, bool) else np.repeat(hifi, nt)
-    p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()}
+    p_flat = {k: (np.repeat(v, nt) if np.ndim(v) else v) for k, v in p.items()
+              if k != "products"}
+    if "products" in p:
+        p_flat["products"] = tuple(np.repeat(v, nt) for v in p["products"])
     if ext_row is not None:
         p_flat["external"] = cmd_t[ext_row:ext_row + 6].reshape(6, -1)
     try:

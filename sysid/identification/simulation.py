@@ -15,9 +15,8 @@ the logged surfaces and thrust, it reproduces the logged response. This module
   flown state (or the log, ``flap='logged'``). The plant is the project's equations of
   motion with the log's mass, inertia and geometry: a log of another aircraft (its
   propulsion block, ``docs/flight-log.md``, e.g. JSBSim's) flies with its engines'
-  logged forces and moments (``simulate(external=...)``) and its logged flap, over the
-  plant's flat Earth (its products of inertia ``Ixy``, ``Iyz`` are left out: 0.2 and
-  0.5 % of ``Ixx`` on JSBSim's c172p);
+  logged forces and moments (``simulate(external=...)``), its whole inertia tensor
+  (``inertia_products``) and its logged flap, over the plant's flat Earth;
 * scores each flown channel against the logged one: Theil's U and the RMSE
   (:mod:`sysid.identification.metrics`), and against the simulator's truth where the
   log carries it;
@@ -47,7 +46,7 @@ from f16_model.simulate import COMMAND_NAMES, simulate
 from f16_model.state import CONTROL_NAMES, StateIndex
 from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
-from ..coefficients.preprocess import PROP_COLUMNS, RATE_COLUMNS
+from ..coefficients.preprocess import PRODUCT_COLUMNS, PROP_COLUMNS, RATE_COLUMNS
 from ..errors import SysidError
 from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
 from ..kinematics import accelerometer_reading
@@ -325,6 +324,15 @@ def _params_of(logs, cols):
     return AircraftParams(**kw)
 
 
+def _products_of(cols):
+    """``(B, 2)`` products of inertia ``(Ixy, Iyz)`` of a batch (first sample), or None
+    when no log has them (the F-16's plant formulas)."""
+    if not any(k in c for c in cols for k in PRODUCT_COLUMNS):
+        return None
+    return np.array([[float(c[k][0]) if k in c else 0.0 for k in PRODUCT_COLUMNS]
+                     for c in cols])
+
+
 def _initial_state(cols, init_window_s):
     """Mean of the logged channels over the first ``init_window_s`` (at least 1 sample)."""
     t = cols["t_s"]
@@ -407,7 +415,7 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
     if flap not in FLAP_SOURCES:
         raise SimulationError(f"flap must be one of {', '.join(FLAP_SOURCES)}, got {flap!r}.")
     # The schema's checks (missing column, NaN, units) before anything is flown.
-    cols = [checked_columns(log, PROP_COLUMNS + _GEAR) for log in logs]
+    cols = [checked_columns(log, PROP_COLUMNS + _GEAR + PRODUCT_COLUMNS) for log in logs]
     groups = {}
     for i, (log, c) in enumerate(zip(logs, cols)):
         fid = fidelity or log.meta.get("fidelity", "hifi")
@@ -431,6 +439,7 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
                                            for c, g in zip(PROP_COLUMNS, _GEAR)], -1)
                                  for i in idx])
         params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
+        products = _products_of([cols[i] for i in idx])
         kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
                   lef="commanded" if logged_flap else "dynamic", hold="linear",
                   out_of_range=out_of_range, aero_model=aero_model, external=external)
@@ -439,7 +448,8 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
             x0[:, _STATE_INDEX[ch]] = given[ch][:, 0]
         try:
             with np.errstate(all="ignore"):
-                sims = [(simulate(x0, cmd, params=params, prescribed=given, **kw), None)]
+                sims = [(simulate(x0, cmd, params=params, prescribed=given,
+                                  inertia_products=products, **kw), None)]
             rows = [(0, j) for j in range(len(idx))]
         except F16Error:
             # One flight stopped the batch (e.g. a model that returns NaN): fly each
@@ -452,6 +462,7 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
                             x0[j:j + 1], cmd[j:j + 1],
                             params=_params_of([logs[idx[j]]], [cols[idx[j]]]),
                             prescribed={ch: v[j:j + 1] for ch, v in given.items()},
+                            inertia_products=None if products is None else products[j:j + 1],
                             **dict(kw, external=None if external is None
                                    else external[j:j + 1])), None))
                 except F16Error as err:

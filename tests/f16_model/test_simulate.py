@@ -221,3 +221,21 @@ def test_external_forces_and_moments_act_as_thrust_and_aerodynamics_would():
         simulate(x0, cmd, external=np.zeros((t.size, 5)))
     with pytest.raises(InputError, match="external must be finite"):
         simulate(x0, cmd, external=np.full((t.size, 6), np.nan))
+
+
+def test_the_whole_inertia_tensor_with_zero_products_is_the_f16s():
+    """``inertia_products`` (0, 0) solves the moment equations with the whole tensor:
+    the F-16's own formulas to rounding; non-zero products couple the axes."""
+    r = trim(500.0, 10000.0)
+    t = np.arange(301) * 0.01
+    cmd = np.repeat(r.controls.to_array()[None, :4], t.size, axis=0)
+    cmd[:, 2] += three_two_one_one(t, 2.0, 0.3, start_s=0.2)          # aileron
+    x0 = r.state.to_array()[None]
+    base = simulate(x0, cmd, actuators=None)
+    zero = simulate(x0, cmd, actuators=None, inertia_products=(0.0, 0.0))
+    assert_allclose(zero.x, base.x, rtol=1e-9, atol=1e-10)
+    assert_allclose(zero.xdot, base.xdot, rtol=1e-8, atol=1e-10)
+    coupled = simulate(x0, cmd, actuators=None, inertia_products=(2000.0, 2000.0))
+    assert np.abs(coupled.x[0, :, 10] - base.x[0, :, 10]).max() > 1e-4  # pitch rate
+    with pytest.raises(InputError, match="inertia_products has shape"):
+        simulate(x0, cmd, inertia_products=(1.0, 2.0, 3.0))

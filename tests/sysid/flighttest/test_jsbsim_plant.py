@@ -155,12 +155,13 @@ def test_the_compatibility_check_on_jsbsim_logs_recovers_injected_errors():
 
 
 def test_the_plant_with_the_logged_propulsion_reproduces_jsbsims_accelerations(record):
-    """The project's equations of motion with the log's mass, inertia, geometry and
-    propulsion block (``simulate(external=...)``, as ``fly_logs`` flies another
-    aircraft), evaluated at the logged states with JSBSim's true coefficients, give
-    JSBSim's angular accelerations up to the terms the plant leaves out: the products
-    of inertia Ixy and Iyz (0.2 and 0.5 % of Ixx here). Without the propulsion's
-    moments the pitch acceleration would be off by 0.1 rad/s^2."""
+    """The project's equations of motion with the log's mass, whole inertia tensor,
+    geometry and propulsion block (``simulate(external=..., inertia_products=...)``, as
+    ``fly_logs`` flies another aircraft), evaluated at the logged states with JSBSim's
+    true coefficients, give JSBSim's angular accelerations to 1.3e-4 rad/s^2 (measured:
+    the plant's own atmosphere, whose dynamic pressure is 0.074 % above JSBSim's at
+    5,000 ft). Without the products of inertia the error is 3.7 times that (4.8e-4);
+    without the propulsion's moments the pitch acceleration is off by 0.1 rad/s^2."""
     from f16_model.dynamics import plant_flat
 
     from sysid.coefficients.preprocess import PROP_COLUMNS
@@ -179,14 +180,23 @@ def test_the_plant_with_the_logged_propulsion_reproduces_jsbsims_accelerations(r
                                                    "rudder_deg", "lef_deg")))
     truth = d[["true_pdot_rps2", "true_qdot_rps2", "true_rdot_rps2"]].to_numpy()
 
-    def rates_dot(external):
-        q = dict(p, external=external) if external is not None else p
+    products = (d["ixy_slugft2"].to_numpy(), d["iyz_slugft2"].to_numpy())
+
+    def rates_dot(external, products):
+        q = dict(p)
+        if external is not None:
+            q["external"] = external
+        if products is not None:
+            q["products"] = products
         out = plant_flat(tuple(x), u, True, q, "clamp", None, full=False,
                          aero_model=lambda s, c, ctx: coeffs)
         return np.asarray(out["xdot"])[9:12].T
 
-    err = rates_dot(d[list(PROP_COLUMNS)].to_numpy().T) - truth
-    rms = np.sqrt(np.mean(err ** 2, axis=0))
-    assert rms.max() < 3e-3, rms                      # measured 4e-4 to 1.7e-3 rad/s^2
-    without = rates_dot(None) - truth
-    assert np.sqrt(np.mean(without[:, 1] ** 2)) > 0.05
+    def rms(err):
+        return np.sqrt(np.mean(err ** 2, axis=0))
+
+    prop = d[list(PROP_COLUMNS)].to_numpy().T
+    whole = rms(rates_dot(prop, products) - truth).max()
+    assert whole < 3e-4
+    assert rms(rates_dot(prop, None) - truth).max() > 2 * whole
+    assert rms(rates_dot(None, products) - truth)[1] > 0.05
