@@ -434,10 +434,12 @@ def fly_logs(logs, aero_model=None, init_window_s=1.0, substeps=2, fidelity=None
         cmd = np.stack([np.stack([cols[i][c] for c in inputs], -1) for i in idx])
         external = None
         if prop:
-            cmd[:, :, 0] = 0.0                          # the thrust is in the block
             external = np.stack([np.stack([cols[i][c] + cols[i].get(g, 0.0)
                                            for c, g in zip(PROP_COLUMNS, _GEAR)], -1)
                                  for i in idx])
+            # The plant adds the thrust channel along x (a model may read it as an
+            # input): the block's x force less it makes the engines' whole force.
+            external[:, :, 0] -= cmd[:, :, 0]
         params = _params_of([logs[i] for i in idx], [cols[i] for i in idx])
         products = _products_of([cols[i] for i in idx])
         kw = dict(dt_s=dt, substeps=substeps, fidelity=fid, actuators=None,
