@@ -200,3 +200,34 @@ def test_the_plant_with_the_logged_propulsion_reproduces_jsbsims_accelerations(r
     assert whole < 3e-4
     assert rms(rates_dot(prop, None) - truth).max() > 2 * whole
     assert rms(rates_dot(None, products) - truth)[1] > 0.05
+
+
+def test_an_identified_cessna_flies_its_jsbsim_logs_in_the_projects_plant():
+    """Another aircraft's proof of match: least-squares coefficient models of the
+    c172p (5 and 6 terms, fitted to JSBSim's true coefficients of the same records)
+    flown by ``fly_logs`` in the project's equations of motion with the logs' mass,
+    inertia tensor, geometry and propulsion reproduce JSBSim's responses on the excited
+    channels (Theil U measured 0.007 to 0.015; asserted below 0.05)."""
+    from pathlib import Path
+
+    from sysid.coefficients.preprocess import preprocess_logs
+    from sysid.flighttest.campaign import load_campaign
+    from sysid.flighttest.flight import fly_campaign
+    from sysid.identification.baselines import OLSRegressor
+    from sysid.identification.features import custom
+    from sysid.identification.simulation import IdentifiedAeroModel, fly_logs
+
+    camp = load_campaign(Path(__file__).parents[2] / "data" / "c172p_tiny.toml")
+    logs = fly_campaign(camp, sensors="ideal", seed=0)
+    data = preprocess_logs(logs)
+    lon = custom("lon", ("alpha", "alpha**2", "elevator", "qhat", "thrust"))
+    lat = custom("lat", ("beta", "aileron", "rudder", "phat", "rhat", "alpha*beta"))
+    models = {coef: OLSRegressor(fs, "true_" + target).fit(data) for coef, target, fs in (
+        ("CD", "cd", lon), ("CL", "clift", lon), ("Cm", "cm_ref", lon),
+        ("CY", "cy", lat), ("Cl", "cl_ref", lat), ("Cn", "cn_ref", lat))}
+    excited = {"short_period": ("alpha_rad", "q_rps"), "bank_to_bank": ("p_rps", "phi_rad"),
+               "dutch_roll": ("beta_rad", "r_rps")}
+    for log, rec in zip(logs, fly_logs(logs, aero_model=IdentifiedAeroModel(models))):
+        assert not rec.diverged, (log.name, rec.reason)
+        for ch in excited[log.meta["manoeuvre"]]:
+            assert rec.metrics[ch]["theil_u"] < 0.05, (log.name, ch, rec.metrics[ch])
