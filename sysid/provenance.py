@@ -56,9 +56,9 @@ CODE_SCOPES = {
 
 #: Scope -> the libraries whose version changes that kind's numbers.
 LIBRARY_SCOPES = {
-    "data": ("numpy", "scipy"),
-    "model": ("numpy", "scipy", "pandas", "keras", "tensorflow", "tensorflow-cpu", "jax",
-              "scikit-learn", "statsmodels"),
+    "data": ("numpy", "scipy", "jsbsim"),
+    "model": ("numpy", "scipy", "jsbsim", "pandas", "keras", "tensorflow", "tensorflow-cpu",
+              "jax", "scikit-learn", "statsmodels"),
 }
 LIBRARY_SCOPES.update(checks=LIBRARY_SCOPES["model"], tune=LIBRARY_SCOPES["model"],
                       weight_balance=LIBRARY_SCOPES["model"])
