@@ -80,7 +80,7 @@ def test_each_changed_protocol_setting_is_named_with_both_values():
 
 
 def _campaign():
-    return SimpleNamespace(name="thesis", counts=lambda: {
+    return SimpleNamespace(name="thesis", plant="f16", counts=lambda: {
         "short_period": {"train": 22, "validation": 4}})
 
 
