@@ -55,8 +55,8 @@ _INTEGRATORS = ("simulation/integrator/rate/rotational",
                 "simulation/integrator/position/rotational",
                 "simulation/integrator/position/translational")
 _ADAMS_BASHFORTH_4 = 5                    # FGPropagate::eIntegrateType
-# JSBSim's trim tolerance on the translational (ft/s^2) and rotational (rad/s^2)
-# accelerations of its full trim (FGTrim, mode 1): reported with a trim.
+# The body accelerations a trim may leave (translational ft/s^2, rotational rad/s^2),
+# checked after JSBSim's full trim (FGTrim mode 1) and reported with it.
 _TRIM_TOL = {"udot": 1e-3, "vdot": 1e-3, "wdot": 1e-3, "pdot": 1e-4, "qdot": 1e-4,
              "rdot": 1e-4}
 
@@ -295,10 +295,11 @@ def _products(v, omega, omega_dot, plant):
     """The products of inertia ``(Ixy, Ixz, Iyz)`` in the schema's sign (the tensor is
     ``[[Ix, -Ixy, -Ixz], [-Ixy, Iy, -Iyz], [-Ixz, -Iyz, Iz]]``) from JSBSim's properties.
 
-    JSBSim reports ``ixy`` and ``iyz`` as products and ``ixz`` as the tensor's element
-    (measured on the c172p: its Euler equations hold to 1e-6 of the moment only so);
-    the log's records are checked against JSBSim's own moments, and another
-    convention raises rather than logs a wrong tensor."""
+    JSBSim reports ``ixy`` and ``iyz`` as products and ``ixz`` as the tensor's element:
+    measured on the c172p, where only that reading makes Euler's equations hold (to
+    1e-6 of the moments) with JSBSim's own moments and angular accelerations. Each
+    record is checked so; an aircraft with another convention raises rather than logs
+    a wrong tensor."""
     ixy, ixz, iyz = v["ixy_slugft2"], -v["ixz_slugft2"], v["iyz_slugft2"]
     j = np.zeros(omega.shape + (3,))
     j[:, 0, 0], j[:, 1, 1], j[:, 2, 2] = v["ixx_slugft2"], v["iyy_slugft2"], v["izz_slugft2"]
