@@ -197,32 +197,32 @@ def trim_point(plant, mach, alt_ft, fdm=None):
             "residual": res}
 
 
-# What a record reads each sample: (column, property, scale).
+# What a record reads each sample: (column, property).
 _READ = [
-    ("alpha_rad", "aero/alpha-rad", 1.0), ("beta_rad", "aero/beta-rad", 1.0),
-    ("vt_fps", "velocities/vt-fps", 1.0), ("mach", "velocities/mach", 1.0),
-    ("alt_ft", "position/h-sl-ft", 1.0), ("qbar_psf", "aero/qbar-psf", 1.0),
-    ("phi_rad", "attitude/phi-rad", 1.0), ("theta_rad", "attitude/theta-rad", 1.0),
-    ("psi_rad", "attitude/psi-rad", 1.0),
-    ("p_rps", "velocities/pi-rad_sec", 1.0), ("q_rps", "velocities/qi-rad_sec", 1.0),
-    ("r_rps", "velocities/ri-rad_sec", 1.0),
-    ("pdot", "accelerations/pidot-rad_sec2", 1.0), ("qdot", "accelerations/qidot-rad_sec2", 1.0),
-    ("rdot", "accelerations/ridot-rad_sec2", 1.0),
-    ("elevator_deg", "fcs/elevator-pos-deg", 1.0),
-    ("left_aileron_deg", "fcs/left-aileron-pos-deg", 1.0),
-    ("right_aileron_deg", "fcs/right-aileron-pos-deg", 1.0),
-    ("rudder_deg", "fcs/rudder-pos-deg", 1.0),
-    ("mass_slug", "inertia/mass-slugs", 1.0),
-    ("ixx_slugft2", "inertia/ixx-slugs_ft2", 1.0), ("iyy_slugft2", "inertia/iyy-slugs_ft2", 1.0),
-    ("izz_slugft2", "inertia/izz-slugs_ft2", 1.0), ("ixz_slugft2", "inertia/ixz-slugs_ft2", 1.0),
-    ("ixy_slugft2", "inertia/ixy-slugs_ft2", 1.0), ("iyz_slugft2", "inertia/iyz-slugs_ft2", 1.0),
-    ("cg_x_in", "inertia/cg-x-in", 1.0), ("cg_y_in", "inertia/cg-y-in", 1.0),
-    ("cg_z_in", "inertia/cg-z-in", 1.0),
-    ("ecef_x", "position/ecef-x-ft", 1.0), ("ecef_y", "position/ecef-y-ft", 1.0),
-    ("lat_deg", "position/lat-geod-deg", 1.0), ("lon_deg", "position/long-gc-deg", 1.0),
-] + [(f"f{a}_{kind}", f"forces/fb{a}-{kind}-lbs", 1.0)
+    ("alpha_rad", "aero/alpha-rad"), ("beta_rad", "aero/beta-rad"),
+    ("vt_fps", "velocities/vt-fps"), ("mach", "velocities/mach"),
+    ("alt_ft", "position/h-sl-ft"), ("qbar_psf", "aero/qbar-psf"),
+    ("phi_rad", "attitude/phi-rad"), ("theta_rad", "attitude/theta-rad"),
+    ("psi_rad", "attitude/psi-rad"),
+    ("p_rps", "velocities/pi-rad_sec"), ("q_rps", "velocities/qi-rad_sec"),
+    ("r_rps", "velocities/ri-rad_sec"),
+    ("pdot", "accelerations/pidot-rad_sec2"), ("qdot", "accelerations/qidot-rad_sec2"),
+    ("rdot", "accelerations/ridot-rad_sec2"),
+    ("elevator_deg", "fcs/elevator-pos-deg"),
+    ("left_aileron_deg", "fcs/left-aileron-pos-deg"),
+    ("right_aileron_deg", "fcs/right-aileron-pos-deg"),
+    ("rudder_deg", "fcs/rudder-pos-deg"),
+    ("mass_slug", "inertia/mass-slugs"),
+    ("ixx_slugft2", "inertia/ixx-slugs_ft2"), ("iyy_slugft2", "inertia/iyy-slugs_ft2"),
+    ("izz_slugft2", "inertia/izz-slugs_ft2"), ("ixz_slugft2", "inertia/ixz-slugs_ft2"),
+    ("ixy_slugft2", "inertia/ixy-slugs_ft2"), ("iyz_slugft2", "inertia/iyz-slugs_ft2"),
+    ("cg_x_in", "inertia/cg-x-in"), ("cg_y_in", "inertia/cg-y-in"),
+    ("cg_z_in", "inertia/cg-z-in"),
+    ("ecef_x", "position/ecef-x-ft"), ("ecef_y", "position/ecef-y-ft"),
+    ("lat_deg", "position/lat-geod-deg"), ("lon_deg", "position/long-gc-deg"),
+] + [(f"f{a}_{kind}", f"forces/fb{a}-{kind}-lbs")
      for kind in ("total", "aero", "prop", "gear", "weight") for a in "xyz"] + [
-    (f"m{a}_{kind}", f"moments/{a}-{kind}-lbsft", 1.0) for kind in ("aero", "prop", "gear")
+    (f"m{a}_{kind}", f"moments/{a}-{kind}-lbsft") for kind in ("aero", "prop", "gear")
     for a in "lmn"]
 
 
@@ -267,7 +267,7 @@ def fly_record(plant, mach, alt_ft, t_s, inputs=None, name=None, fdm=None):
             raise CampaignError(f"fly_record: input {k!r} must be {t.size} finite values.")
     fdm = _load(plant) if fdm is None else fdm
     trim = trim_point(plant, mach, alt_ft, fdm)
-    props = [fdm.get_property_manager().get_node(p, False) for _, p, _ in _READ]
+    props = [fdm.get_property_manager().get_node(p, False) for _, p in _READ]
     if any(p is None for p in props):
         missing = [r[1] for r, p in zip(_READ, props) if p is None]
         raise CampaignError(f"JSBSim aircraft {plant.aircraft!r} lacks the properties "
@@ -331,7 +331,7 @@ def _local_gravity_fps2(v):
 
 
 def _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name):
-    v = {k: rows[:, j] for j, (k, _, _) in enumerate(_READ)}
+    v = {k: rows[:, j] for j, (k, _) in enumerate(_READ)}
     s, b, cbar = (float(fdm[p]) for p in ("metrics/Sw-sqft", "metrics/bw-ft", "metrics/cbarw-ft"))
     x_rp = float(fdm["metrics/aero-rp-x-in"])
     omega = np.stack([v["p_rps"], v["q_rps"], v["r_rps"]], -1)
