@@ -47,6 +47,7 @@ from ..identification.features import (
     LATERAL_FS2,
     LONGITUDINAL_FS1,
     LONGITUDINAL_FS2,
+    absent_surfaces,
     custom,
 )
 from ..identification.metrics import score
@@ -93,16 +94,18 @@ def alpha_knots(alpha_rad, step_deg=_KNOT_STEP_DEG, margin_deg=1.0):
     return tuple(float(np.radians(k)) for k in grid if lo < k < hi)
 
 
-def baseline_models(coefficient, train):
-    """The unfitted classical models of one coefficient (method -> estimator)."""
+def baseline_models(coefficient, train, absent=()):
+    """The unfitted classical models of one coefficient (method -> estimator), on an
+    aircraft without the surfaces ``absent`` (:func:`~sysid.identification.features.
+    absent_surfaces`) without the terms that read them."""
     target, _, group = COEFFICIENTS[coefficient]
-    fs = SIMULATION_FEATURE_SETS[group]
+    fs = SIMULATION_FEATURE_SETS[group].without(absent)
     knots = alpha_knots(train["alpha_rad"])
     return {
         "ols": OLSRegressor(fs, target),
         "stepwise": StepwiseRegressor(fs, target, criterion="pse"),
         # No knot inside a narrow alpha range: polynomials only.
-        "mof": MOFRegressor(_MOF_VARIABLES[group], target, max_degree=_MOF_DEGREE,
+        "mof": MOFRegressor(_MOF_VARIABLES[group].without(absent), target, max_degree=_MOF_DEGREE,
                             spline_variable="alpha" if knots else None, spline_knots=knots),
     }
 
@@ -128,6 +131,7 @@ def _fit_baselines(data, networks, show, training_data="per_type"):
     """Fit and score every classical model on the networks' training data; returns
     (entries, fitted models)."""
     entries, fitted = {}, {}
+    absent = absent_surfaces(data)
     for coef in COEFFICIENTS:
         cd = coefficient_data(data, coef, training_data=training_data)
         val = cd.validation
@@ -135,7 +139,7 @@ def _fit_baselines(data, networks, show, training_data="per_type"):
         entries[coef] = {"network": _entry(net, val, cd.target, net.n_params_,
                                            net.fit_time_s_)}
         fitted[coef] = {}
-        for method, est in baseline_models(coef, cd.train).items():
+        for method, est in baseline_models(coef, cd.train, absent).items():
             est.fit(cd.train)
             terms = getattr(est, "selected_", None)
             entries[coef][method] = _entry(est, val, cd.target, est.n_params_,

@@ -320,6 +320,12 @@ class RunConfig:
             raise CompareError("--headline chooses among the candidates by the grouped CV: "
                                "it needs a preset that cross-validates (thesis), without "
                                "--epochs or --epochs-from, and the features comparison.")
+        if (self.checks and self.comparison != "envelope" and not self.headline
+                and "fs2" not in choices):
+            raise CompareError("the checks fly the feature-set-2 networks (or, with "
+                               "--headline, the headline models): give fs2 among "
+                               f"--feature-sets (got {', '.join(choices)}), --headline, or "
+                               "--no-checks.")
         put("out", str(self.out) if self.out is not None else f"reports/{self.preset}")
         for name in ("beside", "epochs_from"):
             if getattr(self, name) is not None:

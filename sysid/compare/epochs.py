@@ -15,6 +15,7 @@ from .specs import (
     CV_FEATURE_SET,
     ENVELOPE_FEATURE_SET,
     STRUCTURED_CHOICE,
+    absent_of,
     config_hash,
     envelope_cases,
     feature_sets_of,
@@ -42,7 +43,7 @@ class EpochChoice(dict):
         self.computed_by = list(computed_by)
 
 
-def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=()):
+def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=()):
     """The curves a run's grouped CV draws: ``[(label, coefficient, FeatureSet,
     train_points)]``.
 
@@ -50,23 +51,27 @@ def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=()):
     chosen itself), one per coefficient of the structured networks when
     ``feature_sets`` has ``struct`` (label ``("structured", coef)``: their own epoch
     count), and one per envelope case of fewer than every training manoeuvre.
+    ``absent``: the surfaces the aircraft lacks (:func:`~sysid.compare.specs.absent_of`);
+    the sets drop the features that read them.
     """
     jobs = []
     if "features" in comparisons:
         for coef in coefficients or COEFFICIENTS:
-            fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}))[CV_FEATURE_SET]
+            fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}, absent))[CV_FEATURE_SET]
             jobs.append((("features", coef), coef, fs, None))
         if STRUCTURED_CHOICE in feature_sets:
             for coef in coefficients or COEFFICIENTS:
-                fs = dict(feature_sets_of(coef, (STRUCTURED_CHOICE,), {}))[STRUCTURED_CHOICE]
+                fs = dict(feature_sets_of(coef, (STRUCTURED_CHOICE,), {},
+                                          absent))[STRUCTURED_CHOICE]
                 jobs.append((("structured", coef), coef, fs, None))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
             if points is not None:
-                jobs.append((("envelope", case), "Cm", ENVELOPE_FEATURE_SET, points))
+                jobs.append((("envelope", case), "Cm", ENVELOPE_FEATURE_SET.without(absent),
+                             points))
             elif ("features", "Cm") not in [j[0] for j in jobs]:
                 # the every-manoeuvre case is the features run's Cm model: same count
-                fs = dict(feature_sets_of("Cm", (CV_FEATURE_SET,), {}))[CV_FEATURE_SET]
+                fs = dict(feature_sets_of("Cm", (CV_FEATURE_SET,), {}, absent))[CV_FEATURE_SET]
                 jobs.insert(0, (("features", "Cm"), "Cm", fs, None))
     return jobs
 
@@ -119,7 +124,7 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
              STRUCTURED_CHOICE if label[0] == "structured" else None,
              "per_type" if label[0] == "envelope" else training_data)
             for label, coef, fs, points in cv_jobs(campaign, comparisons, coefficients,
-                                                   feature_sets)]
+                                                   feature_sets, absent_of(data_key))]
     jobs += [(label, coef, fs, None, choice, td)
              for label, coef, fs, choice, td in candidates]
     cache_dir = Path(cache_dir)

@@ -173,7 +173,9 @@ def run(config="all", preset=None, out=None, **overrides):
         if headlines:
             results["headline_choice"] = headlines
         derivs = None
-        if "features" in cfg.comparisons:
+        # The plant's own derivatives are differences of the built-in F-16's build-up;
+        # another plant's aerodynamics are not open to the same differences here.
+        if "features" in cfg.comparisons and camp.plant == "f16":
             results["derivatives"], derivs = derivative_errors(
                 specs_of[cfg.seeds[0]], trained.models, md0.data, cfg.fidelity)
         record = config_record(cfg, camp, camp_source, chosen)

@@ -22,7 +22,7 @@ from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
 from ..identification.structured import SCHEDULE, STRUCTURED_NETWORK
 from ..provenance import code_fingerprint
 
-__all__ = ["ModelSpec", "config_hash", "feature_sets_of", "envelope_cases", "model_specs",
+__all__ = ["ModelSpec", "config_hash", "feature_sets_of", "absent_of", "envelope_cases", "model_specs",
            "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP",
            "STRUCTURED_CHOICE", "STRUCTURED_TRAINING", "training_of"]
 
@@ -163,18 +163,27 @@ class ModelSpec:
         return coefficient_data(data, self.coefficient, self.train_points, self.training_data)
 
 
-def feature_sets_of(coef, choices, selected):
+def feature_sets_of(coef, choices, selected, absent=()):
     """``(choice, FeatureSet)`` of coefficient ``coef`` for the run's ``choices``;
-    ``selected`` maps a coefficient to its stepwise-selected set (choice ``sel``)."""
+    ``selected`` maps a coefficient to its stepwise-selected set (choice ``sel``).
+    ``absent``: surfaces the aircraft lacks (the data key's ``absent``,
+    :func:`~sysid.identification.features.absent_surfaces`); a set drops the features
+    that read them."""
     group = COEFFICIENTS[coef][2]
     out = []
     for c in choices:
         if c == "sel":
             if coef in selected:
-                out.append((c, selected[coef]))
+                out.append((c, selected[coef].without(absent)))
         else:
-            out.append((c, FEATURE_SETS[FS_BY_GROUP[group][c]]))
+            out.append((c, FEATURE_SETS[FS_BY_GROUP[group][c]].without(absent)))
     return out
+
+
+def absent_of(data_key):
+    """The surfaces the aircraft of a seed's data lacks: its key's ``absent`` (none for
+    the F-16, whose keys carry no such entry)."""
+    return tuple(data_key.get("absent", ()))
 
 
 def envelope_cases(campaign):
@@ -224,13 +233,14 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
     rows = []
     if "features" in comparisons:
         for coef in coefficients or COEFFICIENTS:
-            for choice, fs in feature_sets_of(coef, choices, selected):
+            for choice, fs in feature_sets_of(coef, choices, selected, absent_of(data_key)):
                 own = ("structured", coef) if choice == STRUCTURED_CHOICE else None
                 rows.append(("features", coef, fs, choice, None, None,
                              epochs_of.get(own, epochs_of.get(("features", coef)))))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
-            rows.append(("envelope", "Cm", ENVELOPE_FEATURE_SET, "fs2", case, points,
+            rows.append(("envelope", "Cm", ENVELOPE_FEATURE_SET.without(absent_of(data_key)),
+                         "fs2", case, points,
                          epochs_of.get(("envelope", case)) if points
                          else epochs_of.get(("features", "Cm"))))
     specs = []

@@ -24,11 +24,12 @@ from ..flighttest.campaign import preset as campaign_preset
 from ..flighttest.flight import fly_campaign
 from ..flighttest.sensors import sensor_settings
 from ..identification.datasets import COEFFICIENTS, coefficient_data
+from ..identification.features import absent_surfaces
 from ..io import write_json, write_parquet
 from ..progress import say
 from ..provenance import code_fingerprint, computed_by
 from .epochs import EpochChoice, cv_epochs, envelope_epochs
-from .specs import config_hash, model_specs, unique_specs
+from .specs import absent_of, config_hash, model_specs, unique_specs
 
 __all__ = ["ModellingData", "Trained", "campaign_of", "modelling_data", "select_features",
            "choose_epochs", "run_specs", "training_data_path", "train_models",
@@ -140,6 +141,10 @@ def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_tes
                     "differentiator": DEFAULT_METHOD}
         if compat:
             data_key["compat"] = COMPAT_VERSION
+        # Only an aircraft without a surface carries the entry: the F-16's keys stay.
+        absent = absent_surfaces(data)
+        if absent:
+            data_key["absent"] = list(absent)
         file_key = config_hash(dict(data_key, code=code_fingerprint("data")), 12)
         data_path = cache / f"data_{file_key}.parquet"
         if not data_path.exists():
@@ -181,7 +186,8 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None,
     chosen = EpochChoice(borrowed or {})
     if config.cross_validates:
         cands = (candidate_jobs(config.coefficients or COEFFICIENTS,
-                                config.headline_choices, selected or {})
+                                config.headline_choices, selected or {},
+                                absent=absent_of(md.data_key))
                  if config.headline else ())
         with timer.stage("epoch choice (CV)"):
             chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,

@@ -47,7 +47,11 @@ alias         column            unit
 ============  ================  =====
 
 The feature sets of the MSc thesis (Tables 5.1 and 5.2) are module constants and are
-registered in :data:`FEATURE_SETS`:
+registered in :data:`FEATURE_SETS`. On an aircraft without one of the surfaces
+(:func:`absent_surfaces`, e.g. no leading-edge flap on a Cessna) a set drops the
+features that read it (:meth:`FeatureSet.without`).
+
+The thesis' sets:
 
 * :data:`LONGITUDINAL_FS1` (``"long_fs1"``, 8 features) and :data:`LONGITUDINAL_FS2`
   (``"long_fs2"``, 15 features) for ``CX, CZ, Cm``;
@@ -76,7 +80,7 @@ __all__ = [
     "FeatureError", "FeatureSet", "ALIASES", "FUNCTIONS", "FEATURE_SETS",
     "LONGITUDINAL_FS1", "LONGITUDINAL_FS2", "LATERAL_FS1", "LATERAL_FS2",
     "LONGITUDINAL_PHYS", "LATERAL_PHYS", "LONGITUDINAL_TERMS", "LATERAL_TERMS",
-    "feature_set", "custom", "resolve_name",
+    "feature_set", "custom", "resolve_name", "SURFACES", "absent_surfaces",
 ]
 
 
@@ -387,6 +391,42 @@ class FeatureSet:
             out[:, j] = _interpret(tree, env)       # a constant broadcasts on assignment
         return out
 
+    def without(self, variables):
+        """This set without the features that read any of ``variables``.
+
+        Parameters
+        ----------
+        variables : iterable of str
+            Aliases or column names (e.g. ``("lef",)``, an aircraft without the
+            leading-edge flap).
+
+        Returns
+        -------
+        FeatureSet
+            ``self`` when no feature reads them; else a set named
+            ``'<name>_no_<alias>[_<alias>...]'`` (the variables it dropped, sorted) with
+            the other features, in order.
+
+        Raises
+        ------
+        FeatureError
+            Every feature reads one of them (nothing would be left).
+        """
+        cols = {resolve_name(v): v for v in variables}
+        keep, dropped = [], set()
+        for expr, (_, names) in zip(self.expressions, self._parsed):
+            hit = {cols[c] for c in map(resolve_name, names) if c in cols}
+            if hit:
+                dropped |= hit
+            else:
+                keep.append(expr)
+        if not dropped:
+            return self
+        if not keep:
+            raise FeatureError(f"Feature set {self.name!r}: every feature reads one of "
+                               f"{sorted(dropped)}; nothing is left without them.")
+        return FeatureSet(f"{self.name}_no_{'_'.join(sorted(dropped))}", tuple(keep))
+
     def to_dict(self):
         """JSON-ready description.
 
@@ -469,6 +509,40 @@ FEATURE_SETS = MappingProxyType({fs.name: fs for fs in
                                  (LONGITUDINAL_FS1, LONGITUDINAL_FS2, LATERAL_FS1,
                                   LATERAL_FS2, LONGITUDINAL_PHYS, LATERAL_PHYS,
                                   LONGITUDINAL_TERMS, LATERAL_TERMS)})
+
+
+#: The control surfaces a feature set may use (aliases), in the schema's order. An
+#: aircraft lacks one when its column is constant over the data (:func:`absent_surfaces`).
+SURFACES = ("elevator", "aileron", "rudder", "lef")
+# A surface column whose range over the data is at most this (deg) does not move.
+_STILL_DEG = 1e-9
+
+
+def absent_surfaces(data):
+    """The control surfaces the aircraft of ``data`` does not have, or never moved.
+
+    Parameters
+    ----------
+    data : pandas.DataFrame or mapping of str to array
+        Modelling data (one row a sample), e.g. a campaign's preprocessed logs.
+
+    Returns
+    -------
+    tuple of str
+        Aliases of :data:`SURFACES` whose column is missing, or spans at most 1e-9 deg
+        over every row (a Cessna's ``lef``: its logs carry the flap at 0), in the order
+        of :data:`SURFACES`. A feature set drops them with :meth:`FeatureSet.without`.
+    """
+    out = []
+    for name in SURFACES:
+        col = ALIASES[name]
+        if col not in data:
+            out.append(name)
+            continue
+        x = np.asarray(data[col], dtype=np.float64)
+        if x.size and np.all(np.isfinite(x)) and np.ptp(x) <= _STILL_DEG:
+            out.append(name)
+    return tuple(out)
 
 
 def feature_set(name_or_obj):

@@ -45,7 +45,8 @@ def test_candidates_cover_every_choice_on_both_training_data():
 
 
 def test_a_headline_equal_to_a_feature_set_model_shares_its_key():
-    cfg = RunConfig.from_preset("thesis", feature_sets=("phys", "struct"))
+    cfg = RunConfig.from_preset("thesis", feature_sets=("phys", "struct"),
+                                checks=False)
     camp = campaign_preset("thesis")
     train = dict(cfg.training, seed=1)
     chosen = {("features", "Cm"): 30}

@@ -254,6 +254,10 @@ def test_seed_feature_set_and_coefficient_options_are_checked():
         run("all", "quick", coefficients=["CX"])
     with pytest.raises(CompareError, match="give --no-checks with --coefficients"):
         run("all", "quick", coefficients=["CD"])
+    # The checks fly the feature-set-2 networks: a run without them must say so before
+    # it trains anything.
+    with pytest.raises(CompareError, match="give fs2 among --feature-sets"):
+        run("features", "quick", feature_sets=("phys", "struct"))
 
 
 def test_thesis_preset_follows_the_thesis_protocol():

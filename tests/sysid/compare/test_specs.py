@@ -138,7 +138,8 @@ def test_the_command_line_and_the_api_build_the_same_config(tmp_path):
 
 
 def test_the_structured_choice_trains_structured_networks_with_their_own_epochs():
-    cfg = RunConfig.from_preset("thesis", feature_sets=("phys", "struct"))
+    cfg = RunConfig.from_preset("thesis", feature_sets=("phys", "struct"),
+                                checks=False)
     camp = campaign_preset(cfg.preset_settings["campaign"])
     train = dict(cfg.training, seed=0)
     chosen = {("features", "Cm"): 30, ("structured", "Cm"): 55, ("features", "Cl"): 20}
@@ -158,3 +159,32 @@ def test_the_structured_choice_trains_structured_networks_with_their_own_epochs(
     assert labels == [("features", "Cm"), ("structured", "Cm")]
     assert [label for label, *_ in cv_jobs(camp, ("features",), ("Cm",))] == [
         ("features", "Cm")]
+
+
+def test_an_aircraft_without_a_flap_trains_every_set_without_it():
+    from sysid.compare.headline import candidate_jobs, headline_specs
+    from sysid.compare.specs import absent_of
+
+    cfg = RunConfig.from_preset("thesis", feature_sets=("fs2", "phys", "struct"))
+    camp = campaign_preset("reduced")
+    train = dict(cfg.training, seed=0)
+    flapless = {"d": 1, "absent": ["lef"]}
+    assert absent_of(flapless) == ("lef",) and absent_of({"d": 1}) == ()
+    specs = model_specs(camp, ("features",), flapless, train, cfg.feature_sets)
+    f16 = model_specs(camp, ("features",), {"d": 1}, train, cfg.feature_sets)
+    assert len(specs) == len(f16) == 18
+    for s in specs:
+        assert not any("lef" in e for e in s.features["expressions"]), s.label
+    names = {s.feature_set for s in specs}
+    assert {"long_fs2_no_lef", "long_phys_no_lef", "long_struct_no_lef",
+            "lat_phys_no_lef", "lat_struct_no_lef", "lat_fs2"} == names
+    jobs = cv_jobs(camp, ("features",), None, cfg.feature_sets, absent_of(flapless))
+    assert {fs.name for *_, fs, _ in jobs} == {"long_phys_no_lef", "lat_phys_no_lef",
+                                              "long_struct_no_lef", "lat_struct_no_lef"}
+    cands = candidate_jobs(("Cm",), ("phys:per_type", "struct"), {}, absent=("lef",))
+    assert [(j[2].name, j[4]) for j in cands] == [
+        ("long_phys_no_lef", "per_type"), ("long_struct_no_lef", "per_type"),
+        ("long_struct_no_lef", "global")]
+    chosen = {"Cm": {"choice": "struct", "training_data": "global", "epochs": 7}}
+    (h,) = headline_specs(chosen, flapless, train, {}, seed=0)
+    assert h.feature_set == "long_struct_no_lef" and h.train["epochs"] == 7

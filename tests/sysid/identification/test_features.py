@@ -302,3 +302,37 @@ def test_evaluate_accepts_a_mapping_of_arrays():
         LONGITUDINAL_FS2.evaluate(dict(cols, mach=np.zeros((7, 1))))
     with pytest.raises(FeatureError, match="DataFrame or a mapping"):
         LONGITUDINAL_FS2.evaluate([1, 2, 3])
+
+
+def test_without_drops_the_features_that_read_an_absent_surface():
+    from sysid.identification.features import LATERAL_PHYS, LONGITUDINAL_PHYS
+
+    got = LONGITUDINAL_PHYS.without(("lef",))
+    assert got.name == "long_phys_no_lef"
+    assert got.expressions == tuple(e for e in LONGITUDINAL_PHYS.expressions
+                                    if e not in ("lef", "lef*alpha"))
+    # a column name means its alias; the dropped names are sorted into the set's name
+    assert LONGITUDINAL_PHYS.without(("lef_deg",)).expressions == got.expressions
+    two = LATERAL_PHYS.without(("lef", "elevator"))
+    assert two.name == "lat_phys_no_elevator_lef"
+    assert "lef*beta" not in two.expressions and "elevator*beta" not in two.expressions
+    assert len(two) == len(LATERAL_PHYS) - 2
+    # nothing to drop: the same set, whose name (and cache key) is the thesis'
+    assert LATERAL_FS2.without(("lef",)) is LATERAL_FS2
+    assert LONGITUDINAL_FS1.without(()) is LONGITUDINAL_FS1
+    with pytest.raises(FeatureError, match="nothing is left"):
+        custom("flap", ("lef", "lef*alpha")).without(("lef",))
+
+
+def test_absent_surfaces_are_missing_or_still_columns(frame):
+    from sysid.identification.features import SURFACES, absent_surfaces
+
+    assert SURFACES == ("elevator", "aileron", "rudder", "lef")
+    df = frame.assign(lef_deg=0.0, aileron_deg=[0.5, -1.0, 0.0]).drop(columns="rudder_deg")
+    assert absent_surfaces(df) == ("rudder", "lef")
+    # a flap held at a constant deflection does not move either; one that moves does
+    moved = [1.0, 2.0, -1.0]
+    assert absent_surfaces(df.assign(lef_deg=3.0, rudder_deg=moved)) == ("lef",)
+    assert absent_surfaces(df.assign(lef_deg=[0.0, 0.0, 1e-6], rudder_deg=moved)) == ()
+    # a NaN is not a still surface: the data's own checks name it
+    assert absent_surfaces(df.assign(lef_deg=[0.0, np.nan, 0.0], rudder_deg=[1, 2, 3])) == ()
