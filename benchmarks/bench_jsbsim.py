@@ -8,7 +8,13 @@ fly-by-wire kept) and by the built-in F-16 plant (one vectorised batch). Also th
 of ``campaigns/jsbsim_c172p.toml``. Every flight is timed from an empty start (no
 campaign folder), in this process; JSBSim's first load is included.
 
-Run: ``python benchmarks/bench_jsbsim.py``
+With ``--reconstruction``: instead, the c172p campaign flown with ideal sensors at
+three input shapings (``input_lag_s`` 0.12 s, the default; 0.10 s; 0, a step held over
+each sample), and the RMS error against JSBSim's truth of the coefficients reconstructed
+with the default differentiator, over all records and on the worst one (the issue's
+goal: 2e-4).
+
+Run: ``python benchmarks/bench_jsbsim.py [--reconstruction]``
 """
 
 import sys
@@ -21,7 +27,35 @@ sys.path.insert(0, str(ROOT))
 GOAL_S = 120.0
 
 
+COEFFICIENTS = ("cd", "clift", "cm_cg", "cy", "cl_cg", "cn_cg")
+RECONSTRUCTION_GOAL = 2e-4
+
+
+def reconstruction():
+    import numpy as np
+
+    from sysid.coefficients.preprocess import preprocess_logs
+    from sysid.flighttest.campaign import load_campaign
+    from sysid.flighttest.flight import fly_campaign
+
+    c172 = load_campaign(ROOT / "campaigns" / "jsbsim_c172p.toml")
+    print(f"{'input_lag_s':>11s} {'':6s} " + " ".join(f"{c:>9s}" for c in COEFFICIENTS))
+    for lag in (None, 0.10, 0.0):
+        camp = c172 if lag is None else c172.replace(input_lag_s=lag)
+        df = preprocess_logs(fly_campaign(camp, sensors="ideal", seed=0))
+        err = {c: (df[c] - df["true_" + c]) ** 2 for c in COEFFICIENTS}
+        every = [float(np.sqrt(e.mean())) for e in err.values()]
+        worst = [float(np.sqrt(e.groupby(df["test_point"], observed=True).mean().max()))
+                 for e in err.values()]
+        label = "0.12 (def.)" if lag is None else f"{lag:.2f}"
+        print(f"{label:>11s} {'all':6s} " + " ".join(f"{v:9.2e}" for v in every))
+        print(f"{'':11s} {'worst':6s} " + " ".join(f"{v:9.2e}" for v in worst)
+              + ("  (goal met)" if max(worst) <= RECONSTRUCTION_GOAL else ""))
+
+
 def main():
+    if "--reconstruction" in sys.argv[1:]:
+        return reconstruction()
     from sysid.flighttest.campaign import load_campaign, thesis_campaign
     from sysid.flighttest.flight import fly_campaign
 

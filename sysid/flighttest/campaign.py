@@ -81,11 +81,13 @@ CAMPAIGN_KEYS = {
     "latitude_deg": ("number", "a JSBSim plant's geodetic latitude in deg, in [-90, 90]"),
     "longitude_deg": ("number", "a JSBSim plant's longitude in deg"),
     "heading_deg": ("number", "a JSBSim plant's true heading at each start, in deg"),
+    "input_lag_s": ("number", "a JSBSim plant's input shaping, the time constant in s of "
+                              "two first-order lags on each command, in [0, 1]"),
 }
 #: The plant settings of a campaign, kept out of its TOML when they are the defaults (the
 #: built-in F-16), so that an F-16 campaign's text, and every cache key made from it,
 #: stays what it was.
-PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg")
+PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg", "input_lag_s")
 #: The top-level tables of a campaign file.
 FILE_TABLES = ("campaign", "cases", "points")
 
@@ -209,6 +211,10 @@ class Campaign:
     latitude_deg, longitude_deg, heading_deg : float or None
         Where and which way a JSBSim plant starts each record (defaults: those of
         :class:`~sysid.flighttest.jsbsim_plant.JSBSimPlant`); not for the F-16.
+    input_lag_s : float or None
+        A JSBSim plant's input shaping (default: the plant's,
+        :class:`~sysid.flighttest.jsbsim_plant.JSBSimPlant`); not for the F-16, whose
+        actuators are in its model.
     """
 
     name: str
@@ -222,6 +228,7 @@ class Campaign:
     latitude_deg: float = None
     longitude_deg: float = None
     heading_deg: float = None
+    input_lag_s: float = None
 
     def __post_init__(self):
         bad = _field_problems({k: getattr(self, k) for k in CAMPAIGN_KEYS}, CAMPAIGN_KEYS)
@@ -237,10 +244,14 @@ class Campaign:
         placed = [k for k in PLANT_KEYS[1:] if getattr(self, k) is not None]
         if self.plant == "f16" and placed:
             raise CampaignError(f"campaign {self.name!r}: {', '.join(placed)} are a JSBSim "
-                                "plant's; the built-in F-16 flies a flat Earth without them.")
+                                "plant's; the built-in F-16 flies a flat Earth, with its own actuators.")
         if self.latitude_deg is not None and not -90.0 <= self.latitude_deg <= 90.0:
             raise CampaignError(f"campaign {self.name!r}: latitude_deg = "
                                 f"{_shown(self.latitude_deg)}: expected a latitude in [-90, 90].")
+        if self.input_lag_s is not None and not 0.0 <= self.input_lag_s <= 1.0:
+            raise CampaignError(f"campaign {self.name!r}: input_lag_s = "
+                                f"{_shown(self.input_lag_s)}: expected a time constant in "
+                                "[0, 1] s.")
         object.__setattr__(self, "points", tuple(self.points))
         strays = [plain(p) for p in self.points if not isinstance(p, TestPoint)]
         if strays:

@@ -305,7 +305,8 @@ def jsbsim_plant_of(campaign, accel_pos_ft=None):
     """The :class:`~sysid.flighttest.jsbsim_plant.JSBSimPlant` a campaign names."""
     from .jsbsim_plant import JSBSimPlant
 
-    kw = {k: getattr(campaign, k) for k in ("latitude_deg", "longitude_deg", "heading_deg")
+    kw = {k: getattr(campaign, k) for k in ("latitude_deg", "longitude_deg", "heading_deg",
+                                            "input_lag_s")
           if getattr(campaign, k) is not None}
     if accel_pos_ft is not None:
         kw["accel_pos_ft"] = tuple(float(v) for v in accel_pos_ft)

@@ -40,7 +40,8 @@ from ..errors import CampaignError
 from ..kinematics import accelerometer_reading
 from .flightlog import TRUTH_PREFIX, FlightLog
 
-__all__ = ["JSBSimPlant", "COMMANDS", "jsbsim_available", "trim_point", "fly_record"]
+__all__ = ["JSBSimPlant", "COMMANDS", "jsbsim_available", "trim_point", "fly_record",
+           "shaped_inputs"]
 
 #: Control channels a record's inputs may drive: the schema's surface -> JSBSim command
 #: (normalised, -1..1) and the sign that turns a positive command into the schema's
@@ -98,6 +99,15 @@ class JSBSimPlant:
         The accelerometer's position from the c.g., body axes (ft).
     dt_s : float
         JSBSim's integration step (s); a log's rate is a whole multiple of it.
+    input_lag_s : float
+        The time constant (s) of the input shaping: each command offset passes twice
+        through a first-order lag of it (a critically damped second-order response,
+        10-90 % rise in 3.4 ``input_lag_s``), the pilot's and the actuator's, which
+        JSBSim's light aircraft do not model; 0 for none. Default 0.12 s: with it the
+        coefficients reconstructed with the default differentiator are within 2e-4 RMS
+        of the truth on every record of ``campaigns/jsbsim_c172p.toml`` (Cm, the worst,
+        1.6e-4 on its worst record; 0.1 s gives 2.2e-4 there, a step input about 1e-2;
+        ``docs/jsbsim.md``).
     root : str or None
         JSBSim's root folder (aircraft, engine, systems); default the package's own.
     """
@@ -109,6 +119,7 @@ class JSBSimPlant:
     heading_deg: float = 0.0
     accel_pos_ft: tuple = (1.0, 0.0, -0.5)
     dt_s: float = 0.01
+    input_lag_s: float = 0.12
     root: str = field(default=None)
 
     def __post_init__(self):
@@ -123,6 +134,9 @@ class JSBSimPlant:
         if not 0.0 < float(self.dt_s) <= 0.05:
             raise CampaignError(f"JSBSim plant: dt_s must be in (0, 0.05] s, got "
                                 f"{self.dt_s!r}.")
+        if not 0.0 <= float(self.input_lag_s) <= 1.0:
+            raise CampaignError(f"JSBSim plant: input_lag_s must be in [0, 1] s, got "
+                                f"{self.input_lag_s!r}.")
 
     @property
     def name(self):
@@ -238,8 +252,11 @@ def fly_record(plant, mach, alt_ft, t_s, inputs=None, name=None, fdm=None):
         Sample times from 0 (s), uniform, a whole multiple of ``plant.dt_s`` apart.
     inputs : dict, optional
         ``{'elevator' | 'aileron' | 'rudder': (T,) array}``: command offsets from trim
-        in the aircraft's normalised units (-1..1, held between samples), positive for
-        the schema's positive deflection (:data:`COMMANDS`).
+        in the aircraft's normalised units (-1..1), positive for the schema's positive
+        deflection (:data:`COMMANDS`). They pass through the plant's input shaping
+        (:func:`shaped_inputs`), and JSBSim's steps between two samples take the
+        command interpolated linearly between them: the surfaces move continuously, as
+        a real aircraft's do, and the integrator sees no jump.
     name : str, optional
         The record's ``test_point`` (default ``<aircraft>_m<mach>_h<alt>``).
 
@@ -273,22 +290,56 @@ def fly_record(plant, mach, alt_ft, t_s, inputs=None, name=None, fdm=None):
         raise CampaignError(f"JSBSim aircraft {plant.aircraft!r} lacks the properties "
                             f"{missing}.")
     rows = np.empty((t.size, len(_READ)))
-    cmd = np.zeros((t.size, len(COMMANDS)))
+    shaped = shaped_inputs(inputs, dt, plant.input_lag_s)
+    cmd = np.stack([trim["commands"][k] + sign * shaped[k] if k in shaped else
+                    np.full(t.size, trim["commands"][k])
+                    for k, (_, sign) in COMMANDS.items()], -1)
+    # The command of each JSBSim step: linear from the last sample's to this one's.
+    frac = np.arange(1, steps + 1) / steps
+    cmd_prev = np.vstack([cmd[:1], cmd[:-1]])
+    names = [prop for prop, _ in COMMANDS.values()]
     # JSBSim integrates first in a step, then computes the forces, air data and
     # accelerations of the new state: after a step every property is of one state.
     for i in range(t.size):
-        for j, (k, (prop, sign)) in enumerate(COMMANDS.items()):
-            c = trim["commands"][k] + sign * float(inputs[k][i]) if k in inputs else \
-                trim["commands"][k]
-            fdm[prop] = float(np.clip(c, -1.0, 1.0))
-            cmd[i, j] = c
-        for _ in range(steps):
+        for f in frac:
+            c = np.clip(cmd_prev[i] + f * (cmd[i] - cmd_prev[i]), -1.0, 1.0)
+            for prop, value in zip(names, c):
+                fdm[prop] = float(value)
             fdm.run()
         rows[i] = [p.get_double_value() for p in props]
     if not np.isfinite(rows).all():
         raise CampaignError(f"JSBSim's flight of {plant.aircraft} at Mach {mach:g}, "
                             f"{alt_ft:g} ft left the valid states (NaN).")
     return _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name)
+
+
+def shaped_inputs(inputs, dt_s, lag_s):
+    """Command offsets through the input shaping: two first-order lags of ``lag_s``.
+
+    Parameters
+    ----------
+    inputs : dict of str to (T,) array
+        Command offsets at the samples, from 0 (the records start in trim).
+    dt_s : float
+        The sampling interval (s).
+    lag_s : float
+        The lags' time constant (s); 0 returns the inputs unchanged.
+
+    Returns
+    -------
+    dict of str to (T,) array
+        Each lag is the exact discretisation of ``tau*y' + y = u`` for ``u`` held over
+        a sample (``y[n] = a*y[n-1] + (1-a)*u[n]``, ``a = exp(-dt/tau)``), in float64.
+    """
+    from scipy.signal import lfilter
+
+    out = {k: np.asarray(v, float) for k, v in inputs.items()}
+    if lag_s <= 0.0:
+        return out
+    a = float(np.exp(-dt_s / lag_s))
+    for _ in range(2):
+        out = {k: lfilter([1.0 - a], [1.0, -a], v) for k, v in out.items()}
+    return out
 
 
 def _products(v, omega, omega_dot, plant):

@@ -53,7 +53,8 @@ def test_a_record_is_a_valid_log_with_the_metadata_of_a_real_one(record):
     assert len(d) == T.size and np.isfinite(d.select_dtypes("number").to_numpy()).all()
     # The inputs excite every axis; the schema's signs: a positive aileron rolls left.
     assert d["q_rps"].abs().max() > 0.05 and d["p_rps"].abs().max() > 0.05
-    first = d["t_s"].between(5.0, 5.3)
+    # (the input shaping's 0.12 s lags: the aileron is past 0.5 deg from 5.3 s)
+    first = d["t_s"].between(5.3, 5.6)
     assert (d.loc[first, "aileron_deg"] > 0.5).all() and d.loc[first, "p_rps"].iloc[-1] < 0
     # The gyros read the inertial rate: at trim, the Earth's rate (7.3e-5 rad/s) shows.
     w0 = d.loc[0, ["p_rps", "q_rps", "r_rps"]].to_numpy(float)
@@ -75,6 +76,45 @@ def test_coefficients_reconstruct_to_jsbsims_truth(record):
     from sysid.flighttest.flightlog import FlightLog
     rough = preprocess(FlightLog(no_products, record.meta), angular_accel_rps2=omega_dot)
     assert np.abs(rough["cn_cg"] - rough["true_cn_cg"]).max() > 1e-6
+
+
+COEFS = ("cx", "cy", "cz", "cd", "clift", "cl_cg", "cm_cg", "cn_cg")
+
+
+def _rms_errors(log):
+    got = preprocess(log)                       # the default differentiator
+    return {c: float(np.sqrt(np.mean((got[c] - got["true_" + c]) ** 2))) for c in COEFS}
+
+
+def test_with_the_default_differentiator_the_coefficients_are_within_2e4(record):
+    # The goal, on a 50 Hz record with three doublets through the plant's input
+    # shaping; measured 5.5e-5 on Cm, the worst (benchmarks/bench_jsbsim.py
+    # --reconstruction gives the campaign's 42 records).
+    errors = _rms_errors(record)
+    assert max(errors.values()) <= 2e-4, errors
+    assert errors["cm_cg"] > 1e-6             # the differentiator's error, not a copy
+    # A step on the command, unshaped: the pitch acceleration steps, which no smoothing
+    # differentiator follows: 2.6e-3 on Cm measured.
+    step = fly_record(JSBSimPlant("c172p", latitude_deg=37.6, longitude_deg=-122.4,
+                                  input_lag_s=0.0), 0.16, 5000.0, T,
+                      {"elevator": _pulse(T, 1.0, 1.0, 0.1)})
+    assert _rms_errors(step)["cm_cg"] > 2e-3
+
+
+def test_the_input_shaping_is_two_first_order_lags():
+    from sysid.flighttest.jsbsim_plant import shaped_inputs
+
+    dt, tau = 0.001, 0.12
+    t = np.arange(0.0, 2.0, dt)
+    got = shaped_inputs({"elevator": np.ones_like(t)}, dt, tau)["elevator"]
+    # the critically damped step response, to the discretisation's sample or two
+    assert_allclose(got, 1.0 - (1.0 + t / tau) * np.exp(-t / tau), rtol=0,
+                    atol=2 * dt / tau)
+    assert np.all(np.diff(got) >= 0) and got[-1] > 0.999
+    raw = {"rudder": np.r_[0.0, np.ones(9)]}
+    assert_allclose(shaped_inputs(raw, 0.01, 0.0)["rudder"], raw["rudder"], rtol=0, atol=0)
+    with pytest.raises(CampaignError, match="input_lag_s"):
+        JSBSimPlant("c172p", input_lag_s=-0.1)
 
 
 def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
