@@ -28,9 +28,21 @@ def test_stored_without_outputs(path):
 DEFAULT_RUN = ("01_flight_data_and_manoeuvres.ipynb", "02_preprocessing.ipynb")
 
 
-@pytest.mark.parametrize("path", [p if p.name in DEFAULT_RUN else
-                                  pytest.param(p, marks=pytest.mark.slow)
-                                  for p in NOTEBOOKS], ids=lambda p: p.name)
+#: Notebooks that fly JSBSim (the optional ``jsbsim`` extra): skipped without it.
+NEEDS_JSBSIM = ("07_identify_a_jsbsim_aircraft.ipynb",)
+
+
+def _marks(path):
+    marks = [] if path.name in DEFAULT_RUN else [pytest.mark.slow]
+    if path.name in NEEDS_JSBSIM:
+        from sysid.flighttest.jsbsim_plant import jsbsim_available
+
+        marks.append(pytest.mark.skipif(not jsbsim_available(), reason="needs jsbsim"))
+    return marks
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=_marks(p)) for p in NOTEBOOKS],
+                         ids=lambda p: p.name)
 def test_runs_top_to_bottom(path, monkeypatch):
     monkeypatch.setenv("F16_SYSID_SMALL", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
