@@ -378,6 +378,10 @@ def _fly_jsbsim(points, campaign, fidelity, sensors, seed, accel_pos_ft):
                              error_rng=erng)
         for k, v in meas.items():
             d[k] = v
+        # The aircraft has no leading-edge flap and so no sensor of it: its log carries
+        # the plant's 0, unmeasured (a converted real log would too), which the feature
+        # sets then read as absent (sysid.identification.features.absent_surfaces).
+        d["lef_deg"] = d[TRUTH_PREFIX + "lef_deg"]
         meta = dict(rec.meta)
         meta.update({
             "campaign": campaign.name, "test_point": p.name, "manoeuvre": p.manoeuvre,

@@ -136,6 +136,12 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
         # The sensors measure the truth with their errors.
         err = lg.data["alpha_rad"] - lg.data["true_alpha_rad"]
         assert 0 < err.abs().max() < 0.01
+        # No flap, so no flap sensor: its channel is the plant's 0, not noise.
+        assert (lg.data["lef_deg"] == 0.0).all()
+    from sysid.coefficients.preprocess import preprocess_logs
+    from sysid.identification.features import absent_surfaces
+
+    assert absent_surfaces(preprocess_logs(logs)) == ("lef",)
     again = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
     for a, b in zip(logs, again):
         assert a.data.equals(b.data)
@@ -165,8 +171,8 @@ def test_plant_settings_are_checked_and_leave_f16_campaigns_as_they_were():
 def test_the_compatibility_check_on_jsbsim_logs_recovers_injected_errors():
     """JSBSim flies a rotating WGS-84 Earth: with the log's latitude and gravity, the
     check recovers known vane, gyro and accelerometer errors under flight-test noise
-    within 3 standard errors (measured: 2.0 at most); ignoring the Earth's rotation
-    puts ay 18 and p 3.4 standard errors off. The corrected coefficients are closer to
+    within 3 standard errors (measured: 2.4 at most); ignoring the Earth's rotation
+    puts ay 19 and p 3.4 standard errors off. The corrected coefficients are closer to
     JSBSim's truth than the uncorrected ones on every record."""
     from pathlib import Path
 
