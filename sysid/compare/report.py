@@ -1025,13 +1025,20 @@ def _write_checks(rep, out, cfg, results, figures):
         rep.table(["coefficient"] + [("headline" if m == "network" else m) for m in FAMILIES]
                   + ["best classical", "headline / best", "lower beyond the spread"], rows)
     rep.h(1, "Simulation: flying the identified models")
-    rep.p("Each family's six coefficient models replace the tables in the simulator, and "
+    plant = cfg.get("plant", "f16")
+    where = ("replace the tables in the simulator" if plant == "f16" else
+             f"replace the aerodynamics of the project's equations of motion (the plant "
+             f"of the logs is {plant}: each flight takes its log's mass, inertia tensor, "
+             "reference geometry and logged propulsion forces and moments, over a flat "
+             "Earth)")
+    rep.p(f"Each family's six coefficient models {where}, and "
           "every validation manoeuvre is flown again from the mean of its first second "
           "(the trimmed hold) with the logged thrust, surfaces and flap (no actuator "
           "model, linear interpolation between samples). Theil U of each flown channel "
           "against the logged one; * marks the channels the manoeuvre excites, on which "
           f"the goal Theil U <= {THEIL_U_GOAL:g} is judged. A flight that leaves the "
-          "tables' alpha/beta range or loses half its airspeed is reported as diverged.")
+          "F-16 tables' alpha/beta range (the divergence limits, for every plant) or "
+          "loses half its airspeed is reported as diverged.")
     from ..identification.simulation import CHANNELS
 
     rep.p("Free: all six degrees of freedom flown." + (
