@@ -30,7 +30,7 @@ END = "<!-- end of published reports -->"
 #: The published report folders under ``reports/``, in the table's order.
 PUBLISHED = ("thesis", "thesis_flight_test", "thesis_near_stall",
              "thesis_uncalibrated_compat", "weight_balance_paper", "tune_thesis_Cm",
-             "thesis_Cm_headline", "thesis_headline")
+             "thesis_Cm_headline", "thesis_headline", "jsbsim_c172p")
 
 
 def record_of(folder):
