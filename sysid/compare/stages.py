@@ -32,8 +32,8 @@ from .epochs import EpochChoice, cv_epochs, envelope_epochs
 from .specs import absent_of, config_hash, model_specs, unique_specs
 
 __all__ = ["ModellingData", "Trained", "campaign_of", "modelling_data", "select_features",
-           "choose_epochs", "run_specs", "training_data_path", "train_models",
-           "check_models", "load_beside", "SEL_FOLDS", "SEL_MIN_MANOEUVRES"]
+           "choose_epochs", "run_specs", "flown_by_the_f16", "training_data_path",
+           "train_models", "check_models", "load_beside", "SEL_FOLDS", "SEL_MIN_MANOEUVRES"]
 
 #: Folds of the stepwise selection's CV (fewer when a coefficient has fewer training
 #: manoeuvres), and the fewest manoeuvres it runs on.
@@ -315,6 +315,14 @@ def _stamp(folder):
         return None
 
 
+def flown_by_the_f16(logs):
+    """True when every log was flown by the built-in F-16 (``meta['plant']`` absent or
+    ``'f16'``). The diagnosis flies each network with the simulator's tables for the
+    other coefficients, which only that plant's logs have: another aircraft's run has no
+    diagnosis."""
+    return all(log.meta.get("plant", "f16") == "f16" for log in logs)
+
+
 def check_models(config, mds, specs_of, models, cache):
     """The baselines and the proof of match (:mod:`~sysid.compare.checks`):
     ``(results, traces)``.
@@ -345,7 +353,7 @@ def check_models(config, mds, specs_of, models, cache):
         per_seed[sd] = run_checks(
             md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
             Path(cache) / "checks", key_doc, config.show,
-            diagnose=p.get("diagnose", False) and i == 0,
+            diagnose=p.get("diagnose", False) and i == 0 and flown_by_the_f16(md.logs),
             decoupled=p.get("decoupled", True) and i == 0,
             training_data=config.training_data)
     results, traces = per_seed[seeds[0]]

@@ -1,6 +1,7 @@
 """The checks over seeds: baselines with their spread, verdicts called only beyond it,
 and the proof of match counted on every seed."""
 
+import pandas as pd
 import pytest
 
 from sysid.compare.checks import FAMILIES, over_seeds, proof_of_match
@@ -48,3 +49,16 @@ def test_the_proof_of_match_counts_manoeuvres_met_on_every_seed():
     assert pom["goal_met_per_seed"] == [3, 2] and pom["part60_met_per_seed"] == [2, 3]
     assert pom["per_manoeuvre"]["a"]["met"] and pom["per_manoeuvre"]["b"]["met_in_seeds"] == 1
     assert pom["seeds"] == [0, 1]
+
+
+def test_the_diagnosis_flies_the_f16_tables_only_beside_f16_logs():
+    # Each network flown with the simulator's tables for the others: meaningless for
+    # another aircraft, whose run therefore has no diagnosis (issue 23).
+    from sysid.compare.stages import flown_by_the_f16
+    from sysid.flighttest.flightlog import FlightLog
+
+    def log(meta):
+        return FlightLog(pd.DataFrame({"t_s": [0.0, 0.01]}), meta)
+
+    assert flown_by_the_f16([log({}), log({"plant": "f16"})])
+    assert not flown_by_the_f16([log({}), log({"plant": "jsbsim:c172p"})])
