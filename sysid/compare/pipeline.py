@@ -44,6 +44,7 @@ from .stages import (
     campaign_of,
     check_models,
     choose_epochs,
+    flown_by_the_f16,
     load_beside,
     modelling_data,
     run_specs,
@@ -175,7 +176,7 @@ def run(config="all", preset=None, out=None, **overrides):
         derivs = None
         # The plant's own derivatives are differences of the built-in F-16's build-up;
         # another plant's aerodynamics are not open to the same differences here.
-        if "features" in cfg.comparisons and camp.plant == "f16":
+        if "features" in cfg.comparisons and flown_by_the_f16(md0.logs):
             results["derivatives"], derivs = derivative_errors(
                 specs_of[cfg.seeds[0]], trained.models, md0.data, cfg.fidelity)
         record = config_record(cfg, camp, camp_source, chosen)
