@@ -55,15 +55,15 @@ from ..identification.simulation import CHANNELS, IdentifiedAeroModel, fly_logs
 from ..progress import say
 
 __all__ = ["FAMILIES", "CLASSICAL", "CHECKS_VERSION", "SIMULATION_FEATURE_SETS",
-           "MOF_LATERAL", "alpha_knots", "baseline_models", "run_checks", "verdicts",
-           "THEIL_U_GOAL"]
+           "MOF_LATERAL", "alpha_knots", "baseline_models", "run_checks", "training_data_of",
+           "verdicts", "THEIL_U_GOAL"]
 
 #: Model families flown in the simulation check, in report order.
 FAMILIES = ("network", "ols", "stepwise", "mof")
 #: The classical families.
 CLASSICAL = ("ols", "stepwise", "mof")
 #: Bump when a baseline's or the simulation's settings change (invalidates the cache).
-CHECKS_VERSION = 2
+CHECKS_VERSION = 3
 #: The feature set of each group that the network, OLS and stepwise families use.
 SIMULATION_FEATURE_SETS = {"longitudinal": LONGITUDINAL_FS2, "lateral": LATERAL_FS2}
 #: MOF variables of the lateral-directional coefficients (their tables depend on alpha).
@@ -127,23 +127,36 @@ def _entry(model, val, target, n_params, fit_time_s, terms=None):
     return e
 
 
+def training_data_of(training_data, coefficient):
+    """A coefficient's training data from one setting for all (``'per_type'`` or
+    ``'global'``) or a mapping coefficient -> setting (each headline model's own)."""
+    if isinstance(training_data, str):
+        return training_data
+    try:
+        return training_data[coefficient]
+    except KeyError:
+        raise KeyError(f"no training data named for {coefficient}; the mapping names "
+                       f"{sorted(training_data)}.") from None
+
+
 def _fit_baselines(data, networks, show, training_data="per_type"):
-    """Fit and score every classical model on the networks' training data; returns
-    (entries, fitted models)."""
+    """Fit and score every classical model on its network's training data; returns
+    (entries, fitted models). ``training_data``: see :func:`training_data_of`."""
     entries, fitted = {}, {}
     absent = absent_surfaces(data)
     for coef in COEFFICIENTS:
-        cd = coefficient_data(data, coef, training_data=training_data)
+        td = training_data_of(training_data, coef)
+        cd = coefficient_data(data, coef, training_data=td)
         val = cd.validation
         net = networks[coef]
-        entries[coef] = {"network": _entry(net, val, cd.target, net.n_params_,
-                                           net.fit_time_s_)}
+        entries[coef] = {"network": dict(_entry(net, val, cd.target, net.n_params_,
+                                                net.fit_time_s_), training_data=td)}
         fitted[coef] = {}
         for method, est in baseline_models(coef, cd.train, absent).items():
             est.fit(cd.train)
             terms = getattr(est, "selected_", None)
-            entries[coef][method] = _entry(est, val, cd.target, est.n_params_,
-                                           est.fit_time_s_, terms)
+            entries[coef][method] = dict(_entry(est, val, cd.target, est.n_params_,
+                                                est.fit_time_s_, terms), training_data=td)
             fitted[coef][method] = est
         o = entries[coef]
         say(f"  {coef}: validation loss network {o['network']['overall']['mse']:.3g}, "
@@ -344,8 +357,10 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
     diagnose : bool
         Also fly each network alone with the tables for the other five coefficients
         (``simulation_diagnosis``): which coefficient's model breaks the match.
-    training_data : {'per_type', 'global'}
-        What the baselines train on (the networks' training data).
+    training_data : {'per_type', 'global'} or dict
+        What the baselines train on: the networks' training data, one setting for all
+        coefficients or coefficient -> setting (each headline model's own). Every
+        baseline entry records its ``training_data``.
 
     Returns
     -------

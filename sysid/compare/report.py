@@ -992,7 +992,9 @@ def _write_checks(rep, out, cfg, results, figures):
     which = ("headline model (the network column; first seed here, every seed below)"
              if headline else "feature-set-2 network (first seed)")
     rep.p(f"Each coefficient's {which} beside three classical equation-error "
-          "models fitted on the same training manoeuvres and scored on the same validation "
+          "models fitted on the network's training data (the column 'training data': "
+          "per_type, the coefficient's own manoeuvre types; global, every training "
+          "manoeuvre) and scored on the same validation "
           "manoeuvres: OLS on feature set 2, stepwise regression (PSE) over its terms, and "
           "multivariate orthogonal functions (polynomials to degree 3 in the base "
           "variables and linear splines in alpha, selected by PSE). Every setting is fixed "
@@ -1003,10 +1005,12 @@ def _write_checks(rep, out, cfg, results, figures):
         for m in FAMILIES:
             e = by[m]
             o = e["overall"]
-            rows.append([coef, m, e["feature_set"], o["mse"], o["mae"], o["r2"], o["theil_u"],
-                         str(e["n_params"]), e["fit_time_s"]])
-    rep.table(["coefficient", "method", "features", "loss (MSE)", "MAE", "R2", "Theil U",
-               "parameters", "seconds"], rows)
+            # A checks entry from before the field trained on config.training_data.
+            td = e.get("training_data", cfg.get("training_data", "per_type"))
+            rows.append([coef, m, e["feature_set"], td, o["mse"], o["mae"], o["r2"],
+                         o["theil_u"], str(e["n_params"]), e["fit_time_s"]])
+    rep.table(["coefficient", "method", "features", "training data", "loss (MSE)", "MAE", "R2",
+               "Theil U", "parameters", "seconds"], rows)
     rep.h(2, "The network against regression (computed from the numbers above)")
     for line in conclusion_baselines(results["baseline_verdicts"]):
         rep.p(line)

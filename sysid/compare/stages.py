@@ -331,7 +331,9 @@ def check_models(config, mds, specs_of, models, cache):
     them (``config.headline``): each seed's headline models on its own data, the tables,
     figures, decoupled flights and diagnosis of the first seed, and over the seeds
     ``checks_over_seeds`` (baselines and verdicts with their spread) and
-    ``proof_of_match``. ``results['checks_models']`` says which."""
+    ``proof_of_match``. ``results['checks_models']`` says which. The baselines of a
+    coefficient train on its network's training data: with headline models, each
+    headline's chosen ``training_data``, else ``config.training_data``."""
     from .checks import SIMULATION_FEATURE_SETS, over_seeds, proof_of_match, run_checks
 
     def nets_of(specs):
@@ -341,21 +343,28 @@ def check_models(config, mds, specs_of, models, cache):
                 and s.feature_set == SIMULATION_FEATURE_SETS[
                     COEFFICIENTS[s.coefficient][2]].name}
 
+    def training_data_of(specs):
+        # Each baseline trains on its network's rows: a headline model's are its own choice.
+        if config.headline:
+            return {s.coefficient: s.training_data for s in specs if s.kind == "headline"}
+        return config.training_data
+
     p = config.preset_settings
     seeds = config.seeds if config.headline else config.seeds[:1]
     per_seed = {}
     for i, sd in enumerate(seeds):
         md, net_keys = mds[sd], nets_of(specs_of[sd])
+        td = training_data_of(specs_of[sd])
         key_doc = {"data": md.data_key, "networks": net_keys,
                    "code": code_fingerprint("checks")}
-        if config.training_data != "per_type":
-            key_doc["training_data"] = config.training_data
+        if td != "per_type":
+            key_doc["training_data"] = td
         per_seed[sd] = run_checks(
             md.data, md.logs, {c: models[k] for c, k in net_keys.items()},
             Path(cache) / "checks", key_doc, config.show,
             diagnose=p.get("diagnose", False) and i == 0 and flown_by_the_f16(md.logs),
             decoupled=p.get("decoupled", True) and i == 0,
-            training_data=config.training_data)
+            training_data=td)
     results, traces = per_seed[seeds[0]]
     results = dict(results, checks_models="headline" if config.headline else "fs2")
     if config.ensemble:

@@ -62,3 +62,78 @@ def test_the_diagnosis_flies_the_f16_tables_only_beside_f16_logs():
 
     assert flown_by_the_f16([log({}), log({"plant": "f16"})])
     assert not flown_by_the_f16([log({}), log({"plant": "jsbsim:c172p"})])
+
+
+class _Truth:
+    """A stand-in network: the true coefficient."""
+
+    n_params_, fit_time_s_, features = 1, None, "truth"
+
+    def __init__(self, target):
+        self.target = target
+
+    def predict(self, data):
+        return data["true_" + self.target].to_numpy(float)
+
+
+def test_each_baseline_trains_on_its_network_s_training_data(ideal_logs):
+    # A headline model chosen on every training manoeuvre is compared with classical
+    # models fitted to the same rows, not to its coefficient's own types (issue 22).
+    from sysid.coefficients.preprocess import preprocess_logs
+    from sysid.compare.checks import _fit_baselines, baseline_models
+    from sysid.identification.datasets import COEFFICIENTS, coefficient_data
+    from sysid.identification.metrics import score
+
+    data = preprocess_logs(ideal_logs)
+    nets = {c: _Truth(t) for c, (t, _, _) in COEFFICIENTS.items()}
+    # The quick campaign has one manoeuvre per type: OLS on a coefficient's own type is
+    # rank-deficient but for CY (two types).
+    mixed = {c: "per_type" if c == "CY" else "global" for c in COEFFICIENTS}
+    got, _ = _fit_baselines(data, nets, False, mixed)
+    every, _ = _fit_baselines(data, nets, False, "global")
+    for coef, td in mixed.items():
+        for m in FAMILIES:
+            assert got[coef][m]["training_data"] == td
+    for coef in set(COEFFICIENTS) - {"CY"}:
+        for m in FAMILIES:
+            assert got[coef][m]["overall"] == every[coef][m]["overall"], (coef, m)
+    cd = coefficient_data(data, "CY", training_data="per_type")
+    own = baseline_models("CY", cd.train, ())["mof"].fit(cd.train)
+    want = score(cd.validation[cd.target].to_numpy(), own.predict(cd.validation))
+    assert got["CY"]["mof"]["overall"] == want
+    # The two data give other fits: the test can tell which one was used.
+    assert want["mse"] != every["CY"]["mof"]["overall"]["mse"]
+
+
+def test_the_checks_of_a_headline_run_name_each_headline_s_training_data(monkeypatch):
+    from types import SimpleNamespace
+
+    import sysid.compare.checks as checks
+    from sysid.compare.stages import check_models
+
+    seen = {}
+
+    def fake_run_checks(data, logs, networks, cache_dir, key_doc, show, diagnose, decoupled,
+                        training_data):
+        seen[key_doc["data"]] = (key_doc.get("training_data"), training_data)
+        return {"baselines": {}, "simulation": {}}, pd.DataFrame()
+
+    monkeypatch.setattr(checks, "run_checks", fake_run_checks)
+    monkeypatch.setattr(checks, "over_seeds", lambda found: {})
+    monkeypatch.setattr(checks, "proof_of_match", lambda found: {})
+    spec = lambda coef, kind, td: SimpleNamespace(coefficient=coef, kind=kind, key=coef + kind,
+                                                  training_data=td, feature_set="x")
+    specs = [spec("Cm", "headline", "global"), spec("CD", "headline", "per_type"),
+             spec("Cm", "features", "per_type")]
+    mds = {sd: SimpleNamespace(data_key=sd, data=None, logs=[]) for sd in (0, 1)}
+    models = {s.key: None for s in specs}
+    cfg = SimpleNamespace(headline=True, seeds=(0, 1), preset_settings={}, show=False,
+                          training_data="per_type", ensemble=0)
+    check_models(cfg, mds, {0: specs, 1: specs}, models, "unused")
+    want = {"Cm": "global", "CD": "per_type"}
+    assert seen == {0: (want, want), 1: (want, want)}
+    # Without headline models the run's one setting holds, and a per-type key is unchanged.
+    seen.clear()
+    check_models(SimpleNamespace(**(vars(cfg) | {"headline": False, "seeds": (0,)})), mds,
+                 {0: [spec("Cm", "features", "per_type")]}, models, "unused")
+    assert seen == {0: (None, "per_type")}
