@@ -22,8 +22,14 @@ from .specs import (
     training_of,
 )
 
-__all__ = ["EpochChoice", "cv_jobs", "cv_config_key", "cv_cache_key", "cv_epochs",
-           "envelope_epochs", "epochs_from"]
+__all__ = ["CANDIDATES_SCORED_ON", "EpochChoice", "cv_jobs", "cv_config_key", "cv_cache_key",
+           "cv_epochs", "envelope_epochs", "epochs_from"]
+
+#: The training data whose held-out manoeuvres score every headline candidate's curve:
+#: every training manoeuvre, since the headline model flies all of them. A per-type
+#: candidate scored on its own types only would be compared with a global one on other
+#: rows, and its CV could not see that it fails on the types it never trained on.
+CANDIDATES_SCORED_ON = "global"
 
 
 class EpochChoice(dict):
@@ -77,25 +83,28 @@ def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=()
 
 
 def cv_config_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg,
-                  training_data="per_type"):
+                  training_data="per_type", scored_on=None):
     """The settings key (16 hex digits) of one CV curve: what it is told, without the
-    code."""
+    code. ``scored_on``: the training data whose held-out manoeuvres score the curve
+    when they are not its own (``'global'`` for a per-type headline candidate)."""
     doc = {"data": data_key, "coefficient": coefficient, "features": features.to_dict(),
            "train_points": None if train_points is None else list(train_points),
            "training": train_cfg, "cv": cv_cfg}
     if training_data != "per_type":              # the thesis' keys stay what they were
         doc["training_data"] = training_data
+    if scored_on is not None and scored_on != training_data:
+        doc["scored_on"] = scored_on
     return config_hash(doc, 16)
 
 
 def cv_cache_key(data_key, coefficient, features, train_points, train_cfg, cv_cfg,
-                 code=None, training_data="per_type"):
+                 code=None, training_data="per_type", scored_on=None):
     """The cache key (16 hex digits) of one CV curve: :func:`cv_config_key` and the code
     fingerprint (``code``, default :func:`~sysid.provenance.code_fingerprint` of scope
     ``model``), so that changed code computes the curve anew."""
     return config_hash({"config": cv_config_key(data_key, coefficient, features,
                                                 train_points, train_cfg, cv_cfg,
-                                                training_data),
+                                                training_data, scored_on),
                         "code": code or code_fingerprint("model")}, 16)
 
 
@@ -113,27 +122,33 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
     keep their manoeuvres). ``candidates``: further curves, ``(label, coefficient,
     FeatureSet, choice, training_data)`` (:func:`sysid.compare.headline.candidate_jobs`);
     their records are in ``records`` under their label, their epochs in the choice.
-    A curve two jobs share (the same cache key) is drawn once.
+    Every candidate is scored on the held-out manoeuvres of every type
+    (:data:`CANDIDATES_SCORED_ON`), whatever it trains on: the candidates of a
+    coefficient are compared on the same rows, those of the flight the headline model
+    will fly. A curve two jobs share (the same cache key) is drawn once.
     """
     from ..identification.crossval import cv_epochs as curves
     from ..identification.families import make
 
     base = dict(train_cfg, epochs=int(cv_cfg["max_epochs"]))
     # Every job as (label, coefficient, features, train points, choice, training data).
+    # Every job as (label, coefficient, features, train points, choice, training data,
+    # the training data whose held-out rows score it, or None: its own).
     jobs = [(label, coef, fs, points,
              STRUCTURED_CHOICE if label[0] == "structured" else None,
-             "per_type" if label[0] == "envelope" else training_data)
+             "per_type" if label[0] == "envelope" else training_data, None)
             for label, coef, fs, points in cv_jobs(campaign, comparisons, coefficients,
                                                    feature_sets, absent_of(data_key))]
-    jobs += [(label, coef, fs, None, choice, td)
+    jobs += [(label, coef, fs, None, choice, td,
+              None if td == CANDIDATES_SCORED_ON else CANDIDATES_SCORED_ON)
              for label, coef, fs, choice, td in candidates]
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
     found, todo, stamps, path_of = {}, {}, [], {}
     for job in jobs:
-        label, coef, fs, points, choice, td = job
+        label, coef, fs, points, choice, td, scored = job
         key = cv_cache_key(data_key, coef, fs, points, training_of(choice, base), cv_cfg,
-                           training_data=td)
+                           training_data=td, scored_on=scored)
         path = path_of[label] = cache_dir / f"{key}.json"
         if path in todo or path in found:
             continue
@@ -150,19 +165,22 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
         say(f"grouped CV over the training manoeuvres ({cv_cfg['folds']} folds): "
             f"{len(todo)} curve(s) of up to {cv_cfg['max_epochs']} epochs (patience "
             f"{cv_cfg['patience']})", show)
-        ests, frames = [], []
-        for label, coef, fs, points, choice, td in todo.values():
+        ests, frames, scores = [], [], []
+        for label, coef, fs, points, choice, td, scored in todo.values():
             cd = coefficient_data(data, coef, points, td)
             ests.append(make(fs, cd.target, training_of(choice, base)))
             frames.append(cd.train)
+            scores.append(None if scored is None else
+                          coefficient_data(data, coef, points, scored).train)
         with Progress(int(cv_cfg["max_epochs"]), "  grouped CV", unit="epoch",
                       enabled=show) as bar:
             recs = curves(ests, frames, int(cv_cfg["folds"]), int(train_cfg["seed"]),
-                          int(cv_cfg["patience"]), progress=bar)
-        for (path, (label, coef, fs, points, choice, td)), rec in zip(todo.items(), recs):
+                          int(cv_cfg["patience"]), progress=bar, score_data=scores)
+        for (path, (label, coef, fs, points, choice, td, scored)), rec in zip(todo.items(),
+                                                                             recs):
             rec = dict(rec, coefficient=coef, feature_set=fs.name,
                        train_points=None if points is None else list(points),
-                       training_data=td)
+                       training_data=td, scored_on=scored or td)
             write_json(path, rec, default=float)
             if run is not None:
                 write_json(path.with_suffix(".provenance.json"),

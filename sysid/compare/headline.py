@@ -5,11 +5,14 @@ physics-informed plain network ``phys`` on the per-type data and the structured 
 ``struct``; also ``fs1``, ``fs2`` or the stepwise-selected ``sel``: the family comes with
 the choice) on each training data
 (:data:`TRAINING_DATA`: the coefficient's own manoeuvre types, or every training
-manoeuvre; ``'phys:per_type'`` names one) -- draws a grouped cross-validation curve over the training manoeuvres of the
-first seed (:func:`sysid.compare.epochs.cv_epochs`, the same folds and patience as the
-epoch choice, cached; a candidate that is the epoch choice's own curve is drawn once).
-The headline of a coefficient is the candidate with the lowest cross-validated loss, and
-it trains for that curve's best epoch, on every seed.
+manoeuvre; ``'phys:per_type'`` names one) -- draws a grouped cross-validation curve over
+the training manoeuvres of the first seed (:func:`sysid.compare.epochs.cv_epochs`, the
+same fold count, seed and patience as the epoch choice, cached). Every candidate is
+scored on the held-out manoeuvres of every type
+(:data:`~sysid.compare.epochs.CANDIDATES_SCORED_ON`), whatever it trains on, so that the
+candidates of a coefficient are compared on the same rows. The headline of a
+coefficient is the candidate with the lowest cross-validated loss, and it trains for
+that curve's best epoch, on every seed.
 
 Nothing here reads a validation manoeuvre: the curves see ``coefficient_data(...).train``
 only (a test poisons the validation rows and gets the same choice).
@@ -69,7 +72,8 @@ def choose(records, coefficients):
     dict
         ``{coef: {"choice", "feature_set", "training_data", "epochs", "cv_mse",
         "candidates": {"<choice> <training data>": {"cv_mse", "epochs",
-        "feature_set"}}}}``; the lowest ``cv_mse`` wins (the first candidate on a tie).
+        "feature_set", "scored_on"}}}}``; the lowest ``cv_mse`` wins (the first
+        candidate on a tie).
 
     Raises
     ------
@@ -91,7 +95,9 @@ def choose(records, coefficients):
                      "cv_mse": float(rec["cv_mse"]),
                      "candidates": {k: {"cv_mse": float(r["cv_mse"]),
                                         "epochs": int(r["epochs"]),
-                                        "feature_set": r["feature_set"]}
+                                        "feature_set": r["feature_set"],
+                                        # a curve drawn before the rule: its own rows
+                                        "scored_on": r.get("scored_on", k.split(" ")[1])}
                                     for k, r in cands.items()}}
     return out
 

@@ -754,7 +754,14 @@ def write_headline(rep, results, n_seeds):
           "candidate feature-set choice (struct: the structured network), on the "
           "coefficient's own manoeuvre types (per_type) and on every training manoeuvre "
           "(global), draws a grouped cross-validation curve over the first seed's "
-          "training manoeuvres; the lowest cross-validated loss is the headline, trained "
+          "training manoeuvres"
+          + ("; every candidate is scored on the held-out manoeuvres of every type, "
+             "whatever it trains on (the column 'scored on')"
+             if all(r.get("scored_on") == "global" for c in choice.values()
+                    for r in c["candidates"].values()) else
+             ", each scored on the held-out manoeuvres of its own training data "
+             "(the column 'scored on')")
+          + "; the lowest cross-validated loss is the headline, trained "
           "for its curve's best epoch on every seed and scored on the validation "
           "manoeuvres (mean over seeds, ± the sample s.d.).")
     rows = []
@@ -769,11 +776,12 @@ def write_headline(rep, results, n_seeds):
     rep.table(["coefficient", "family", "feature set", "training data", "epochs",
                "CV loss", "validation loss", "vs truth"], rows)
     rows = [[coef, cand + (" (chosen)" if cand == f"{c['choice']} {c['training_data']}"
-                           else ""), r["cv_mse"], str(r["epochs"])]
+                           else ""), r.get("scored_on", cand.split(" ")[-1]), r["cv_mse"],
+             str(r["epochs"])]
             for coef, c in choice.items() for cand, r in c["candidates"].items()]
     rep.h(2, "The candidates' cross-validated losses")
-    rep.table(["coefficient", "candidate (choice, training data)", "CV loss", "best epoch"],
-              rows)
+    rep.table(["coefficient", "candidate (choice, training data)", "scored on", "CV loss",
+               "best epoch"], rows)
 
 
 def _write_features(rep, out, cfg, results, figures):

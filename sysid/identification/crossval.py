@@ -100,7 +100,19 @@ def cv_curve(features, target, data, n_folds=3, seed=0, **params):
     return curve, int(np.argmin(curve)) + 1
 
 
-def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=None):
+def _scored_frame(train, score, fold):
+    """A fold's rows when a model is scored on more manoeuvres than it trains on: its
+    training rows and the held-out manoeuvres of ``score`` that they lack."""
+    import pandas as pd
+
+    own = set(train["test_point"].astype(str))
+    points = score["test_point"].astype(str)
+    extra = score[points.isin(fold).to_numpy() & ~points.isin(own).to_numpy()]
+    return pd.concat([train, extra], ignore_index=True) if len(extra) else train
+
+
+def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=None,
+              score_data=None):
     """The epoch count of each model by grouped cross-validation over its training rows.
 
     Every model is trained once per fold (all folds of all models as stacks), one epoch
@@ -108,6 +120,13 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
     (target units). A model's curve ends ``patience`` epochs after its best score, or at
     its ``epochs``; the run ends when every curve has ended. The epoch count to refit
     with, on all the rows, is the best epoch.
+
+    ``score_data`` scores models of different training rows on the same held-out rows:
+    per model, None (its own rows) or a frame holding every manoeuvre of its ``data``
+    and more. The folds are then drawn over that frame's manoeuvres; each fold trains on
+    the model's own rows outside it and is scored on all of the frame's rows inside it.
+    Two models with the same ``score_data`` are scored on the same rows, whatever they
+    train on.
 
     Parameters
     ----------
@@ -123,6 +142,8 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
         Epochs without a better score before a curve ends.
     progress : sysid.progress.Progress, optional
         Advanced by one per epoch, with the number of curves still running.
+    score_data : sequence of (DataFrame or None), optional
+        One per model: the rows it is scored on (training manoeuvres only), see above.
 
     Returns
     -------
@@ -136,14 +157,24 @@ def cv_epochs(estimators, data, n_folds=3, fold_seed=0, patience=10, progress=No
         raise ModelError(f"cv_epochs: {len(ests)} models but {len(datas)} data sets.")
     if isinstance(patience, bool) or not isinstance(patience, (int, np.integer)) or patience < 1:
         raise ModelError(f"patience must be a positive integer, got {patience!r}.")
+    scores = [None] * len(ests) if score_data is None else list(score_data)
+    if len(scores) != len(ests):
+        raise ModelError(f"cv_epochs: {len(ests)} models but {len(scores)} score_data.")
     towers, frames, holdout, owner, folds_of = [], [], [], [], []
-    for i, (est, frame) in enumerate(zip(ests, datas)):
-        folds = grouped_folds(frame["test_point"], n_folds, fold_seed)
+    for i, (est, frame, score) in enumerate(zip(ests, datas, scores)):
+        if score is not None:
+            missing = (set(frame["test_point"].astype(str))
+                       - set(score["test_point"].astype(str)))
+            if missing:
+                raise ModelError(f"cv_epochs: score_data lacks the training manoeuvres "
+                                 f"{sorted(missing)} of model {i}; it must hold every one.")
+        folds = grouped_folds((frame if score is None else score)["test_point"], n_folds,
+                              fold_seed)
         folds_of.append(folds)
         for fold in folds:
             towers.append(clone(est).set_params(patience=int(est.epochs) + 1,
                                                 validation_fraction=0.0))
-            frames.append(frame)
+            frames.append(frame if score is None else _scored_frame(frame, score, fold))
             holdout.append(fold)
             owner.append(i)
     groups = stack_groups(towers, frames, holdout=holdout)

@@ -126,6 +126,12 @@ def test_the_choice_never_reads_a_validation_manoeuvre(ideal_logs, tmp_path):
     assert len(got[0].candidates) == 4 and not got[0].records
     for label, rec in got[0].candidates.items():
         assert rec["curve"] == got[1].candidates[label]["curve"], label
+    # Every candidate is scored on the same held-out manoeuvres, of every type.
+    folds = {str(rec["folds"]) for rec in got[0].candidates.values()}
+    assert len(folds) == 1 and {r["scored_on"] for r in got[0].candidates.values()} == {
+        "global"}
+    assert {p for f in got[0].candidates["candidate Cm phys per_type"]["folds"]
+            for p in f} == set(data.loc[train_rows, "test_point"])
     assert choose(got[0].candidates, ("Cm",)) == choose(got[1].candidates, ("Cm",))
 
 

@@ -19,7 +19,7 @@ from sysid.flighttest.campaign import campaign_to_toml, quick_campaign
 from sysid.identification.crossval import cv_epochs, grouped_folds
 from sysid.identification.datasets import COEFFICIENTS
 from sysid.identification.features import LONGITUDINAL_PHYS
-from sysid.identification.regressor import CoefficientRegressor
+from sysid.identification.regressor import CoefficientRegressor, ModelError
 
 TINY = {"hidden_layers": 1, "units": 8, "batch_size": 256, "learning_rate": 3e-3}
 
@@ -104,6 +104,39 @@ def test_cv_curves_drawn_together_equal_each_drawn_alone():
         # Measured bit-identical on TensorFlow's CPU kernels (the stack's towers are
         # independent); the tolerance allows for another backend's operation order.
         assert_allclose(t["curve"], a["curve"], rtol=2e-4)
+
+
+def test_models_of_other_training_rows_are_scored_on_the_same_held_out_rows():
+    """score_data: a per-type model is scored on the held-out manoeuvres of every type,
+    the rows a model trained on every type is scored on (issue 22's headline choice)."""
+    data = _synthetic()
+    train = data[data.role == "train"]
+    own = train[train.manoeuvre == "short_period"]
+    est = lambda: CoefficientRegressor(LONGITUDINAL_PHYS, "cd", epochs=4, patience=100,
+                                       seed=1, **TINY)
+    # Scored on its own rows, a model's curve is the one it draws without score_data.
+    plain = cv_epochs([est()], [train], n_folds=3, fold_seed=0, patience=100)[0]
+    same = cv_epochs([est()], [train], n_folds=3, fold_seed=0, patience=100,
+                     score_data=[train])[0]
+    assert same["folds"] == plain["folds"]
+    assert_allclose(same["curve"], plain["curve"], rtol=2e-4)
+    rec = cv_epochs([est()], [own], n_folds=3, fold_seed=0, patience=100,
+                    score_data=[train])[0]
+    assert rec["folds"] == plain["folds"] == grouped_folds(train.test_point, 3, 0)
+    # Each fold: a model trained alone on the own rows outside it, scored on every
+    # type's rows inside it.
+    fold_mse = []
+    for fold in rec["folds"]:
+        m = CoefficientRegressor(LONGITUDINAL_PHYS, "cd", epochs=4, patience=100, seed=1,
+                                 validation_fraction=0.0, **TINY)
+        m.fit(own[~own.test_point.isin(fold)])
+        held = train[train.test_point.isin(fold)]
+        fold_mse.append(np.mean((m.predict(held) - held["cd"].to_numpy()) ** 2))
+    assert_allclose(rec["curve"][-1], np.mean(fold_mse), rtol=1e-3)
+    alone = cv_epochs([est()], [own], n_folds=3, fold_seed=0, patience=100)[0]
+    assert alone["folds"] != rec["folds"]
+    with pytest.raises(ModelError, match="score_data lacks the training manoeuvres"):
+        cv_epochs([est()], [train], n_folds=3, score_data=[own])
 
 
 def test_epoch_choice_never_reads_a_validation_manoeuvre(tmp_path):
