@@ -343,7 +343,7 @@ def check_models(config, mds, specs_of, models, cache):
                 and s.feature_set == SIMULATION_FEATURE_SETS[
                     COEFFICIENTS[s.coefficient][2]].name}
 
-    def training_data_of(specs):
+    def baseline_rows(specs):
         # Each baseline trains on its network's rows: a headline model's are its own choice.
         if config.headline:
             return {s.coefficient: s.training_data for s in specs if s.kind == "headline"}
@@ -354,7 +354,7 @@ def check_models(config, mds, specs_of, models, cache):
     per_seed = {}
     for i, sd in enumerate(seeds):
         md, net_keys = mds[sd], nets_of(specs_of[sd])
-        td = training_data_of(specs_of[sd])
+        td = baseline_rows(specs_of[sd])
         key_doc = {"data": md.data_key, "networks": net_keys,
                    "code": code_fingerprint("checks")}
         if td != "per_type":
