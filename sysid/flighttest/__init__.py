@@ -7,7 +7,9 @@ dataclasses or TOML), :mod:`~sysid.flighttest.sensors` (sensor error presets),
 (resumable campaign folders; both read and write only),
 :mod:`~sysid.flighttest.flight` (trimming, sizing and flying campaigns, into a folder
 when asked) and :mod:`~sysid.flighttest.jsbsim_plant` (a JSBSim aircraft as the plant:
-trim, fly, log; needs the optional ``jsbsim``). Command line: ``python -m sysid.fly`` (:mod:`~sysid.flighttest.fly`).
+trim, fly, log; needs the optional ``jsbsim``), with
+:mod:`~sysid.flighttest.jsbsim_fcs` (its flight control system read and bypassed).
+Command line: ``python -m sysid.fly`` (:mod:`~sysid.flighttest.fly`).
 """
 
 from .campaign import (

@@ -83,11 +83,18 @@ CAMPAIGN_KEYS = {
     "heading_deg": ("number", "a JSBSim plant's true heading at each start, in deg"),
     "input_lag_s": ("number", "a JSBSim plant's input shaping, the time constant in s of "
                               "two first-order lags on each command, in [0, 1]"),
+    "fcs": ("string", "a JSBSim plant's flight control system: 'kept' (the default) or "
+                      "'bypassed'"),
+    "fcs_bypass": ("string table", "with fcs = 'bypassed', the FCS components to bypass, "
+                                   "each = the control whose command it reads ('elevator', "
+                                   "'aileron' or 'rudder'); default those writing the "
+                                   "standard surface positions"),
 }
 #: The plant settings of a campaign, kept out of its TOML when they are the defaults (the
 #: built-in F-16), so that an F-16 campaign's text, and every cache key made from it,
 #: stays what it was.
-PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg", "input_lag_s")
+PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg", "input_lag_s", "fcs",
+              "fcs_bypass")
 #: The top-level tables of a campaign file.
 FILE_TABLES = ("campaign", "cases", "points")
 
@@ -96,6 +103,9 @@ def _kind_problem(key, value, kind, what):
     """``None`` when ``value`` is of ``kind``, else the sentence saying what is wrong."""
     if kind == "string":
         ok = isinstance(value, str)
+    elif kind == "string table":
+        ok = isinstance(value, dict) and all(isinstance(k, str) and isinstance(v, str)
+                                             for k, v in value.items())
     elif kind == "integer":
         ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
     else:
@@ -112,7 +122,8 @@ def _kind_problem(key, value, kind, what):
             pass
     elif kind == "string" and not isinstance(value, str):
         hint = f' (in TOML, quote strings: {key} = "{value}")'
-    article = {"string": "a string", "number": "a finite number", "integer": "an integer"}
+    article = {"string": "a string", "number": "a finite number", "integer": "an integer",
+               "string table": 'a table of strings (key = "value")'}
     return (f"{key} = {_shown(value)} ({type(value).__name__}): expected {article[kind]} "
             f"({what}){hint}")
 
@@ -215,6 +226,10 @@ class Campaign:
         A JSBSim plant's input shaping (default: the plant's,
         :class:`~sysid.flighttest.jsbsim_plant.JSBSimPlant`); not for the F-16, whose
         actuators are in its model.
+    fcs, fcs_bypass : str or None, dict or None
+        A JSBSim plant's flight control system, ``'kept'`` (default) or ``'bypassed'``,
+        and the components a bypass makes read the pilot's commands
+        (``{component: control}``; :mod:`sysid.flighttest.jsbsim_fcs`).
     """
 
     name: str
@@ -229,6 +244,8 @@ class Campaign:
     longitude_deg: float = None
     heading_deg: float = None
     input_lag_s: float = None
+    fcs: str = None
+    fcs_bypass: dict = None
 
     def __post_init__(self):
         bad = _field_problems({k: getattr(self, k) for k in CAMPAIGN_KEYS}, CAMPAIGN_KEYS)
@@ -252,6 +269,18 @@ class Campaign:
             raise CampaignError(f"campaign {self.name!r}: input_lag_s = "
                                 f"{_shown(self.input_lag_s)}: expected a time constant in "
                                 "[0, 1] s.")
+        if self.fcs is not None and self.fcs not in ("kept", "bypassed"):
+            raise CampaignError(f"campaign {self.name!r}: fcs = {_shown(self.fcs)}: "
+                                f"expected {CAMPAIGN_KEYS['fcs'][1]}.")
+        if self.fcs_bypass is not None and self.fcs != "bypassed":
+            raise CampaignError(f"campaign {self.name!r}: fcs_bypass names the components "
+                                "of a bypass; it needs fcs = \"bypassed\".")
+        if self.fcs_bypass is not None:
+            bad = {k: v for k, v in self.fcs_bypass.items()
+                   if v not in ("elevator", "aileron", "rudder")}
+            if bad:
+                raise CampaignError(f"campaign {self.name!r}: fcs_bypass {bad}: each "
+                                    "component reads 'elevator', 'aileron' or 'rudder'.")
         object.__setattr__(self, "points", tuple(self.points))
         strays = [plain(p) for p in self.points if not isinstance(p, TestPoint)]
         if strays:
@@ -549,6 +578,8 @@ def _toml_value(v):
         return "true" if v else "false"
     if isinstance(v, (tuple, list)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_value(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 

@@ -306,8 +306,10 @@ def jsbsim_plant_of(campaign, accel_pos_ft=None):
     from .jsbsim_plant import JSBSimPlant
 
     kw = {k: getattr(campaign, k) for k in ("latitude_deg", "longitude_deg", "heading_deg",
-                                            "input_lag_s")
+                                            "input_lag_s", "fcs")
           if getattr(campaign, k) is not None}
+    if campaign.fcs_bypass is not None:
+        kw["fcs_bypass"] = tuple(campaign.fcs_bypass.items())
     if accel_pos_ft is not None:
         kw["accel_pos_ft"] = tuple(float(v) for v in accel_pos_ft)
     return JSBSimPlant(campaign.plant.removeprefix("jsbsim:"),
@@ -378,10 +380,11 @@ def _fly_jsbsim(points, campaign, fidelity, sensors, seed, accel_pos_ft):
                              error_rng=erng)
         for k, v in meas.items():
             d[k] = v
-        # The aircraft has no leading-edge flap and so no sensor of it: its log carries
+        # An aircraft without a leading-edge flap has no sensor of it: its log carries
         # the plant's 0, unmeasured (a converted real log would too), which the feature
         # sets then read as absent (sysid.identification.features.absent_surfaces).
-        d["lef_deg"] = d[TRUTH_PREFIX + "lef_deg"]
+        if not d[TRUTH_PREFIX + "lef_deg"].any():
+            d["lef_deg"] = d[TRUTH_PREFIX + "lef_deg"]
         meta = dict(rec.meta)
         meta.update({
             "campaign": campaign.name, "test_point": p.name, "manoeuvre": p.manoeuvre,

@@ -15,7 +15,8 @@ from the c.g. in ft; JSBSim's structural frame is x aft, y right, z up, in inche
   over the mass, moved by the rigid-body lever arm of the inertial rates
   (:func:`sysid.kinematics.accelerometer_reading`); surfaces in the schema's signs
   (``aileron_deg`` positive rolls left, ``rudder_deg`` positive yaws left, ``elevator_deg``
-  trailing edge down); ``lef_deg`` 0 (the aircraft's flaps are held);
+  trailing edge down); ``lef_deg`` the leading-edge flap that the aircraft's FCS
+  schedules (``fcs/lef-pos-rad``, JSBSim's F-16), else 0 (the aircraft has none);
 * the mass block, with ``ixy_slugft2`` and ``iyz_slugft2``, and the propulsion block
   ``prop_fx_lbf``... ``prop_n_ftlbf`` (the engines' forces and moments about the c.g.,
   gyroscopic and torque terms included), which the preprocessing subtracts in place of
@@ -30,7 +31,11 @@ Functions here return data and raise :class:`~sysid.errors.CampaignError`; they 
 nothing.
 """
 
+import functools
+import re
+import tempfile
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -39,8 +44,9 @@ from ..earth import WGS84, body_from_ned
 from ..errors import CampaignError
 from ..kinematics import accelerometer_reading
 from .flightlog import TRUTH_PREFIX, FlightLog
+from .jsbsim_fcs import bypass_fcs
 
-__all__ = ["JSBSimPlant", "COMMANDS", "jsbsim_available", "trim_point", "fly_record",
+__all__ = ["JSBSimPlant", "COMMANDS", "FCS_MODES", "jsbsim_available", "trim_point", "fly_record",
            "shaped_inputs"]
 
 #: Control channels a record's inputs may drive: the schema's surface -> JSBSim command
@@ -49,6 +55,9 @@ __all__ = ["JSBSimPlant", "COMMANDS", "jsbsim_available", "trim_point", "fly_rec
 COMMANDS = {"elevator": ("fcs/elevator-cmd-norm", 1.0),
             "aileron": ("fcs/aileron-cmd-norm", -1.0),
             "rudder": ("fcs/rudder-cmd-norm", 1.0)}
+
+#: What a JSBSim plant does with the aircraft's flight control system.
+FCS_MODES = ("kept", "bypassed")
 
 _IN2FT = 1.0 / 12.0
 _INTEGRATORS = ("simulation/integrator/rate/rotational",
@@ -88,9 +97,18 @@ class JSBSimPlant:
     ----------
     aircraft : str
         A model JSBSim bundles (``c172p``, ``f16``, ...) or one under ``root``.
-    fcs : {'kept'}
-        The aircraft's flight control system: ``kept``, the inputs are its pilot
-        commands and the surfaces follow it.
+    fcs : {'kept', 'bypassed'}
+        The aircraft's flight control system. ``kept``: the inputs are its pilot
+        commands, and the surfaces follow the FCS, augmentation included.
+        ``bypassed``: the components of ``fcs_bypass`` read the pilot's commands in
+        place of their inputs, so the surfaces follow the inputs through what lies
+        downstream of them (actuators, scaling, mixing) and no feedback of the
+        aircraft's response (:mod:`sysid.flighttest.jsbsim_fcs`).
+    fcs_bypass : tuple of (str, str)
+        With ``fcs='bypassed'``: ``(component property, control)`` pairs, the
+        components to bypass and the control whose command each reads (``elevator``,
+        ``aileron``, ``rudder``). Empty: those writing JSBSim's standard surface
+        positions (:func:`~sysid.flighttest.jsbsim_fcs.default_bypass`).
     latitude_deg, longitude_deg : float
         Geodetic position of every record's start (deg).
     heading_deg : float
@@ -114,6 +132,7 @@ class JSBSimPlant:
 
     aircraft: str
     fcs: str = "kept"
+    fcs_bypass: tuple = ()
     latitude_deg: float = 45.0
     longitude_deg: float = 0.0
     heading_deg: float = 0.0
@@ -123,9 +142,18 @@ class JSBSimPlant:
     root: str = field(default=None)
 
     def __post_init__(self):
-        if self.fcs != "kept":
-            raise CampaignError(f"JSBSim plant: fcs must be 'kept' (the aircraft's own "
-                                f"control system), got {self.fcs!r}.")
+        if self.fcs not in FCS_MODES:
+            raise CampaignError(f"JSBSim plant: fcs must be one of {FCS_MODES} (the "
+                                f"aircraft's own control system, or bypassed), got "
+                                f"{self.fcs!r}.")
+        pairs = tuple(tuple(p) for p in self.fcs_bypass)
+        if any(len(p) != 2 or not all(isinstance(x, str) for x in p) for p in pairs):
+            raise CampaignError("JSBSim plant: fcs_bypass must be (component, control) "
+                                f"pairs of strings, got {self.fcs_bypass!r}.")
+        if pairs and self.fcs != "bypassed":
+            raise CampaignError("JSBSim plant: fcs_bypass names components to bypass; it "
+                                "needs fcs = 'bypassed'.")
+        object.__setattr__(self, "fcs_bypass", pairs)
         if not -90.0 <= float(self.latitude_deg) <= 90.0:
             raise CampaignError(f"JSBSim plant: latitude_deg must be in [-90, 90], got "
                                 f"{self.latitude_deg!r}.")
@@ -144,12 +172,68 @@ class JSBSimPlant:
         return f"jsbsim:{self.aircraft}"
 
 
+def _aircraft_dir(jsbsim, plant):
+    root = plant.root or jsbsim.get_default_root_dir()
+    return Path(root), Path(root) / "aircraft" / plant.aircraft
+
+
+@functools.lru_cache(maxsize=16)
+def _bypassed_definition(root, aircraft, bypass):
+    """The bypassed aircraft file's text, its changed system files and the bypass
+    applied, for :func:`_load` (cached: every flight loads the aircraft afresh)."""
+    folder = Path(root) / "aircraft" / aircraft
+    path = folder / f"{aircraft}.xml"
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise CampaignError(f"JSBSim plant: cannot read the aircraft file {path}: {err}") \
+            from None
+    systems = {}
+    for file in re.findall(r'<system\s+file="([^"]+)"', text):
+        for cand in (folder / "Systems" / file, folder / "Systems" / f"{file}.xml",
+                     Path(root) / "systems" / file, Path(root) / "systems" / f"{file}.xml"):
+            if cand.is_file():
+                systems[file] = cand.read_text()
+                break
+    return bypass_fcs(text, dict(bypass) if bypass else None, systems)
+
+
+def _load_bypassed(fdm, plant):
+    """Load the aircraft with its FCS bypassed: the rewritten definition in a temporary
+    aircraft folder beside links to the original's other files."""
+    jsbsim = _jsbsim()
+    root, folder = _aircraft_dir(jsbsim, plant)
+    text, systems, _ = _bypassed_definition(str(root), plant.aircraft, plant.fcs_bypass)
+    with tempfile.TemporaryDirectory(prefix="sysid_jsbsim_") as tmp:
+        dst = Path(tmp) / plant.aircraft
+        dst.mkdir()
+        for entry in folder.iterdir():
+            if entry.name == f"{plant.aircraft}.xml" or (entry.name == "Systems" and systems):
+                continue
+            (dst / entry.name).symlink_to(entry)
+        (dst / f"{plant.aircraft}.xml").write_text(text)
+        if systems:
+            (dst / "Systems").mkdir()
+            if (folder / "Systems").is_dir():
+                for entry in (folder / "Systems").iterdir():
+                    (dst / "Systems" / entry.name).symlink_to(entry)
+            for file, body in systems.items():
+                target = dst / "Systems" / (file if file.endswith(".xml") else f"{file}.xml")
+                target.unlink(missing_ok=True)
+                target.write_text(body)
+        fdm.set_aircraft_path(tmp)
+        return fdm.load_model(plant.aircraft)
+
+
 def _load(plant):
     jsbsim = _jsbsim()
     fdm = jsbsim.FGFDMExec(plant.root)
     fdm.set_debug_level(0)
     try:
-        ok = fdm.load_model(plant.aircraft)
+        ok = (_load_bypassed(fdm, plant) if plant.fcs == "bypassed"
+              else fdm.load_model(plant.aircraft))
+    except CampaignError:
+        raise
     except Exception as err:                      # JSBSim raises its own BaseException
         raise CampaignError(f"JSBSim cannot load the aircraft {plant.aircraft!r}: {err}") \
             from None
@@ -211,6 +295,8 @@ def trim_point(plant, mach, alt_ft, fdm=None):
             "residual": res}
 
 
+# The leading-edge flap an aircraft's FCS schedules (JSBSim's F-16), in rad.
+_LEF = "fcs/lef-pos-rad"
 # What a record reads each sample: (column, property).
 _READ = [
     ("alpha_rad", "aero/alpha-rad"), ("beta_rad", "aero/beta-rad"),
@@ -284,12 +370,14 @@ def fly_record(plant, mach, alt_ft, t_s, inputs=None, name=None, fdm=None):
             raise CampaignError(f"fly_record: input {k!r} must be {t.size} finite values.")
     fdm = _load(plant) if fdm is None else fdm
     trim = trim_point(plant, mach, alt_ft, fdm)
-    props = [fdm.get_property_manager().get_node(p, False) for _, p in _READ]
+    manager = fdm.get_property_manager()
+    reads = _READ + ([("lef_rad", _LEF)] if manager.get_node(_LEF, False) is not None else [])
+    props = [manager.get_node(p, False) for _, p in reads]
     if any(p is None for p in props):
-        missing = [r[1] for r, p in zip(_READ, props) if p is None]
+        missing = [r[1] for r, p in zip(reads, props) if p is None]
         raise CampaignError(f"JSBSim aircraft {plant.aircraft!r} lacks the properties "
                             f"{missing}.")
-    rows = np.empty((t.size, len(_READ)))
+    rows = np.empty((t.size, len(reads)))
     shaped = shaped_inputs(inputs, dt, plant.input_lag_s)
     cmd = np.stack([trim["commands"][k] + sign * shaped[k] if k in shaped else
                     np.full(t.size, trim["commands"][k])
@@ -310,7 +398,8 @@ def fly_record(plant, mach, alt_ft, t_s, inputs=None, name=None, fdm=None):
     if not np.isfinite(rows).all():
         raise CampaignError(f"JSBSim's flight of {plant.aircraft} at Mach {mach:g}, "
                             f"{alt_ft:g} ft left the valid states (NaN).")
-    return _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name)
+    return _log(plant, fdm, mach, alt_ft, t, dict(zip([k for k, _ in reads], rows.T)), cmd,
+                trim, name)
 
 
 def shaped_inputs(inputs, dt_s, lag_s):
@@ -381,8 +470,7 @@ def _local_gravity_fps2(v):
     return w_ned[:, 2] / v["mass_slug"] + np.sum(centrifugal * down, axis=-1)
 
 
-def _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name):
-    v = {k: rows[:, j] for j, (k, _) in enumerate(_READ)}
+def _log(plant, fdm, mach, alt_ft, t, v, cmd, trim, name):
     s, b, cbar = (float(fdm[p]) for p in ("metrics/Sw-sqft", "metrics/bw-ft", "metrics/cbarw-ft"))
     x_rp = float(fdm["metrics/aero-rp-x-in"])
     omega = np.stack([v["p_rps"], v["q_rps"], v["r_rps"]], -1)
@@ -400,7 +488,7 @@ def _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name):
     # JSBSim's positive aileron rolls right (left trailing edge down); the schema's left.
     d["aileron_deg"] = -0.5 * (v["left_aileron_deg"] - v["right_aileron_deg"])
     d["rudder_deg"] = v["rudder_deg"]
-    d["lef_deg"] = np.zeros_like(t)
+    d["lef_deg"] = np.degrees(v["lef_rad"]) if "lef_rad" in v else np.zeros_like(t)
     d["thrust_lbf"] = np.hypot(np.hypot(v["fx_prop"], v["fy_prop"]), v["fz_prop"])
     for k in ("mass_slug", "ixx_slugft2", "iyy_slugft2", "izz_slugft2"):
         d[k] = v[k]
@@ -435,6 +523,9 @@ def _log(plant, fdm, mach, alt_ft, t, rows, cmd, trim, name):
         d[TRUTH_PREFIX + k + "_ref"] = c_ref[:, j]
     lat = float(plant.latitude_deg)
     meta = {"plant": plant.name, "aircraft": plant.aircraft, "fcs": plant.fcs,
+            **({"fcs_bypass": dict(_bypassed_definition(
+                str(_aircraft_dir(_jsbsim(), plant)[0]), plant.aircraft, plant.fcs_bypass)[2])}
+               if plant.fcs == "bypassed" else {}),
             "s_ft2": s, "b_ft": b, "cbar_ft": cbar, "xcg_ref_cbar": 0.25,
             "accel_pos_ft": [float(x) for x in plant.accel_pos_ft],
             # The propulsion block (prop_*) carries the engines' forces and moments.
