@@ -87,8 +87,8 @@ CAMPAIGN_KEYS = {
                       "'bypassed'"),
     "fcs_bypass": ("string table", "with fcs = 'bypassed', the FCS components to bypass, "
                                    "each = the control whose command it reads ('elevator', "
-                                   "'aileron' or 'rudder'); default those writing the "
-                                   "standard surface positions"),
+                                   "'aileron' or 'rudder') or 'off' (disconnected); "
+                                   "default those writing the standard surface positions"),
 }
 #: The plant settings of a campaign, kept out of its TOML when they are the defaults (the
 #: built-in F-16), so that an F-16 campaign's text, and every cache key made from it,
@@ -277,10 +277,11 @@ class Campaign:
                                 "of a bypass; it needs fcs = \"bypassed\".")
         if self.fcs_bypass is not None:
             bad = {k: v for k, v in self.fcs_bypass.items()
-                   if v not in ("elevator", "aileron", "rudder")}
+                   if v not in ("elevator", "aileron", "rudder", "off")}
             if bad:
                 raise CampaignError(f"campaign {self.name!r}: fcs_bypass {bad}: each "
-                                    "component reads 'elevator', 'aileron' or 'rudder'.")
+                                    "component reads 'elevator', 'aileron' or 'rudder', "
+                                    "or is disconnected, 'off'.")
         object.__setattr__(self, "points", tuple(self.points))
         strays = [plain(p) for p in self.points if not isinstance(p, TestPoint)]
         if strays:

@@ -19,10 +19,16 @@ definition before JSBSim loads it:
   (the Cessna's): the aircraft's actuators, if it has any, are bypassed with it. An
   aircraft with a fly-by-wire system names the components to bypass, typically the
   actuators' inputs (JSBSim's f16: ``campaigns/jsbsim_f16.toml``);
-* the bypass is checked: with the bypassed components' new inputs taken away, no pilot
-  command may still reach a property the aerodynamics reads. A command path left
-  around the bypass raises :class:`~sysid.errors.CampaignError`, naming the property
-  and the components of the path.
+* a component may instead be disconnected (``'off'``): its ``<output>`` elements are
+  removed, for a component that writes into the bypassed path from the side (JSBSim's
+  f16 yaw damper writes the rudder actuator's position, from which the actuator, a
+  kinematic component, starts each step);
+* the bypass is checked on the rewritten FCS: no pilot or trim command may reach a
+  property the aerodynamics reads other than through the bypass's own sums. A command
+  path left raises :class:`~sysid.errors.CampaignError`, naming the property and the
+  components of the path. A property's value is taken from its last writer before the
+  reader in the step (else the step's last writer), and a kinematic component reads
+  its own output property, as JSBSim's do.
 
 Functions here parse and rewrite XML text; they fly nothing.
 """
@@ -33,7 +39,7 @@ from dataclasses import dataclass
 
 from ..errors import CampaignError
 
-__all__ = ["PILOT_COMMANDS", "TRIM_COMMANDS", "BYPASS_INPUTS", "SURFACE_PROPERTIES", "FcsComponent", "fcs_components",
+__all__ = ["OFF", "PILOT_COMMANDS", "TRIM_COMMANDS", "BYPASS_INPUTS", "SURFACE_PROPERTIES", "FcsComponent", "fcs_components",
            "aero_inputs", "default_bypass", "bypass_fcs", "command_paths"]
 
 #: The pilot's command of each control, as JSBSim names it.
@@ -44,6 +50,9 @@ TRIM_COMMANDS = {"elevator": "fcs/pitch-trim-cmd-norm", "aileron": "fcs/roll-tri
                  "rudder": "fcs/yaw-trim-cmd-norm"}
 #: What a bypassed component of each control reads: the command plus its trim.
 BYPASS_INPUTS = {c: f"fcs/sysid-bypass-{c}" for c in PILOT_COMMANDS}
+#: A bypass entry that disconnects a component: its ``<output>`` elements are removed
+#: (it computes its own property still, which the bypassed path no longer reads).
+OFF = "off"
 #: JSBSim's standard surface positions, and the control that drives each.
 SURFACE_PROPERTIES = {"fcs/elevator-pos-rad": "elevator",
                       "fcs/left-aileron-pos-rad": "aileron",
@@ -102,7 +111,12 @@ def _component(el, source):
     values = [v for v in re.findall(r'value="([^"]+)"', text)]
     found = _PROPERTY.findall(re.sub(r"<[^>]*>", " ", text)) + [
         v.lstrip("-").strip() for v in values if _PROPERTY.fullmatch(v.strip())]
-    reads = tuple(sorted({p for p in found if p not in writes}))
+    reads = {p for p in found if p not in writes}
+    if el.tag == "kinematic" and len(writes) > 1:
+        # FGKinemat starts each step from its output property's value, so whatever
+        # else writes that property before it sets where the surface moves from.
+        reads.add(writes[1])
+    reads = tuple(sorted(reads))
     return FcsComponent(name, el.tag, writes, reads, inputs, source)
 
 
@@ -211,7 +225,9 @@ def bypass_fcs(aircraft_xml, bypass=None, systems=None):
         The aircraft file's text.
     bypass : dict of str to str, optional
         ``{component property: control}`` (controls: the keys of
-        :data:`PILOT_COMMANDS`); default :func:`default_bypass`.
+        :data:`PILOT_COMMANDS`), or ``{component property: 'off'}`` to disconnect a
+        component (:data:`OFF`: its ``<output>`` elements removed); default
+        :func:`default_bypass`.
     systems : dict of str to str, optional
         The text of the ``<system>`` files the aircraft includes, by ``file`` name.
 
@@ -224,9 +240,10 @@ def bypass_fcs(aircraft_xml, bypass=None, systems=None):
     Raises
     ------
     CampaignError
-        A named component that the FCS lacks, or with no single ``<input>`` to replace;
-        an unknown control; a pilot command that still reaches the aerodynamics around
-        the bypass.
+        A named component that the FCS lacks, with no single ``<input>`` to replace or
+        no ``<output>`` to disconnect; an unknown control; a pilot or trim command that
+        still reaches the aerodynamics, in the rewritten FCS, other than through the
+        bypass's own sums.
     """
     root = ET.fromstring(aircraft_xml)
     sys_roots = {k: ET.fromstring(v) for k, v in (systems or {}).items()}
@@ -236,38 +253,48 @@ def bypass_fcs(aircraft_xml, bypass=None, systems=None):
         raise CampaignError("FCS bypass: the aircraft has no component writing a standard "
                             f"surface position ({', '.join(SURFACE_PROPERTIES)}); name the "
                             "components to bypass (fcs_bypass).")
-    bad = sorted(set(bypass.values()) - set(PILOT_COMMANDS))
+    bad = sorted(set(bypass.values()) - set(PILOT_COMMANDS) - {OFF})
     if bad:
         raise CampaignError(f"FCS bypass: unknown control(s) {bad}; valid: "
-                            f"{sorted(PILOT_COMMANDS)}.")
+                            f"{sorted(PILOT_COMMANDS)}, or {OFF!r}.")
     by_name = {c.name: c for c in components}
     unknown = sorted(set(bypass) - set(by_name))
     if unknown:
         raise CampaignError(f"FCS bypass: the aircraft's FCS has no component "
                             f"{unknown}; its components: {sorted(by_name)}.")
-    for name in bypass:
-        if len(by_name[name].inputs) != 1:
-            raise CampaignError(f"FCS bypass: component {name!r} ({by_name[name].kind}) has "
-                                f"{len(by_name[name].inputs)} inputs; a bypassed component "
-                                "must have exactly one, which the pilot's command replaces.")
-    left = command_paths(components, aero_inputs(root), cut=bypass)
-    if left:
-        shown = "; ".join(f"{t} <- " + " <- ".join(reversed(p[:-1])) for t, p in left.items())
-        raise CampaignError(f"FCS bypass: pilot commands still reach the aerodynamics "
-                            f"around the bypassed components {sorted(bypass)}: {shown}. "
-                            "Bypass a component on each of these paths (fcs_bypass).")
+    for name, what in bypass.items():
+        c = by_name[name]
+        if what == OFF and len(c.writes) < 2:
+            raise CampaignError(f"FCS bypass: component {name!r} ({c.kind}) has no <output> "
+                                f"to disconnect ({OFF!r}).")
+        if what != OFF and len(c.inputs) != 1:
+            raise CampaignError(f"FCS bypass: component {name!r} ({c.kind}) has "
+                                f"{len(c.inputs)} inputs; a bypassed component must have "
+                                "exactly one, which the pilot's input replaces.")
     changed = set()
     for src, tree in [("aircraft", root)] + list(sys_roots.items()):
         for channel in tree.iter("channel"):
             for el in channel:
-                name = _property_of(el.get("name", ""))
-                if name not in bypass:
+                what = bypass.get(_property_of(el.get("name", "")))
+                if what is None:
                     continue
-                old = el.find("input")
-                sign = "-" if old.text.strip().startswith("-") else ""
-                old.text = sign + BYPASS_INPUTS[bypass[name]]
+                if what == OFF:
+                    for out in el.findall("output"):
+                        el.remove(out)
+                else:
+                    old = el.find("input")
+                    sign = "-" if old.text.strip().startswith("-") else ""
+                    old.text = sign + BYPASS_INPUTS[what]
                 changed.add(src)
-    _insert_bypass_inputs(root, sorted(set(bypass.values())))
+    _insert_bypass_inputs(root, sorted(set(bypass.values()) - {OFF}))
+    # The check runs on the rewritten FCS: only the bypass's own sums may carry a command.
+    left = command_paths(fcs_components(root, sys_roots), aero_inputs(root),
+                         cut=BYPASS_INPUTS.values())
+    if left:
+        shown = "; ".join(f"{t} <- " + " <- ".join(reversed(p[:-1])) for t, p in left.items())
+        raise CampaignError(f"FCS bypass: pilot commands still reach the aerodynamics "
+                            f"around the bypass {bypass}: {shown}. Bypass or disconnect "
+                            f"({OFF!r}) a component on each of these paths (fcs_bypass).")
     new_systems = {k: ET.tostring(v, encoding="unicode") for k, v in sys_roots.items()
                    if k in changed}
     return ET.tostring(root, encoding="unicode"), new_systems, bypass

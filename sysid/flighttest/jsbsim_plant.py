@@ -107,7 +107,7 @@ class JSBSimPlant:
     fcs_bypass : tuple of (str, str)
         With ``fcs='bypassed'``: ``(component property, control)`` pairs, the
         components to bypass and the control whose command each reads (``elevator``,
-        ``aileron``, ``rudder``). Empty: those writing JSBSim's standard surface
+        ``aileron``, ``rudder``), or ``'off'`` for a component to disconnect. Empty: those writing JSBSim's standard surface
         positions (:func:`~sysid.flighttest.jsbsim_fcs.default_bypass`).
     latitude_deg, longitude_deg : float
         Geodetic position of every record's start (deg).

@@ -149,6 +149,36 @@ def test_a_command_left_around_the_bypass_is_refused_with_its_path():
         bypass_fcs(_FBW, {"fcs/elevator-control": "canard"})
 
 
+def test_a_component_writing_into_the_bypassed_path_is_found_and_disconnected():
+    # A yaw damper writes the rudder actuator's position; the actuator (a kinematic
+    # component, as JSBSim's FGKinemat) starts each step from it, so bypassing the
+    # actuator's input alone leaves the damper, and the rudder command it reads, on the
+    # path to the rudder.
+    xml = """<fdm_config><flight_control><channel name="Yaw">
+     <summer name="fcs/yaw-error"><input>fcs/rudder-cmd-norm</input>
+      <input>velocities/r-rad_sec</input></summer>
+     <pid name="fcs/yaw-damper"><input>fcs/yaw-error</input><kp>0.1</kp>
+      <output>fcs/rudder-pos-norm</output></pid>
+     <kinematic name="fcs/rudder-actuator"><input>fcs/yaw-error</input>
+      <traverse><setting><position>-1</position><time>0.4</time></setting>
+       <setting><position>1</position><time>0.4</time></setting></traverse>
+      <output>fcs/rudder-pos-norm</output></kinematic>
+     <aerosurface_scale name="fcs/rudder-control"><input>fcs/rudder-pos-norm</input>
+      <range><min>-0.5</min><max>0.5</max></range>
+      <output>fcs/rudder-pos-rad</output></aerosurface_scale>
+    </channel></flight_control>
+    <aerodynamics><function name="aero/cn"><property>fcs/rudder-pos-rad</property>
+    </function></aerodynamics></fdm_config>"""
+    with pytest.raises(CampaignError, match="fcs/rudder-actuator <- fcs/rudder-pos-norm <- "
+                                            "fcs/yaw-damper"):
+        bypass_fcs(xml, {"fcs/rudder-actuator": "rudder"})
+    text, _, _ = bypass_fcs(xml, {"fcs/rudder-actuator": "rudder", "fcs/yaw-damper": "off"})
+    damper = [el for el in ET.fromstring(text).iter("pid")][0]
+    assert damper.findall("output") == [] and damper.find("input").text == "fcs/yaw-error"
+    with pytest.raises(CampaignError, match="no <output>"):
+        bypass_fcs(xml, {"fcs/rudder-actuator": "rudder", "fcs/yaw-error": "off"})
+
+
 def test_campaign_files_carry_the_fcs_settings():
     from sysid.flighttest.campaign import campaign_to_toml, load_campaign, thesis_campaign
 
@@ -167,7 +197,7 @@ def test_campaign_files_carry_the_fcs_settings():
         thesis_campaign().replace(plant="jsbsim:f16", fcs="off")
     with pytest.raises(CampaignError, match="needs fcs"):
         thesis_campaign().replace(plant="jsbsim:f16", fcs_bypass=bypass)
-    with pytest.raises(CampaignError, match="'elevator', 'aileron' or 'rudder'"):
+    with pytest.raises(CampaignError, match="'elevator', 'aileron' or 'rudder', or is"):
         thesis_campaign().replace(plant="jsbsim:f16", fcs="bypassed",
                                   fcs_bypass={"fcs/x": "canard"})
     with pytest.raises(CampaignError, match="JSBSim plant's"):
@@ -223,12 +253,16 @@ def test_the_f16_bypassed_moves_its_surfaces_only_with_the_inputs():
     # and 1.9e-2 deg s.d.); bypassed, those surfaces hold their trim.
     assert kept["elevator_deg"].std() > 5e-4 and kept["aileron_deg"].std() > 5e-3
     assert free["elevator_deg"].std() < 1e-12 and free["aileron_deg"].std() < 1e-8
-    # The elevator is the shaped command through the actuator and the surface's travel
-    # (0.436 rad per unit), exactly: no pitch loop acts on it.
+    # The elevator and the rudder are the shaped commands through the actuators and the
+    # surfaces' travel (0.436 and 0.524 rad per unit), exactly: no pitch loop and no yaw
+    # damper act on them. Kept, the damper takes most of the rudder away.
     amp = _doublet(t, 0.05)
+    shaped = np.degrees(shaped_inputs({"e": amp}, 0.01, bypassed.input_lag_s)["e"])
     flown = fly_record(bypassed, 0.6, 10000.0, t, {"elevator": amp}).data["elevator_deg"]
-    expected = np.degrees(0.436 * shaped_inputs({"e": amp}, 0.01, bypassed.input_lag_s)["e"])
-    assert_allclose(flown - flown[0], expected, rtol=0, atol=1e-9)
+    assert_allclose(flown - flown[0], 0.436 * shaped, rtol=0, atol=1e-9)
+    assert_allclose(free["rudder_deg"] - free["rudder_deg"][0], 0.524 * shaped, rtol=0,
+                    atol=1e-9)
+    assert np.ptp(kept["rudder_deg"]) < 0.5 * np.ptp(free["rudder_deg"])
 
 
 def test_the_f16_logs_the_leading_edge_flap_its_fcs_schedules():
