@@ -4,8 +4,9 @@ built-in F-16 plant on the same points (issue 23).
 The points: the first 50 of ``campaigns/jsbsim_f16.toml`` (the thesis' test points that
 JSBSim's F-16 trims: short periods, bank-to-banks and Dutch rolls), flown with ideal
 sensors, each trimmed, sized and flown: by JSBSim's ``f16`` (one aircraft at a time, its
-fly-by-wire kept) and by the built-in F-16 plant (one vectorised batch). Also the 42 manoeuvres
-of ``campaigns/jsbsim_c172p.toml``. Every flight is timed from an empty start (no
+fly-by-wire bypassed at the actuators' inputs, as the campaign says) and by the
+built-in F-16 plant (one vectorised batch). Also the 42 manoeuvres of
+``campaigns/jsbsim_c172p.toml``. Every flight is timed from an empty start (no
 campaign folder), in this process; JSBSim's first load is included.
 
 With ``--reconstruction``: instead, the c172p campaign flown with ideal sensors at
@@ -14,7 +15,13 @@ each sample), and the RMS error against JSBSim's truth of the coefficients recon
 with the default differentiator, over all records and on the worst one (the issue's
 goal: 2e-4).
 
-Run: ``python benchmarks/bench_jsbsim.py [--reconstruction]``
+With ``--fcs``: instead, all of ``campaigns/jsbsim_f16.toml`` flown with JSBSim's F-16
+control system kept, bypassed in the yaw channel (the campaign's setting), in the roll
+and yaw channels, and at every actuator's input, and, per manoeuvre type, how many
+manoeuvres reach their target within 0.9 of the command's travel (and how many
+diverge: a peak response above 90 deg).
+
+Run: ``python benchmarks/bench_jsbsim.py [--reconstruction | --fcs]``
 """
 
 import sys
@@ -84,5 +91,42 @@ def main():
           f"{'met' if jsb[2] < GOAL_S else 'NOT met'}")
 
 
+#: The F-16's FCS settings that ``--fcs`` compares: (label, fcs, fcs_bypass).
+_YAW = {"fcs/rudder-position": "rudder", "fcs/yaw-load-pid": "off"}
+_ROLL = {"fcs/aileron-position": "aileron", "fcs/aileron-control": "aileron"}
+FCS_SETTINGS = (("kept", None, None),
+                ("yaw bypassed (the campaign's)", "bypassed", _YAW),
+                ("roll and yaw bypassed", "bypassed", _YAW | _ROLL),
+                ("every actuator bypassed", "bypassed",
+                 _YAW | _ROLL | {"fcs/elevator-position-normalized": "elevator"}))
+
+
+def fcs_settings():
+    import collections
+
+    from sysid.flighttest.campaign import load_campaign
+    from sysid.flighttest.flight import fly_campaign
+
+    jsb = load_campaign(ROOT / "campaigns" / "jsbsim_f16.toml")
+    kinds = ("short_period", "bank_to_bank", "dutch_roll")
+    print(f"{'JSBSim f16 FCS':32s} " + " ".join(f"{k:>14s}" for k in kinds)
+          + f" {'all':>9s} {'diverged':>9s} {'wall s':>7s}")
+    for label, fcs, bypass in FCS_SETTINGS:
+        camp = jsb.replace(fcs=fcs, fcs_bypass=bypass)
+        t0 = time.perf_counter()
+        logs = fly_campaign(camp, sensors="ideal", seed=0)
+        wall = time.perf_counter() - t0
+        met, n = collections.Counter(), collections.Counter()
+        for lg in logs:
+            n[lg.meta["manoeuvre"]] += 1
+            met[lg.meta["manoeuvre"]] += bool(lg.meta["requirement_met"])
+        diverged = sum(lg.meta["peak_response_deg"] > 90.0 for lg in logs)
+        print(f"{label:32s} " + " ".join(f"{f'{met[k]}/{n[k]}':>14s}" for k in kinds)
+              + f" {f'{sum(met.values())}/{len(logs)}':>9s} {diverged:9d} {wall:7.1f}")
+
+
 if __name__ == "__main__":
-    main()
+    if "--fcs" in sys.argv[1:]:
+        fcs_settings()
+    else:
+        main()

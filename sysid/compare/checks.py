@@ -94,18 +94,20 @@ def alpha_knots(alpha_rad, step_deg=_KNOT_STEP_DEG, margin_deg=1.0):
     return tuple(float(np.radians(k)) for k in grid if lo < k < hi)
 
 
-def baseline_models(coefficient, train, absent=()):
+def baseline_models(coefficient, train, absent=(), effects=()):
     """The unfitted classical models of one coefficient (method -> estimator), on an
     aircraft without the surfaces ``absent`` (:func:`~sysid.identification.features.
-    absent_surfaces`) without the terms that read them."""
+    absent_surfaces`) without the terms that read them, and with the terms of its
+    declared aerodynamic ``effects`` (:data:`~sysid.identification.features.EFFECT_TERMS`)."""
     target, _, group = COEFFICIENTS[coefficient]
-    fs = SIMULATION_FEATURE_SETS[group].without(absent)
+    fs = SIMULATION_FEATURE_SETS[group].for_aircraft(group, absent, effects)
     knots = alpha_knots(train["alpha_rad"])
     return {
         "ols": OLSRegressor(fs, target),
         "stepwise": StepwiseRegressor(fs, target, criterion="pse"),
         # No knot inside a narrow alpha range: polynomials only.
-        "mof": MOFRegressor(_MOF_VARIABLES[group].without(absent), target, max_degree=_MOF_DEGREE,
+        "mof": MOFRegressor(_MOF_VARIABLES[group].for_aircraft(group, absent, effects), target,
+                            max_degree=_MOF_DEGREE,
                             spline_variable="alpha" if knots else None, spline_knots=knots),
     }
 
@@ -139,9 +141,10 @@ def training_data_of(training_data, coefficient):
                        f"{sorted(training_data)}.") from None
 
 
-def _fit_baselines(data, networks, show, training_data="per_type"):
+def _fit_baselines(data, networks, show, training_data="per_type", effects=()):
     """Fit and score every classical model on its network's training data; returns
-    (entries, fitted models). ``training_data``: see :func:`training_data_of`."""
+    (entries, fitted models). ``training_data``: see :func:`training_data_of`;
+    ``effects``: the aircraft's declared aerodynamic effects."""
     entries, fitted = {}, {}
     absent = absent_surfaces(data)
     for coef in COEFFICIENTS:
@@ -152,7 +155,7 @@ def _fit_baselines(data, networks, show, training_data="per_type"):
         entries[coef] = {"network": dict(_entry(net, val, cd.target, net.n_params_,
                                                 net.fit_time_s_), training_data=td)}
         fitted[coef] = {}
-        for method, est in baseline_models(coef, cd.train, absent).items():
+        for method, est in baseline_models(coef, cd.train, absent, effects).items():
             est.fit(cd.train)
             terms = getattr(est, "selected_", None)
             entries[coef][method] = dict(_entry(est, val, cd.target, est.n_params_,
@@ -335,7 +338,7 @@ def _diagnose(networks, logs, show):
 
 
 def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=False,
-               decoupled=True, training_data="per_type"):
+               decoupled=True, training_data="per_type", effects=()):
     """Baselines and simulation of a comparison run (cached).
 
     Parameters
@@ -361,6 +364,9 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
         What the baselines train on: the networks' training data, one setting for all
         coefficients or coefficient -> setting (each headline model's own). Every
         baseline entry records its ``training_data``.
+    effects : sequence of str
+        The aircraft's declared aerodynamic effects (the data key's ``effects``): the
+        baselines' sets gain their terms. Part of ``key_doc`` through the data key.
 
     Returns
     -------
@@ -380,7 +386,7 @@ def run_checks(data, logs, networks, cache_dir, key_doc, show=True, diagnose=Fal
         return (json.loads((folder / "checks.json").read_text()),
                 pd.read_parquet(folder / "traces.parquet"))
     say("baselines: OLS, stepwise and MOF models of each coefficient", show)
-    baselines, fitted = _fit_baselines(data, networks, show, training_data)
+    baselines, fitted = _fit_baselines(data, networks, show, training_data, effects)
     families = {"network": IdentifiedAeroModel({c: n.to_numpy() for c, n in networks.items()})}
     for method in CLASSICAL:
         families[method] = IdentifiedAeroModel({c: fitted[c][method] for c in COEFFICIENTS})

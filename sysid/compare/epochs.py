@@ -16,6 +16,7 @@ from .specs import (
     ENVELOPE_FEATURE_SET,
     STRUCTURED_CHOICE,
     absent_of,
+    effects_of,
     config_hash,
     envelope_cases,
     feature_sets_of,
@@ -49,7 +50,8 @@ class EpochChoice(dict):
         self.computed_by = list(computed_by)
 
 
-def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=()):
+def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=(),
+            effects=()):
     """The curves a run's grouped CV draws: ``[(label, coefficient, FeatureSet,
     train_points)]``.
 
@@ -58,26 +60,30 @@ def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=()
     ``feature_sets`` has ``struct`` (label ``("structured", coef)``: their own epoch
     count), and one per envelope case of fewer than every training manoeuvre.
     ``absent``: the surfaces the aircraft lacks (:func:`~sysid.compare.specs.absent_of`);
-    the sets drop the features that read them.
+    the sets drop the features that read them. ``effects``: its declared aerodynamic
+    effects (:func:`~sysid.compare.specs.effects_of`), whose terms the sets gain.
     """
     jobs = []
     if "features" in comparisons:
         for coef in coefficients or COEFFICIENTS:
-            fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}, absent))[CV_FEATURE_SET]
+            fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}, absent,
+                                      effects))[CV_FEATURE_SET]
             jobs.append((("features", coef), coef, fs, None))
         if STRUCTURED_CHOICE in feature_sets:
             for coef in coefficients or COEFFICIENTS:
                 fs = dict(feature_sets_of(coef, (STRUCTURED_CHOICE,), {},
-                                          absent))[STRUCTURED_CHOICE]
+                                          absent, effects))[STRUCTURED_CHOICE]
                 jobs.append((("structured", coef), coef, fs, None))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
             if points is not None:
-                jobs.append((("envelope", case), "Cm", ENVELOPE_FEATURE_SET.without(absent),
+                jobs.append((("envelope", case), "Cm",
+                             ENVELOPE_FEATURE_SET.for_aircraft("longitudinal", absent, effects),
                              points))
             elif ("features", "Cm") not in [j[0] for j in jobs]:
                 # the every-manoeuvre case is the features run's Cm model: same count
-                fs = dict(feature_sets_of("Cm", (CV_FEATURE_SET,), {}, absent))[CV_FEATURE_SET]
+                fs = dict(feature_sets_of("Cm", (CV_FEATURE_SET,), {}, absent,
+                                          effects))[CV_FEATURE_SET]
                 jobs.insert(0, (("features", "Cm"), "Cm", fs, None))
     return jobs
 
@@ -138,7 +144,8 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
              STRUCTURED_CHOICE if label[0] == "structured" else None,
              "per_type" if label[0] == "envelope" else training_data, None)
             for label, coef, fs, points in cv_jobs(campaign, comparisons, coefficients,
-                                                   feature_sets, absent_of(data_key))]
+                                                   feature_sets, absent_of(data_key),
+                                                   effects_of(data_key))]
     jobs += [(label, coef, fs, None, choice, td,
               None if td == CANDIDATES_SCORED_ON else CANDIDATES_SCORED_ON)
              for label, coef, fs, choice, td in candidates]

@@ -20,7 +20,7 @@ only (a test poisons the validation rows and gets the same choice).
 
 from ..errors import CompareError
 from ..identification.datasets import TRAINING_DATA
-from .specs import ModelSpec, absent_of, feature_sets_of, training_of
+from .specs import ModelSpec, absent_of, effects_of, feature_sets_of, training_of
 
 __all__ = ["LABEL", "candidate_jobs", "choose", "headline_specs", "member_specs"]
 
@@ -29,7 +29,7 @@ LABEL = "candidate"
 
 
 def candidate_jobs(coefficients, choices, selected, training_data=TRAINING_DATA,
-                   absent=()):
+                   absent=(), effects=()):
     """The candidates' CV jobs: ``[(label, coefficient, FeatureSet, choice,
     training_data)]`` (the form :func:`~sysid.compare.epochs.cv_epochs` takes).
 
@@ -45,12 +45,14 @@ def candidate_jobs(coefficients, choices, selected, training_data=TRAINING_DATA,
         The training data to try each choice on.
     absent : sequence of str
         The surfaces the aircraft lacks (:func:`~sysid.compare.specs.absent_of`).
+    effects : sequence of str
+        Its declared aerodynamic effects (:func:`~sysid.compare.specs.effects_of`).
     """
     only = {c.split(":")[0]: (c.split(":")[1],) for c in choices if ":" in c}
     names = [c.split(":")[0] for c in choices]
     jobs = []
     for coef in coefficients:
-        for choice, fs in feature_sets_of(coef, names, selected, absent):
+        for choice, fs in feature_sets_of(coef, names, selected, absent, effects):
             for td in only.get(choice, training_data):
                 jobs.append(((LABEL, f"{coef} {choice} {td}"), coef, fs, choice, td))
     return jobs
@@ -111,8 +113,8 @@ def headline_specs(chosen, data_key, train_cfg, selected, seed=None):
     """
     specs = []
     for coef, c in chosen.items():
-        fs = dict(feature_sets_of(coef, (c["choice"],), selected,
-                                  absent_of(data_key))).get(c["choice"])
+        fs = dict(feature_sets_of(coef, (c["choice"],), selected, absent_of(data_key),
+                                  effects_of(data_key))).get(c["choice"])
         if fs is None:
             raise CompareError(f"{coef}: the headline is the selected set, but seed {seed} "
                                "selected none.")

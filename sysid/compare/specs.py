@@ -22,7 +22,7 @@ from ..identification.features import FEATURE_SETS, LONGITUDINAL_FS2, FeatureSet
 from ..identification.structured import SCHEDULE, STRUCTURED_NETWORK
 from ..provenance import code_fingerprint
 
-__all__ = ["ModelSpec", "config_hash", "feature_sets_of", "absent_of", "envelope_cases", "model_specs",
+__all__ = ["ModelSpec", "config_hash", "feature_sets_of", "absent_of", "effects_of", "envelope_cases", "model_specs",
            "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP",
            "STRUCTURED_CHOICE", "STRUCTURED_TRAINING", "training_of"]
 
@@ -163,20 +163,23 @@ class ModelSpec:
         return coefficient_data(data, self.coefficient, self.train_points, self.training_data)
 
 
-def feature_sets_of(coef, choices, selected, absent=()):
+def feature_sets_of(coef, choices, selected, absent=(), effects=()):
     """``(choice, FeatureSet)`` of coefficient ``coef`` for the run's ``choices``;
     ``selected`` maps a coefficient to its stepwise-selected set (choice ``sel``).
     ``absent``: surfaces the aircraft lacks (the data key's ``absent``,
     :func:`~sysid.identification.features.absent_surfaces`); a set drops the features
-    that read them."""
+    that read them. ``effects``: the aircraft's declared aerodynamic effects (the data
+    key's ``effects``); a set gains their terms
+    (:meth:`~sysid.identification.features.FeatureSet.with_effects`)."""
     group = COEFFICIENTS[coef][2]
     out = []
     for c in choices:
         if c == "sel":
             if coef in selected:
-                out.append((c, selected[coef].without(absent)))
+                out.append((c, selected[coef].for_aircraft(group, absent, effects)))
         else:
-            out.append((c, FEATURE_SETS[FS_BY_GROUP[group][c]].without(absent)))
+            out.append((c, FEATURE_SETS[FS_BY_GROUP[group][c]].for_aircraft(
+                group, absent, effects)))
     return out
 
 
@@ -184,6 +187,12 @@ def absent_of(data_key):
     """The surfaces the aircraft of a seed's data lacks: its key's ``absent`` (none for
     the F-16, whose keys carry no such entry)."""
     return tuple(data_key.get("absent", ()))
+
+
+def effects_of(data_key):
+    """The aerodynamic effects the data of a seed declare: its key's ``effects`` (none
+    for the F-16, whose keys carry no such entry)."""
+    return tuple(data_key.get("effects", ()))
 
 
 def envelope_cases(campaign):
@@ -233,13 +242,15 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
     rows = []
     if "features" in comparisons:
         for coef in coefficients or COEFFICIENTS:
-            for choice, fs in feature_sets_of(coef, choices, selected, absent_of(data_key)):
+            for choice, fs in feature_sets_of(coef, choices, selected, absent_of(data_key),
+                                              effects_of(data_key)):
                 own = ("structured", coef) if choice == STRUCTURED_CHOICE else None
                 rows.append(("features", coef, fs, choice, None, None,
                              epochs_of.get(own, epochs_of.get(("features", coef)))))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
-            rows.append(("envelope", "Cm", ENVELOPE_FEATURE_SET.without(absent_of(data_key)),
+            rows.append(("envelope", "Cm", ENVELOPE_FEATURE_SET.for_aircraft(
+                             "longitudinal", absent_of(data_key), effects_of(data_key)),
                          "fs2", case, points,
                          epochs_of.get(("envelope", case)) if points
                          else epochs_of.get(("features", "Cm"))))

@@ -29,10 +29,10 @@ from ..io import write_json, write_parquet
 from ..progress import say
 from ..provenance import code_fingerprint, computed_by
 from .epochs import EpochChoice, cv_epochs, envelope_epochs
-from .specs import absent_of, config_hash, model_specs, unique_specs
+from .specs import absent_of, config_hash, effects_of, model_specs, unique_specs
 
 __all__ = ["ModellingData", "Trained", "campaign_of", "modelling_data", "select_features",
-           "choose_epochs", "run_specs", "flown_by_the_f16", "training_data_path",
+           "choose_epochs", "run_specs", "flown_by_the_f16", "declared_effects", "training_data_path",
            "train_models", "check_models", "load_beside", "SEL_FOLDS", "SEL_MIN_MANOEUVRES"]
 
 #: Folds of the stepwise selection's CV (fewer when a coefficient has fewer training
@@ -145,6 +145,9 @@ def modelling_data(campaign, cache, seed=0, fidelity="hifi", sensors="flight_tes
         absent = absent_surfaces(data)
         if absent:
             data_key["absent"] = list(absent)
+        effects = declared_effects(logs)
+        if effects:
+            data_key["effects"] = list(effects)
         file_key = config_hash(dict(data_key, code=code_fingerprint("data")), 12)
         data_path = cache / f"data_{file_key}.parquet"
         if not data_path.exists():
@@ -187,7 +190,8 @@ def choose_epochs(config, campaign, md, cache, timer, borrowed=None, run=None,
     if config.cross_validates:
         cands = (candidate_jobs(config.coefficients or COEFFICIENTS,
                                 config.headline_choices, selected or {},
-                                absent=absent_of(md.data_key))
+                                absent=absent_of(md.data_key),
+                                effects=effects_of(md.data_key))
                  if config.headline else ())
         with timer.stage("epoch choice (CV)"):
             chosen = cv_epochs(campaign, config.comparisons, md.data, md.data_key,
@@ -315,6 +319,22 @@ def _stamp(folder):
         return None
 
 
+def declared_effects(logs):
+    """The aerodynamic effects the logs declare (``meta['aero_effects']``, written from
+    a campaign's ``aero_effects``; none for the F-16's), sorted.
+
+    Raises
+    ------
+    CompareError
+        The logs do not all declare the same effects (one aircraft per run).
+    """
+    found = {tuple(sorted(log.meta.get("aero_effects") or ())) for log in logs}
+    if len(found) > 1:
+        raise CompareError(f"the logs declare different aerodynamic effects {sorted(found)}; "
+                           "a run identifies one aircraft.")
+    return found.pop() if found else ()
+
+
 def flown_by_the_f16(logs):
     """True when every log was flown by the built-in F-16 (``meta['plant']`` absent or
     ``'f16'``). The diagnosis flies each network with the simulator's tables for the
@@ -364,7 +384,7 @@ def check_models(config, mds, specs_of, models, cache):
             Path(cache) / "checks", key_doc, config.show,
             diagnose=p.get("diagnose", False) and i == 0 and flown_by_the_f16(md.logs),
             decoupled=p.get("decoupled", True) and i == 0,
-            training_data=td)
+            training_data=td, effects=effects_of(md.data_key))
     results, traces = per_seed[seeds[0]]
     results = dict(results, checks_models="headline" if config.headline else "fs2")
     if config.ensemble:

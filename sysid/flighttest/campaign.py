@@ -28,6 +28,7 @@ __all__ = [
     "thesis_campaign", "reduced_campaign", "quick_campaign", "load_campaign",
     "campaign_to_toml", "preset", "REQUIREMENTS", "REDUCED_TRAIN", "REDUCED_VALIDATION",
     "POINT_KEYS", "POINT_REQUIRED", "CAMPAIGN_KEYS", "FILE_TABLES", "PLANT_KEYS",
+    "AERO_EFFECTS",
 ]
 
 #: Manoeuvre type -> (excited control, input shape, measured response).
@@ -85,6 +86,9 @@ CAMPAIGN_KEYS = {
                               "two first-order lags on each command, in [0, 1]"),
     "fcs": ("string", "a JSBSim plant's flight control system: 'kept' (the default) or "
                       "'bypassed'"),
+    "aero_effects": ("string list", "the aircraft's aerodynamic effects that the feature "
+                                    "sets model beyond the F-16's: 'propwash' (a "
+                                    "propeller's slipstream over the tail)"),
     "fcs_bypass": ("string table", "with fcs = 'bypassed', the FCS components to bypass, "
                                    "each = the control whose command it reads ('elevator', "
                                    "'aileron' or 'rudder') or 'off' (disconnected); "
@@ -94,7 +98,10 @@ CAMPAIGN_KEYS = {
 #: built-in F-16), so that an F-16 campaign's text, and every cache key made from it,
 #: stays what it was.
 PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg", "input_lag_s", "fcs",
-              "fcs_bypass")
+              "fcs_bypass", "aero_effects")
+#: The aerodynamic effects a campaign may declare (the keys of
+#: :data:`sysid.identification.features.EFFECT_TERMS`).
+AERO_EFFECTS = ("propwash",)
 #: The top-level tables of a campaign file.
 FILE_TABLES = ("campaign", "cases", "points")
 
@@ -103,6 +110,8 @@ def _kind_problem(key, value, kind, what):
     """``None`` when ``value`` is of ``kind``, else the sentence saying what is wrong."""
     if kind == "string":
         ok = isinstance(value, str)
+    elif kind == "string list":
+        ok = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)
     elif kind == "string table":
         ok = isinstance(value, dict) and all(isinstance(k, str) and isinstance(v, str)
                                              for k, v in value.items())
@@ -123,7 +132,8 @@ def _kind_problem(key, value, kind, what):
     elif kind == "string" and not isinstance(value, str):
         hint = f' (in TOML, quote strings: {key} = "{value}")'
     article = {"string": "a string", "number": "a finite number", "integer": "an integer",
-               "string table": 'a table of strings (key = "value")'}
+               "string table": 'a table of strings (key = "value")',
+               "string list": 'a list of strings (["a", "b"])'}
     return (f"{key} = {_shown(value)} ({type(value).__name__}): expected {article[kind]} "
             f"({what}){hint}")
 
@@ -230,6 +240,10 @@ class Campaign:
         A JSBSim plant's flight control system, ``'kept'`` (default) or ``'bypassed'``,
         and the components a bypass makes read the pilot's commands
         (``{component: control}``; :mod:`sysid.flighttest.jsbsim_fcs`).
+    aero_effects : tuple of str or None
+        The aircraft's aerodynamic effects beyond the F-16's (:data:`AERO_EFFECTS`),
+        written into each log's ``meta['aero_effects']``: the feature sets gain their
+        terms (:data:`sysid.identification.features.EFFECT_TERMS`).
     """
 
     name: str
@@ -246,6 +260,7 @@ class Campaign:
     input_lag_s: float = None
     fcs: str = None
     fcs_bypass: dict = None
+    aero_effects: tuple = None
 
     def __post_init__(self):
         bad = _field_problems({k: getattr(self, k) for k in CAMPAIGN_KEYS}, CAMPAIGN_KEYS)
@@ -282,6 +297,12 @@ class Campaign:
                 raise CampaignError(f"campaign {self.name!r}: fcs_bypass {bad}: each "
                                     "component reads 'elevator', 'aileron' or 'rudder', "
                                     "or is disconnected, 'off'.")
+        if self.aero_effects is not None:
+            bad = sorted(set(self.aero_effects) - set(AERO_EFFECTS))
+            if bad:
+                raise CampaignError(f"campaign {self.name!r}: aero_effects {bad}: expected "
+                                    f"some of {list(AERO_EFFECTS)}.")
+            object.__setattr__(self, "aero_effects", tuple(self.aero_effects))
         object.__setattr__(self, "points", tuple(self.points))
         strays = [plain(p) for p in self.points if not isinstance(p, TestPoint)]
         if strays:

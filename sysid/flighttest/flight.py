@@ -394,6 +394,8 @@ def _fly_jsbsim(points, campaign, fidelity, sensors, seed, accel_pos_ft):
             "peak_response_deg": peak, "requirement_met": met, "requirement_desired": desired,
             "left_tables": False, "fidelity": fidelity, "seed": int(seed),
             "hold_s": campaign.hold_s, "sensor_preset": preset.name, "sensor_errors": drawn})
+        if campaign.aero_effects:
+            meta["aero_effects"] = list(campaign.aero_effects)
         if preset.per_flight:
             meta["flight"] = flight_of(p)
         logs.append(FlightLog(d, meta))

@@ -23,8 +23,10 @@ definition before JSBSim loads it:
   removed, for a component that writes into the bypassed path from the side (JSBSim's
   f16 yaw damper writes the rudder actuator's position, from which the actuator, a
   kinematic component, starts each step);
-* the bypass is checked on the rewritten FCS: no pilot or trim command may reach a
-  property the aerodynamics reads other than through the bypass's own sums. A command
+* the bypass is checked on the rewritten FCS: no pilot or trim command of a bypassed
+  control may reach a property the aerodynamics reads other than through the bypass's
+  own sums (a control left out of the bypass keeps its FCS path: a bypass may be of
+  the yaw channel alone, say). A command
   path left raises :class:`~sysid.errors.CampaignError`, naming the property and the
   components of the path. A property's value is taken from its last writer before the
   reader in the step (else the step's last writer), and a kinematic component reads
@@ -167,7 +169,7 @@ def default_bypass(components):
     return out
 
 
-def command_paths(components, targets, cut=()):
+def command_paths(components, targets, cut=(), controls=None):
     """For each property of ``targets`` that a pilot or trim command reaches through
     ``components``, the chain of components from the command to it.
 
@@ -178,6 +180,8 @@ def command_paths(components, targets, cut=()):
         The properties to reach (those the aerodynamics reads).
     cut : iterable of str
         Components whose reads are ignored (a bypassed component's new input).
+    controls : iterable of str, optional
+        The controls whose pilot and trim commands are traced (default: all three).
 
     Returns
     -------
@@ -189,7 +193,8 @@ def command_paths(components, targets, cut=()):
     for i, c in enumerate(components):
         for p in c.writes:
             writers.setdefault(p, []).append(i)
-    commands = set(PILOT_COMMANDS.values()) | set(TRIM_COMMANDS.values())
+    controls = PILOT_COMMANDS if controls is None else controls
+    commands = {PILOT_COMMANDS[c] for c in controls} | {TRIM_COMMANDS[c] for c in controls}
     end = len(components)
 
     def source(prop, at):
@@ -289,7 +294,7 @@ def bypass_fcs(aircraft_xml, bypass=None, systems=None):
     _insert_bypass_inputs(root, sorted(set(bypass.values()) - {OFF}))
     # The check runs on the rewritten FCS: only the bypass's own sums may carry a command.
     left = command_paths(fcs_components(root, sys_roots), aero_inputs(root),
-                         cut=BYPASS_INPUTS.values())
+                         cut=BYPASS_INPUTS.values(), controls=set(bypass.values()) - {OFF})
     if left:
         shown = "; ".join(f"{t} <- " + " <- ".join(reversed(p[:-1])) for t, p in left.items())
         raise CampaignError(f"FCS bypass: pilot commands still reach the aerodynamics "

@@ -49,7 +49,9 @@ alias         column            unit
 The feature sets of the MSc thesis (Tables 5.1 and 5.2) are module constants and are
 registered in :data:`FEATURE_SETS`. On an aircraft without one of the surfaces
 (:func:`absent_surfaces`, e.g. no leading-edge flap on a Cessna) a set drops the
-features that read it (:meth:`FeatureSet.without`).
+features that read it (:meth:`FeatureSet.without`); an aircraft whose data declare an
+aerodynamic effect (:data:`EFFECT_TERMS`, e.g. a propeller's slipstream over the tail)
+gains its terms (:meth:`FeatureSet.with_effects`).
 
 The thesis' sets:
 
@@ -80,7 +82,7 @@ __all__ = [
     "FeatureError", "FeatureSet", "ALIASES", "FUNCTIONS", "FEATURE_SETS",
     "LONGITUDINAL_FS1", "LONGITUDINAL_FS2", "LATERAL_FS1", "LATERAL_FS2",
     "LONGITUDINAL_PHYS", "LATERAL_PHYS", "LONGITUDINAL_TERMS", "LATERAL_TERMS",
-    "feature_set", "custom", "resolve_name", "SURFACES", "absent_surfaces",
+    "feature_set", "custom", "resolve_name", "SURFACES", "absent_surfaces", "EFFECT_TERMS",
 ]
 
 
@@ -427,6 +429,48 @@ class FeatureSet:
                                f"{sorted(dropped)}; nothing is left without them.")
         return FeatureSet(f"{self.name}_no_{'_'.join(sorted(dropped))}", tuple(keep))
 
+    def with_effects(self, effects, group):
+        """This set with the terms of the aircraft's aerodynamic ``effects``.
+
+        Parameters
+        ----------
+        effects : iterable of str
+            Names of :data:`EFFECT_TERMS` (e.g. ``("propwash",)``).
+        group : {'longitudinal', 'lateral'}
+            The coefficient group the set models.
+
+        Returns
+        -------
+        FeatureSet
+            ``self`` when ``effects`` adds nothing; else a set named
+            ``'<name>_<effect>[_<effect>...]'`` (sorted) with the effects' terms after
+            its own features (a term it has already is not repeated).
+
+        Raises
+        ------
+        FeatureError
+            An unknown effect or group.
+        """
+        effects = sorted(set(effects))
+        unknown = [e for e in effects if e not in EFFECT_TERMS]
+        if unknown:
+            raise FeatureError(f"Unknown aerodynamic effect(s) {unknown}; valid: "
+                               f"{sorted(EFFECT_TERMS)}.")
+        if group not in ("longitudinal", "lateral"):
+            raise FeatureError(f"group must be 'longitudinal' or 'lateral', got {group!r}.")
+        terms = []
+        for e in effects:
+            terms += [t for t in EFFECT_TERMS[e][group]
+                      if t not in self.expressions and t not in terms]
+        if not terms:
+            return self
+        return FeatureSet(f"{self.name}_{'_'.join(effects)}", self.expressions + tuple(terms))
+
+    def for_aircraft(self, group, absent=(), effects=()):
+        """:meth:`without` the ``absent`` surfaces, then :meth:`with_effects`: the set
+        as it reads the data of an aircraft (``self`` for the built-in F-16)."""
+        return self.without(absent).with_effects(effects, group)
+
     def to_dict(self):
         """JSON-ready description.
 
@@ -509,6 +553,20 @@ FEATURE_SETS = MappingProxyType({fs.name: fs for fs in
                                  (LONGITUDINAL_FS1, LONGITUDINAL_FS2, LATERAL_FS1,
                                   LATERAL_FS2, LONGITUDINAL_PHYS, LATERAL_PHYS,
                                   LONGITUDINAL_TERMS, LATERAL_TERMS)})
+
+
+#: Terms that an aerodynamic effect of an aircraft adds to the feature sets of each
+#: group (``'longitudinal'``: CD, CL, Cm; ``'lateral'``: CY, Cl, Cn), when its data declare it
+#: (:meth:`FeatureSet.with_effects`; a campaign's ``aero_effects``). ``propwash``: the
+#: propeller's slipstream over the tail, which scales the elevator's and the rudder's
+#: effectiveness and adds a pitching moment with the thrust coefficient, here as
+#: ``thrust/qbar`` (the thrust coefficient times the wing area, a constant of the
+#: aircraft): JSBSim's light aircraft take their elevator and rudder moments on the
+#: dynamic pressure of the propeller-induced velocity.
+EFFECT_TERMS = MappingProxyType({
+    "propwash": MappingProxyType({"longitudinal": ("thrust/qbar", "elevator*thrust/qbar"),
+                                  "lateral": ("rudder*thrust/qbar",)}),
+})
 
 
 #: The control surfaces a feature set may use (aliases), in the schema's order. An

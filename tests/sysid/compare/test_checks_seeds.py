@@ -114,8 +114,9 @@ def test_the_checks_of_a_headline_run_name_each_headline_s_training_data(monkeyp
     seen = {}
 
     def fake_run_checks(data, logs, networks, cache_dir, key_doc, show, diagnose, decoupled,
-                        training_data):
-        seen[key_doc["data"]] = (key_doc.get("training_data"), training_data)
+                        training_data, effects):
+        assert effects == ()                    # the F-16's data declare none
+        seen[key_doc["data"]["seed"]] = (key_doc.get("training_data"), training_data)
         return {"baselines": {}, "simulation": {}}, pd.DataFrame()
 
     monkeypatch.setattr(checks, "run_checks", fake_run_checks)
@@ -125,7 +126,7 @@ def test_the_checks_of_a_headline_run_name_each_headline_s_training_data(monkeyp
                                                   training_data=td, feature_set="x")
     specs = [spec("Cm", "headline", "global"), spec("CD", "headline", "per_type"),
              spec("Cm", "features", "per_type")]
-    mds = {sd: SimpleNamespace(data_key=sd, data=None, logs=[]) for sd in (0, 1)}
+    mds = {sd: SimpleNamespace(data_key={"seed": sd}, data=None, logs=[]) for sd in (0, 1)}
     models = {s.key: None for s in specs}
     cfg = SimpleNamespace(headline=True, seeds=(0, 1), preset_settings={}, show=False,
                           training_data="per_type", ensemble=0)

@@ -188,3 +188,43 @@ def test_an_aircraft_without_a_flap_trains_every_set_without_it():
     chosen = {"Cm": {"choice": "struct", "training_data": "global", "epochs": 7}}
     (h,) = headline_specs(chosen, flapless, train, {}, seed=0)
     assert h.feature_set == "long_struct_no_lef" and h.train["epochs"] == 7
+
+
+def test_an_aircraft_with_a_declared_effect_trains_every_set_with_its_terms():
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from sysid.compare.checks import baseline_models
+    from sysid.compare.headline import candidate_jobs, headline_specs
+    from sysid.compare.stages import declared_effects
+    from sysid.compare.specs import effects_of
+
+    cfg = RunConfig.from_preset("thesis", feature_sets=("fs2", "phys", "struct"))
+    camp = campaign_preset("reduced")
+    train = dict(cfg.training, seed=0)
+    cessna = {"d": 1, "absent": ["lef"], "effects": ["propwash"]}
+    assert effects_of(cessna) == ("propwash",) and effects_of({"d": 1}) == ()
+    specs = model_specs(camp, ("features",), cessna, train, cfg.feature_sets)
+    assert {s.feature_set for s in specs} == {
+        "long_fs2_no_lef_propwash", "long_phys_no_lef_propwash", "long_struct_no_lef_propwash",
+        "lat_phys_no_lef_propwash", "lat_struct_no_lef_propwash", "lat_fs2_propwash"}
+    for s in specs:
+        assert any("thrust/qbar" in e for e in s.features["expressions"]), s.label
+    jobs = cv_jobs(camp, ("features",), None, cfg.feature_sets, ("lef",), ("propwash",))
+    assert all(fs.name.endswith("_propwash") for *_, fs, _ in jobs)
+    cands = candidate_jobs(("Cn",), ("struct",), {}, absent=("lef",), effects=("propwash",))
+    assert {j[2].name for j in cands} == {"lat_struct_no_lef_propwash"}
+    chosen = {"Cm": {"choice": "phys", "training_data": "global", "epochs": 7}}
+    (h,) = headline_specs(chosen, cessna, train, {}, seed=0)
+    assert h.feature_set == "long_phys_no_lef_propwash"
+    models = baseline_models("Cm", pd.DataFrame({"alpha_rad": [0.0, 0.1]}), ("lef",),
+                             ("propwash",))
+    assert "elevator*thrust/qbar" in models["ols"].features.expressions
+    assert "elevator*thrust/qbar" in models["mof"].features.expressions
+    # the F-16's logs declare none; one run identifies one aircraft
+    log = lambda meta: SimpleNamespace(meta=meta)  # noqa: E731
+    assert declared_effects([log({}), log({"aero_effects": None})]) == ()
+    assert declared_effects([log({"aero_effects": ["propwash"]})] * 2) == ("propwash",)
+    with pytest.raises(CompareError, match="different aerodynamic effects"):
+        declared_effects([log({}), log({"aero_effects": ["propwash"]})])

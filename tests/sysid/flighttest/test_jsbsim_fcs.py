@@ -141,6 +141,10 @@ def test_a_command_left_around_the_bypass_is_refused_with_its_path():
                                             r" <- fcs/pitch-pid <- fcs/pitch-error <- "
                                             r"fcs/elevator-cmd-norm"):
         bypass_fcs(_FBW)
+    # A bypass of the roll channel alone leaves the pitch channel's FCS path, as asked.
+    _, _, applied = bypass_fcs(_FBW, {"fcs/left-aileron-control": "aileron",
+                                      "fcs/right-aileron-control": "aileron"})
+    assert set(applied.values()) == {"aileron"}
     with pytest.raises(CampaignError, match="has no component.*fcs/pitch-pid"):
         bypass_fcs(_FBW, {"fcs/nothing": "elevator"})
     with pytest.raises(CampaignError, match="2 inputs"):
@@ -202,14 +206,27 @@ def test_campaign_files_carry_the_fcs_settings():
                                   fcs_bypass={"fcs/x": "canard"})
     with pytest.raises(CampaignError, match="JSBSim plant's"):
         thesis_campaign().replace(fcs="bypassed")
+    with pytest.raises(CampaignError, match="aero_effects.*'propwash'"):
+        thesis_campaign().replace(plant="jsbsim:c172p", aero_effects=("ground_effect",))
+    with pytest.raises(CampaignError, match="JSBSim plant's"):
+        thesis_campaign().replace(aero_effects=("propwash",))
 
 
 # --- flown in JSBSim ---------------------------------------------------------------------
 
-def _f16_bypass():
+# JSBSim's F-16 bypassed at every actuator's input, its yaw damper disconnected; the
+# campaign's own bypass is of the yaw channel alone.
+_F16_EVERY_ACTUATOR = (("fcs/elevator-position-normalized", "elevator"),
+                       ("fcs/aileron-position", "aileron"), ("fcs/aileron-control", "aileron"),
+                       ("fcs/rudder-position", "rudder"), ("fcs/yaw-load-pid", "off"))
+
+
+def _f16_campaign_bypass():
+    from pathlib import Path
+
     from sysid.flighttest.campaign import load_campaign
 
-    path = __import__("pathlib").Path(__file__).parents[3] / "campaigns" / "jsbsim_f16.toml"
+    path = Path(__file__).parents[3] / "campaigns" / "jsbsim_f16.toml"
     return tuple(load_campaign(path).fcs_bypass.items())
 
 
@@ -240,7 +257,7 @@ def test_the_f16_bypassed_moves_its_surfaces_only_with_the_inputs():
     from sysid.flighttest.jsbsim_plant import JSBSimPlant, fly_record, shaped_inputs
 
     t = np.arange(0.0, 4.0, 0.01)
-    bypassed = JSBSimPlant("f16", fcs="bypassed", fcs_bypass=_f16_bypass())
+    bypassed = JSBSimPlant("f16", fcs="bypassed", fcs_bypass=_F16_EVERY_ACTUATOR)
     with pytest.raises(CampaignError, match="fcs/aileron-pos-rad"):
         fly_record(JSBSimPlant("f16", fcs="bypassed"), 0.6, 10000.0, t)
     trim = fly_record(bypassed, 0.6, 10000.0, t[:3]).meta["trim_residual"]
@@ -263,6 +280,13 @@ def test_the_f16_bypassed_moves_its_surfaces_only_with_the_inputs():
     assert_allclose(free["rudder_deg"] - free["rudder_deg"][0], 0.524 * shaped, rtol=0,
                     atol=1e-9)
     assert np.ptp(kept["rudder_deg"]) < 0.5 * np.ptp(free["rudder_deg"])
+    # The campaign's bypass, of the yaw channel alone: the same rudder, while the pitch
+    # and roll loops still act (on the elevator, as kept).
+    yaw = fly_record(JSBSimPlant("f16", fcs="bypassed", fcs_bypass=_f16_campaign_bypass()),
+                     0.6, 10000.0, t, rudder).data
+    assert_allclose(yaw["rudder_deg"] - yaw["rudder_deg"][0], 0.524 * shaped, rtol=0,
+                    atol=1e-9)
+    assert yaw["elevator_deg"].std() > 5e-4
 
 
 def test_the_f16_logs_the_leading_edge_flap_its_fcs_schedules():

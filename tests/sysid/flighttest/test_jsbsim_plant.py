@@ -125,6 +125,7 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
 
     camp = load_campaign(Path(__file__).parents[2] / "data" / "c172p_tiny.toml")
     assert camp.plant == "jsbsim:c172p" and camp.latitude_deg == 37.6
+    assert camp.aero_effects == ("propwash",)
     assert load_campaign_text(tmp_path, campaign_to_toml(camp)) == camp   # round trip
     logs = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
     assert [lg.name for lg in logs] == [p.name for p in camp.points]
@@ -133,6 +134,7 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
         # Sized to the targets (alpha 4 deg, bank 30 deg, sideslip 4 deg: within 20 %).
         assert lg.meta["requirement_met"], (lg.name, lg.meta["peak_response_deg"])
         assert lg.meta["plant"] == "jsbsim:c172p" and lg.meta["sensor_preset"] == "flight_test"
+        assert lg.meta["aero_effects"] == ["propwash"]
         # The sensors measure the truth with their errors.
         err = lg.data["alpha_rad"] - lg.data["true_alpha_rad"]
         assert 0 < err.abs().max() < 0.01
@@ -141,7 +143,10 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
     from sysid.coefficients.preprocess import preprocess_logs
     from sysid.identification.features import absent_surfaces
 
+    from sysid.compare.stages import declared_effects
+
     assert absent_surfaces(preprocess_logs(logs)) == ("lef",)
+    assert declared_effects(logs) == ("propwash",)
     again = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
     for a, b in zip(logs, again):
         assert a.data.equals(b.data)

@@ -336,3 +336,56 @@ def test_absent_surfaces_are_missing_or_still_columns(frame):
     assert absent_surfaces(df.assign(lef_deg=[0.0, 0.0, 1e-6], rudder_deg=moved)) == ()
     # a NaN is not a still surface: the data's own checks name it
     assert absent_surfaces(df.assign(lef_deg=[0.0, np.nan, 0.0], rudder_deg=[1, 2, 3])) == ()
+
+
+def test_with_effects_adds_the_terms_an_aircraft_declares():
+    from sysid.flighttest.campaign import AERO_EFFECTS
+    from sysid.identification.features import (EFFECT_TERMS, LATERAL_PHYS, LATERAL_TERMS,
+                                               LONGITUDINAL_PHYS)
+
+    assert tuple(EFFECT_TERMS) == AERO_EFFECTS
+    got = LONGITUDINAL_PHYS.with_effects(("propwash",), "longitudinal")
+    assert got.name == "long_phys_propwash"
+    assert got.expressions == LONGITUDINAL_PHYS.expressions + ("thrust/qbar",
+                                                               "elevator*thrust/qbar")
+    assert LATERAL_TERMS.with_effects(["propwash"], "lateral").expressions[-1] == \
+        "rudder*thrust/qbar"
+    # none declared (the F-16): the same set, whose name and cache key stay
+    assert LATERAL_PHYS.with_effects((), "lateral") is LATERAL_PHYS
+    assert LONGITUDINAL_PHYS.for_aircraft("longitudinal") is LONGITUDINAL_PHYS
+    # a term the set has already is not repeated
+    has = custom("mine", ("alpha", "thrust/qbar"))
+    assert has.with_effects(("propwash",), "longitudinal").expressions == (
+        "alpha", "thrust/qbar", "elevator*thrust/qbar")
+    # absent surfaces first, then the effects, in the name as in the terms
+    both = LONGITUDINAL_PHYS.for_aircraft("longitudinal", ("lef",), ("propwash",))
+    assert both.name == "long_phys_no_lef_propwash"
+    assert "lef" not in both.expressions and "thrust/qbar" in both.expressions
+    with pytest.raises(FeatureError, match="Unknown aerodynamic effect"):
+        LONGITUDINAL_PHYS.with_effects(("ground_effect",), "longitudinal")
+    with pytest.raises(FeatureError, match="group"):
+        LONGITUDINAL_PHYS.with_effects(("propwash",), "long")
+
+
+def test_the_propwash_terms_make_a_slipstream_moment_exact_for_least_squares():
+    # A pitching moment whose elevator term acts on the slipstream's dynamic pressure,
+    # (1 + k*T/qbar) times the free stream's, as JSBSim's Cessna's does: exact with the
+    # propwash terms, not without them.
+    from sysid.identification.baselines import OLSRegressor
+    from sysid.identification.features import LONGITUDINAL_PHYS
+
+    rng = np.random.default_rng(3)
+    n = 400
+    df = pd.DataFrame({"alpha_rad": rng.uniform(-0.05, 0.2, n), "beta_rad": rng.normal(0, 0.02, n),
+                       "elevator_deg": rng.uniform(-10, 10, n), "lef_deg": 0.0,
+                       "qhat": rng.normal(0, 0.01, n), "thrust_lbf": rng.uniform(100, 500, n),
+                       "qbar_psf": rng.uniform(15, 45, n)})
+    df["cm_ref"] = (0.02 - 0.9 * df.alpha_rad - 12.0 * df.qhat
+                    - 0.02 * df.elevator_deg * (1.0 + 0.012 * df.thrust_lbf / df.qbar_psf)
+                    + 1e-4 * df.thrust_lbf / df.qbar_psf)
+    plain = LONGITUDINAL_PHYS.without(("lef",))
+    with_pw = plain.with_effects(("propwash",), "longitudinal")
+    err = {fs.name: np.sqrt(np.mean((OLSRegressor(fs, "cm_ref").fit(df).predict(df)
+                                     - df.cm_ref) ** 2)) for fs in (plain, with_pw)}
+    assert err[with_pw.name] < 1e-12
+    assert err[plain.name] > 1e-4
