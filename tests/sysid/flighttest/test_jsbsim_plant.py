@@ -273,12 +273,18 @@ def test_an_identified_cessna_flies_its_jsbsim_logs_in_the_projects_plant():
     data = preprocess_logs(logs)
     lon = custom("lon", ("alpha", "alpha**2", "elevator", "qhat", "thrust"))
     lat = custom("lat", ("beta", "aileron", "rudder", "phat", "rhat", "alpha*beta"))
-    models = {coef: OLSRegressor(fs, "true_" + target).fit(data) for coef, target, fs in (
-        ("CD", "cd", lon), ("CL", "clift", lon), ("Cm", "cm_ref", lon),
-        ("CY", "cy", lat), ("Cl", "cl_ref", lat), ("Cn", "cn_ref", lat))}
     excited = {"short_period": ("alpha_rad", "q_rps"), "bank_to_bank": ("p_rps", "phi_rad"),
                "dutch_roll": ("beta_rad", "r_rps")}
-    for log, rec in zip(logs, fly_logs(logs, aero_model=IdentifiedAeroModel(models))):
-        assert not rec.diverged, (log.name, rec.reason)
-        for ch in excited[log.meta["manoeuvre"]]:
-            assert rec.metrics[ch]["theil_u"] < 0.05, (log.name, ch, rec.metrics[ch])
+    # Also with the terms of the slipstream the campaign declares (thrust/qbar...),
+    # which the flown model evaluates from the flown dynamic pressure and the logged
+    # thrust (Theil U measured 0.007 to 0.014).
+    for lon_fs, lat_fs in ((lon, lat), (lon.with_effects(camp.aero_effects, "longitudinal"),
+                                        lat.with_effects(camp.aero_effects, "lateral"))):
+        models = {coef: OLSRegressor(fs, "true_" + target).fit(data) for coef, target, fs in (
+            ("CD", "cd", lon_fs), ("CL", "clift", lon_fs), ("Cm", "cm_ref", lon_fs),
+            ("CY", "cy", lat_fs), ("Cl", "cl_ref", lat_fs), ("Cn", "cn_ref", lat_fs))}
+        for log, rec in zip(logs, fly_logs(logs, aero_model=IdentifiedAeroModel(models))):
+            assert not rec.diverged, (lon_fs.name, log.name, rec.reason)
+            for ch in excited[log.meta["manoeuvre"]]:
+                assert rec.metrics[ch]["theil_u"] < 0.05, (lon_fs.name, log.name, ch,
+                                                           rec.metrics[ch])
