@@ -383,7 +383,7 @@ def _fly_jsbsim(points, campaign, fidelity, sensors, seed, accel_pos_ft):
         # An aircraft without a leading-edge flap has no sensor of it: its log carries
         # the plant's 0, unmeasured (a converted real log would too), which the feature
         # sets then read as absent (sysid.identification.features.absent_surfaces).
-        if not d[TRUTH_PREFIX + "lef_deg"].any():
+        if rec.meta.get("lef_property") is None:
             d["lef_deg"] = d[TRUTH_PREFIX + "lef_deg"]
         meta = dict(rec.meta)
         meta.update({

@@ -46,8 +46,8 @@ from ..kinematics import accelerometer_reading
 from .flightlog import TRUTH_PREFIX, FlightLog
 from .jsbsim_fcs import bypass_fcs
 
-__all__ = ["JSBSimPlant", "COMMANDS", "FCS_MODES", "jsbsim_available", "trim_point", "fly_record",
-           "shaped_inputs"]
+__all__ = ["JSBSimPlant", "COMMANDS", "FCS_MODES", "jsbsim_available", "trim_point",
+           "fly_record", "shaped_inputs"]
 
 #: Control channels a record's inputs may drive: the schema's surface -> JSBSim command
 #: (normalised, -1..1) and the sign that turns a positive command into the schema's
@@ -107,8 +107,9 @@ class JSBSimPlant:
     fcs_bypass : tuple of (str, str)
         With ``fcs='bypassed'``: ``(component property, control)`` pairs, the
         components to bypass and the control whose command each reads (``elevator``,
-        ``aileron``, ``rudder``), or ``'off'`` for a component to disconnect. Empty: those writing JSBSim's standard surface
-        positions (:func:`~sysid.flighttest.jsbsim_fcs.default_bypass`).
+        ``aileron``, ``rudder``), or ``'off'`` for a component to disconnect. Empty:
+        those writing JSBSim's standard surface positions
+        (:func:`~sysid.flighttest.jsbsim_fcs.default_bypass`).
     latitude_deg, longitude_deg : float
         Geodetic position of every record's start (deg).
     heading_deg : float
@@ -196,6 +197,12 @@ def _bypassed_definition(root, aircraft, bypass):
                 systems[file] = cand.read_text()
                 break
     return bypass_fcs(text, dict(bypass) if bypass else None, systems)
+
+
+def _bypass_applied(plant):
+    """``{component: control}``: the bypass a bypassed plant's definition applies."""
+    root = _aircraft_dir(_jsbsim(), plant)[0]
+    return dict(_bypassed_definition(str(root), plant.aircraft, plant.fcs_bypass)[2])
 
 
 def _load_bypassed(fdm, plant):
@@ -523,9 +530,9 @@ def _log(plant, fdm, mach, alt_ft, t, v, cmd, trim, name):
         d[TRUTH_PREFIX + k + "_ref"] = c_ref[:, j]
     lat = float(plant.latitude_deg)
     meta = {"plant": plant.name, "aircraft": plant.aircraft, "fcs": plant.fcs,
-            **({"fcs_bypass": dict(_bypassed_definition(
-                str(_aircraft_dir(_jsbsim(), plant)[0]), plant.aircraft, plant.fcs_bypass)[2])}
-               if plant.fcs == "bypassed" else {}),
+            **({"fcs_bypass": _bypass_applied(plant)} if plant.fcs == "bypassed" else {}),
+            # The flap property the log's lef_deg reads, or None (the aircraft has none).
+            "lef_property": _LEF if "lef_rad" in v else None,
             "s_ft2": s, "b_ft": b, "cbar_ft": cbar, "xcg_ref_cbar": 0.25,
             "accel_pos_ft": [float(x) for x in plant.accel_pos_ft],
             # The propulsion block (prop_*) carries the engines' forces and moments.

@@ -303,3 +303,7 @@ def test_the_f16_logs_the_leading_edge_flap_its_fcs_schedules():
     assert_allclose(fast.data["lef_deg"], 0.0, rtol=0, atol=0)
     cessna = fly_record(JSBSimPlant("c172p"), 0.16, 5000.0, t)
     assert not cessna.data["lef_deg"].any()
+    # Each log says where its flap came from: a campaign then measures the F-16's with
+    # its sensors, in and out, and carries the Cessna's 0 unmeasured.
+    assert slow.meta["lef_property"] == fast.meta["lef_property"] == "fcs/lef-pos-rad"
+    assert cessna.meta["lef_property"] is None
