@@ -61,9 +61,6 @@ SURFACE_PROPERTIES = {"fcs/elevator-pos-rad": "elevator",
                       "fcs/right-aileron-pos-rad": "aileron",
                       "fcs/rudder-pos-rad": "rudder"}
 
-# The XML elements of an FCS component that are not components (a channel's members
-# are components; these are their settings).
-_COMPONENT_PARENTS = ("channel",)
 _PROPERTY = re.compile(r"-?\b([a-z][a-z0-9_\-]*(?:/[a-zA-Z0-9_\-\.\[\]]+)+)")
 
 
@@ -110,7 +107,7 @@ def _component(el, source):
     inputs = tuple(i.text.strip() for i in el.findall("input") if i.text)
     text = ET.tostring(el, encoding="unicode")
     # A value attribute names a property when it is not a number (switch tests).
-    values = [v for v in re.findall(r'value="([^"]+)"', text)]
+    values = re.findall(r'value="([^"]+)"', text)
     found = _PROPERTY.findall(re.sub(r"<[^>]*>", " ", text)) + [
         v.lstrip("-").strip() for v in values if _PROPERTY.fullmatch(v.strip())]
     reads = {p for p in found if p not in writes}
