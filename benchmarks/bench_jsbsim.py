@@ -4,7 +4,7 @@ built-in F-16 plant on the same points (issue 23).
 The points: the first 50 of ``campaigns/jsbsim_f16.toml`` (the thesis' test points that
 JSBSim's F-16 trims: short periods, bank-to-banks and Dutch rolls), flown with ideal
 sensors, each trimmed, sized and flown: by JSBSim's ``f16`` (one aircraft at a time, its
-fly-by-wire bypassed at the actuators' inputs, as the campaign says) and by the
+fly-by-wire as the campaign says: kept in pitch and roll, bypassed in yaw) and by the
 built-in F-16 plant (one vectorised batch). Also the 42 manoeuvres of
 ``campaigns/jsbsim_c172p.toml``. Every flight is timed from an empty start (no
 campaign folder), in this process; JSBSim's first load is included.
