@@ -40,7 +40,7 @@ def main(argv=None):
     from sysid.identification.baselines import OLSRegressor
     from sysid.identification.datasets import COEFFICIENTS, coefficient_data
     from sysid.identification.features import (LATERAL_PHYS, LONGITUDINAL_PHYS,
-                                               absent_surfaces)
+                                               absent_surfaces, custom)
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--folder", default=None, help="campaign folder (fly or resume)")
@@ -69,8 +69,8 @@ def main(argv=None):
         plain = base[group].for_aircraft(group, absent)
         pw = base[group].for_aircraft(group, absent, ("propwash",))
         sets = {"phys": plain, "+propwash": pw,
-                "+alphadot": plain.__class__(plain.name + "_adot", plain.expressions + ("adothat",)),
-                "+both": pw.__class__(pw.name + "_adot", pw.expressions + ("adothat",))}
+                "+alphadot": custom(plain.name + "_adot", plain.expressions + ("adothat",)),
+                "+both": custom(pw.name + "_adot", pw.expressions + ("adothat",))}
         cells = []
         for v in variants:
             m = OLSRegressor(sets[v], truth).fit(cd.train)

@@ -183,19 +183,16 @@ def test_a_component_writing_into_the_bypassed_path_is_found_and_disconnected():
         bypass_fcs(xml, {"fcs/rudder-actuator": "rudder", "fcs/yaw-error": "off"})
 
 
-def test_campaign_files_carry_the_fcs_settings():
+def test_campaign_files_carry_the_fcs_settings(tmp_path):
     from sysid.flighttest.campaign import campaign_to_toml, load_campaign, thesis_campaign
 
     bypass = {"fcs/elevator-position-normalized": "elevator", "fcs/aileron-position": "aileron"}
     c = thesis_campaign().replace(plant="jsbsim:f16", fcs="bypassed", fcs_bypass=bypass)
     text = campaign_to_toml(c)
     assert 'fcs = "bypassed"' in text
-    from pathlib import Path
-    import tempfile
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "c.toml"
-        path.write_text(text)
-        back = load_campaign(path)
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    back = load_campaign(path)
     assert back.fcs == "bypassed" and back.fcs_bypass == bypass
     with pytest.raises(CampaignError, match="fcs"):
         thesis_campaign().replace(plant="jsbsim:f16", fcs="off")
