@@ -13,10 +13,10 @@ reconstructed data can beat by much. The terms:
   (``long_phys_no_lef``, ``lat_phys_no_lef``);
 * ``+propwash``: with the slipstream terms the campaign declares (``EFFECT_TERMS``:
   ``thrust/qbar``, ``elevator*thrust/qbar``; ``rudder*thrust/qbar``), as the run has them;
-* ``+alphadot``: with ``alphadot*cbar/(2V)`` (alpha differentiated along each record),
-  the term of JSBSim's ``CLadot`` and ``Cmadot``, which the feature sets lack: a flown
-  model would need alpha-dot in flight;
-* ``+both``.
+* ``+alphadot``: with the ``alphadot`` effect's term ``adothat`` (``alphadot*cbar/(2V)``,
+  alpha differentiated by the run's differentiator), the term of JSBSim's ``CLadot`` and
+  ``Cmadot``; a flown model solves for alpha-dot in the plant;
+* ``+both``: the two effects the campaign declares, as the run has them.
 
 Run: ``python benchmarks/bench_aero_terms.py [--folder DIR]`` (``--folder``: a campaign
 folder to fly into or resume from).
@@ -40,7 +40,7 @@ def main(argv=None):
     from sysid.identification.baselines import OLSRegressor
     from sysid.identification.datasets import COEFFICIENTS, coefficient_data
     from sysid.identification.features import (LATERAL_PHYS, LONGITUDINAL_PHYS,
-                                               absent_surfaces, custom)
+                                               absent_surfaces)
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--folder", default=None, help="campaign folder (fly or resume)")
@@ -50,11 +50,6 @@ def main(argv=None):
     logs = fly_campaign(camp, args.folder, sensors="ideal", seed=0)
     data = preprocess_logs(logs)
     flown_s = time.perf_counter() - t0
-    cbar = np.array([lg.meta["cbar_ft"] for lg in logs])
-    adot = np.concatenate([np.gradient(lg.data["alpha_rad"].to_numpy(),
-                                       lg.data["t_s"].to_numpy()) for lg in logs])
-    data["adothat"] = adot * np.repeat(cbar, [len(lg.data) for lg in logs]) / (
-        2.0 * data["vt_fps"].to_numpy())
     absent = absent_surfaces(data)
     base = {"longitudinal": LONGITUDINAL_PHYS, "lateral": LATERAL_PHYS}
     variants = ("phys", "+propwash", "+alphadot", "+both")
@@ -66,11 +61,9 @@ def main(argv=None):
         truth = "true_" + target
         val = cd.validation
         floor = float(np.mean((val[target] - val[truth]) ** 2))
-        plain = base[group].for_aircraft(group, absent)
-        pw = base[group].for_aircraft(group, absent, ("propwash",))
-        sets = {"phys": plain, "+propwash": pw,
-                "+alphadot": custom(plain.name + "_adot", plain.expressions + ("adothat",)),
-                "+both": custom(pw.name + "_adot", pw.expressions + ("adothat",))}
+        sets = {v: base[group].for_aircraft(group, absent, effects) for v, effects in
+                (("phys", ()), ("+propwash", ("propwash",)), ("+alphadot", ("alphadot",)),
+                 ("+both", ("propwash", "alphadot")))}
         cells = []
         for v in variants:
             m = OLSRegressor(sets[v], truth).fit(cd.train)

@@ -37,7 +37,8 @@ from .units import RAD2DEG
 
 __all__ = [
     "AERO_OUTPUT_NAMES", "AeroContext", "TableAeroModel",
-    "table_aero_model", "nondimensional_rates", "evaluate_aero_model",
+    "table_aero_model", "nondimensional_rates", "evaluate_aero_model", "solve_alpha_dot",
+    "ALPHA_DOT_TOL_RPS", "ALPHA_DOT_MAX_EVALS",
 ]
 
 #: Columns of an aerodynamic model's output, in order.
@@ -62,6 +63,10 @@ class AeroContext:
         The caller's aerodynamic data folder.
     mach, qbar_psf : ndarray, shape (n,)
         Mach number and dynamic pressure (lbf/ft^2) of each row.
+    alpha_dot_rps : ndarray, shape (n,), or None
+        The rate of the angle of attack (rad/s) at which the plant evaluates a model
+        that declares ``uses_alpha_dot = True`` (:func:`solve_alpha_dot`); None for
+        every other model.
     """
 
     params: dict
@@ -70,6 +75,7 @@ class AeroContext:
     data_dir: object
     mach: np.ndarray
     qbar_psf: np.ndarray
+    alpha_dot_rps: object = None
 
 
 def nondimensional_rates(state, params):
@@ -142,15 +148,17 @@ def _bad_row(bad):
     return int(row), AERO_OUTPUT_NAMES[col]
 
 
-def evaluate_aero_model(aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar):
+def evaluate_aero_model(aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar,
+                        alpha_dot=None):
     """Call ``aero_model`` on flat plant arrays; check and split its output.
 
     Returns the six flat coefficient arrays ``(cx, cy, cz, cl, cm_ref, cn_ref)``.
     Raises :class:`AeroModelError` (flat batch index) for a bad output.
+    ``alpha_dot`` (rad/s, (n,)) becomes ``ctx.alpha_dot_rps``.
     """
     n = x[0].shape[0]
     ctx = AeroContext(params=p, hifi=hifi, out_of_range=out_of_range, data_dir=data_dir,
-                      mach=mach, qbar_psf=qbar)
+                      mach=mach, qbar_psf=qbar, alpha_dot_rps=alpha_dot)
     out = aero_model(State(*x), Controls(*u), ctx)
     if out is None:
         raise AeroModelError(f"returned None, not a numeric array of shape ({n}, 6)")
@@ -169,3 +177,69 @@ def evaluate_aero_model(aero_model, x, u, hifi, p, out_of_range, data_dir, mach,
         row, col = _bad_row(nan if nan.any() else ~np.isfinite(arr))
         raise AeroModelError(f"returned {kind}", (row,), col)
     return tuple(np.ascontiguousarray(arr.T))
+
+
+#: Convergence of :func:`solve_alpha_dot`: the largest |residual| it accepts, relative
+#: to ``1 + |alpha-dot|`` (rad/s).
+ALPHA_DOT_TOL_RPS = 1e-12
+# Beyond this relative residual after the last evaluation, the solve has failed.
+_ALPHA_DOT_FAIL = 1e-6
+#: Most evaluations of the model per plant call in :func:`solve_alpha_dot`; a model
+#: affine in alpha-dot (a derivative term, a structured network's) takes three.
+ALPHA_DOT_MAX_EVALS = 8
+
+
+def solve_alpha_dot(evaluate, alpha_dot_of, n):
+    """Solve for the rate of the angle of attack of a model that reads it.
+
+    A term in alpha-dot (the downwash lag at the tail, e.g. ``CL_alphadot``) makes the
+    equations of motion implicit: the forces depend on alpha-dot, which depends on
+    the forces. This finds, row by row, the fixed point ``a = alpha_dot_of(evaluate(a))``
+    by the secant method, started at ``a = 0`` and at the first update. The residual
+    ``alpha_dot_of(evaluate(a)) - a`` of a model affine in ``a`` is affine, so the
+    first secant step is exact (three evaluations); other models iterate until the
+    residual is at most :data:`ALPHA_DOT_TOL_RPS` times ``1 + |a|``, for at most
+    :data:`ALPHA_DOT_MAX_EVALS` evaluations; a row still off by more than 1e-6 times
+    that then fails. Non-finite rows (a diverged flight) are left as they are.
+
+    Parameters
+    ----------
+    evaluate : callable
+        ``evaluate(a) -> coefficients`` for ``a`` an (n,) array of alpha-dot (rad/s).
+    alpha_dot_of : callable
+        ``alpha_dot_of(coefficients) -> (n,)``: the alpha-dot the equations of motion
+        give for those coefficients.
+    n : int
+        Number of rows.
+
+    Returns
+    -------
+    (ndarray, object)
+        The solved alpha-dot (rad/s), shape (n,), and ``evaluate`` of it.
+
+    Raises
+    ------
+    AeroModelError
+        The iteration did not converge (the model's alpha-dot term cancels the
+        kinematic one, or is too nonlinear in it), naming the worst row.
+    """
+    a_prev = np.zeros(n)
+    r_prev = np.asarray(alpha_dot_of(evaluate(a_prev)), float)    # residual at a = 0
+    a = r_prev                                                     # the first update
+    for _ in range(ALPHA_DOT_MAX_EVALS - 1):
+        c = evaluate(a)
+        r = np.asarray(alpha_dot_of(c), float) - a
+        if not (np.abs(r) > ALPHA_DOT_TOL_RPS * (1.0 + np.abs(a))).any():
+            return a, c           # (a non-finite row, a diverged flight's, is no failure)
+        den = r - r_prev
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(den != 0.0, r * (a - a_prev) / den, 0.0)
+        a_prev, r_prev = a, r
+        a = a - step
+    miss = np.abs(r) > _ALPHA_DOT_FAIL * (1.0 + np.abs(a))
+    if not miss.any():
+        return a, c
+    bad = int(np.argmax(miss))
+    raise AeroModelError(f"alpha-dot did not converge in {ALPHA_DOT_MAX_EVALS} evaluations "
+                         f"(residual {float(r[bad]):.3g} rad/s); the model's alpha-dot term "
+                         f"must not cancel the kinematic rate", (bad,))

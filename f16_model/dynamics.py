@@ -21,7 +21,7 @@ from .aero import (
     packed_hifi_tables,
     packed_lofi_tables,
 )
-from .aero_model import evaluate_aero_model
+from .aero_model import evaluate_aero_model, solve_alpha_dot
 from .atmosphere import TROPOPAUSE_FT
 from .errors import AeroModelError, InputError, OutOfTableRangeError
 from .params import DEFAULT_PARAMS
@@ -137,6 +137,38 @@ def _full_tensor_rates(res, moments, p, q, r, jx, jy, jz, jxz, heng, products):
     res[_ROW.p_rps], res[_ROW.q_rps], res[_ROW.r_rps] = w_dot.T
 
 
+def _aero_at_alpha_dot(aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar, vt):
+    """The coefficients of a model that reads alpha-dot (``uses_alpha_dot``), evaluated
+    at the alpha-dot they give (:func:`~f16_model.aero_model.solve_alpha_dot`).
+
+    The alpha-dot of given coefficients is :func:`plant_flat`'s, from the body-axis x
+    and z accelerations: ``(ub*wdot - wb*udot)/(ub^2 + wb^2)``, ``vt`` floored as there.
+    """
+    _, _, _, phi, theta, _, _, alpha, beta, pr, qr, rr = x
+    thrust = u[0]
+    cb = np.cos(beta)
+    ub, vb, wb = vt * np.cos(alpha) * cb, vt * np.sin(beta), vt * np.sin(alpha) * cb
+    m = p["mass_slug"]
+    g = G_DYNAMICS_FPS2
+    qs_m = qbar * p["s_ft2"] / m
+    udot0 = rr * vb - qr * wb - np.sin(theta) * g + thrust / m
+    wdot0 = qr * ub - pr * vb + np.cos(theta) * g * np.cos(phi)
+    ext = p.get("external")
+    if ext is not None:
+        udot0 = udot0 + ext[0] / m
+        wdot0 = wdot0 + ext[2] / m
+    den = ub * ub + wb * wb
+
+    def alpha_dot_of(c):
+        return (ub * (wdot0 + qs_m * c[2]) - wb * (udot0 + qs_m * c[0])) / den
+
+    def evaluate(a):
+        return evaluate_aero_model(aero_model, x, u, hifi, p, out_of_range, data_dir, mach,
+                                   qbar, alpha_dot=a)
+
+    return solve_alpha_dot(evaluate, alpha_dot_of, np.shape(alpha)[0])[1]
+
+
 def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
                aero_model=None, res=None, extras=True):
     """The plant on flat arrays: the kernel behind :func:`plant`, ``nlplant``, trim and
@@ -162,7 +194,9 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
     full : bool
         False: the derivatives only (``xdot``).
     aero_model : callable, optional
-        None (tables) or a callable (see :mod:`f16_model.aero_model`).
+        None (tables) or a callable (see :mod:`f16_model.aero_model`). One with a true
+        ``uses_alpha_dot`` attribute reads ``ctx.alpha_dot_rps`` and is evaluated at
+        the alpha-dot its coefficients give (:func:`_aero_at_alpha_dot`).
     res : ndarray, shape (18, n), optional
         Where the results go, rows as :func:`nlplant`'s outputs
         (:class:`~f16_model.state.OutputIndex`).
@@ -224,6 +258,9 @@ def plant_flat(x, u, hifi, p, out_of_range="raise", data_dir=None, full=True,
             cx, cy, cz, cl, cm_ref, cn_ref = coefficients_flat(
                 alpha_deg, beta_deg, el, ail, rud, lef, phat, qhat, rhat,
                 hifi, out_of_range, data_dir)
+    elif getattr(aero_model, "uses_alpha_dot", False):
+        cx, cy, cz, cl, cm_ref, cn_ref = _aero_at_alpha_dot(
+            aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar, vt)
     else:
         cx, cy, cz, cl, cm_ref, cn_ref = evaluate_aero_model(
             aero_model, x, u, hifi, p, out_of_range, data_dir, mach, qbar)

@@ -55,7 +55,7 @@ from ..flighttest.flightlog import TRUTH_PREFIX, FlightLog, checked_columns
 from ..kinematics import accel_to_cg, cross
 
 __all__ = ["preprocess", "preprocess_logs", "STATE_COLUMNS", "RATE_COLUMNS",
-           "COEFFICIENT_COLUMNS", "PROP_COLUMNS", "PRODUCT_COLUMNS"]
+           "ALPHADOT_COLUMN", "COEFFICIENT_COLUMNS", "PROP_COLUMNS", "PRODUCT_COLUMNS"]
 
 #: States and controls carried into the modelling data set.
 STATE_COLUMNS = ("t_s", "alpha_rad", "beta_rad", "vt_fps", "mach", "alt_ft", "qbar_psf",
@@ -64,6 +64,10 @@ STATE_COLUMNS = ("t_s", "alpha_rad", "beta_rad", "vt_fps", "mach", "alt_ft", "qb
 #: Nondimensional body rates ``p*b/(2V)``, ``q*cbar/(2V)``, ``r*b/(2V)`` of the measured
 #: rates and airspeed, formed as the plant forms them (the aerodynamic models' inputs).
 RATE_COLUMNS = ("phat", "qhat", "rhat")
+#: Nondimensional rate of the angle of attack ``alpha_dot*cbar/(2V)``, alpha differentiated
+#: along the record by the run's differentiator (the input of the ``alphadot`` effect's
+#: term, e.g. JSBSim's ``CLadot`` and ``Cmadot``; flown with alpha-dot solved in the plant).
+ALPHADOT_COLUMN = "alphadot_hat"
 #: Reconstructed coefficients: body forces, lift/drag, moments at the c.g. and at the
 #: reference point (``cl`` is the rolling moment, ``clift`` the lift coefficient).
 COEFFICIENT_COLUMNS = ("cx", "cy", "cz", "cd", "clift", "cl_cg", "cm_cg", "cn_cg",
@@ -124,6 +128,9 @@ def _preprocess_batch(logs, method, angular_accel_rps2, diff_options):
         if not np.isfinite(omega_dot).all():
             raise PreprocessingError("angular_accel_rps2 must be finite.")
         omega_smooth, used = omega, {"method": "given"}
+    # alpha-dot by the same differentiator; its own call, so that p, q, r are untouched.
+    alpha_dot = differentiate(get("alpha_rad"), float(dt[0]), method=method, axis=1,
+                              **diff_options).derivative
     p, q, r = np.moveaxis(omega, -1, 0)
     pd_, qd, rd = np.moveaxis(omega_dot, -1, 0)
     a_s = np.stack([get("ax_fps2"), get("ay_fps2"), get("az_fps2")], axis=-1)
@@ -173,6 +180,8 @@ def _preprocess_batch(logs, method, angular_accel_rps2, diff_options):
     rates = SimpleNamespace(p_rps=p, q_rps=q, r_rps=r, vt_fps=get("vt_fps"))
     names += list(RATE_COLUMNS)
     chans += list(nondimensional_rates(rates, {"b_ft": b, "cbar_ft": c}))
+    names.append(ALPHADOT_COLUMN)
+    chans.append(alpha_dot * (c * (0.5 / np.maximum(rates.vt_fps, 0.01))))
     names += ["p_smooth_rps", "q_smooth_rps", "r_smooth_rps",
               "pdot_rps2", "qdot_rps2", "rdot_rps2", "ax_cg_fps2", "ay_cg_fps2", "az_cg_fps2"]
     chans += list(np.moveaxis(omega_smooth, -1, 0)) + list(np.moveaxis(omega_dot, -1, 0))
@@ -220,7 +229,8 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False
     log : FlightLog
         Any log that follows the schema (``docs/flight-log.md``).
     method : str
-        Differentiator for the angular accelerations (:mod:`sysid.differentiate`).
+        Differentiator for the angular accelerations and alpha-dot
+        (:mod:`sysid.differentiate`).
     angular_accel_rps2 : array_like, shape (T, 3), optional
         Angular accelerations from another source (e.g. an angular accelerometer, or
         the simulator's truth in tests); the rates are then not differentiated.
@@ -233,7 +243,8 @@ def preprocess(log, method=DEFAULT_METHOD, angular_accel_rps2=None, compat=False
     Returns
     -------
     pandas.DataFrame
-        :data:`STATE_COLUMNS`, the nondimensional rates :data:`RATE_COLUMNS`, the smoothed rates ``p_smooth_rps``..., the angular
+        :data:`STATE_COLUMNS`, the nondimensional rates :data:`RATE_COLUMNS` and
+        :data:`ALPHADOT_COLUMN`, the smoothed rates ``p_smooth_rps``..., the angular
         accelerations ``pdot_rps2``..., the c.g. accelerations ``ax_cg_fps2``..., the
         :data:`COEFFICIENT_COLUMNS`, and, when the log carries truth, the true
         coefficients as ``true_<name>`` (same names) and the true accelerations.

@@ -101,7 +101,7 @@ PLANT_KEYS = ("plant", "latitude_deg", "longitude_deg", "heading_deg", "input_la
               "fcs_bypass", "aero_effects")
 #: The aerodynamic effects a campaign may declare (the keys of
 #: :data:`sysid.identification.features.EFFECT_TERMS`).
-AERO_EFFECTS = ("propwash",)
+AERO_EFFECTS = ("propwash", "alphadot")
 #: The top-level tables of a campaign file.
 FILE_TABLES = ("campaign", "cases", "points")
 

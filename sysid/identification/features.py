@@ -44,6 +44,7 @@ alias         column            unit
 ``phat``      ``phat``          --  (p*b/2V)
 ``qhat``      ``qhat``          --  (q*cbar/2V)
 ``rhat``      ``rhat``          --  (r*b/2V)
+``adothat``   ``alphadot_hat``  --  (alpha_dot*cbar/2V)
 ============  ================  =====
 
 The feature sets of the MSc thesis (Tables 5.1 and 5.2) are module constants and are
@@ -99,7 +100,7 @@ ALIASES = MappingProxyType({
     "vt": "vt_fps", "qbar": "qbar_psf", "alt": "alt_ft",
     "phi": "phi_rad", "theta": "theta_rad", "psi": "psi_rad",
     "thrust": "thrust_lbf", "mach": "mach",
-    "phat": "phat", "qhat": "qhat", "rhat": "rhat",
+    "phat": "phat", "qhat": "qhat", "rhat": "rhat", "adothat": "alphadot_hat",
 })
 
 #: Whitelisted functions callable in an expression (NumPy ufuncs, one argument).
@@ -443,7 +444,8 @@ class FeatureSet:
         -------
         FeatureSet
             ``self`` when ``effects`` adds nothing; else a set named
-            ``'<name>_<effect>[_<effect>...]'`` (sorted) with the effects' terms after
+            ``'<name>_<effect>[_<effect>...]'`` (sorted; the effects that add a term
+            to the group) with the effects' terms after
             its own features (a term it has already is not repeated).
 
         Raises
@@ -458,13 +460,15 @@ class FeatureSet:
                                f"{sorted(EFFECT_TERMS)}.")
         if group not in ("longitudinal", "lateral"):
             raise FeatureError(f"group must be 'longitudinal' or 'lateral', got {group!r}.")
-        terms = []
+        terms, named = [], []
         for e in effects:
-            terms += [t for t in EFFECT_TERMS[e][group]
-                      if t not in self.expressions and t not in terms]
+            new = [t for t in EFFECT_TERMS[e][group]
+                   if t not in self.expressions and t not in terms]
+            terms += new
+            named += [e] if new else []
         if not terms:
             return self
-        return FeatureSet(f"{self.name}_{'_'.join(effects)}", self.expressions + tuple(terms))
+        return FeatureSet(f"{self.name}_{'_'.join(named)}", self.expressions + tuple(terms))
 
     def for_aircraft(self, group, absent=(), effects=()):
         """:meth:`without` the ``absent`` surfaces, then :meth:`with_effects`: the set
@@ -562,10 +566,14 @@ FEATURE_SETS = MappingProxyType({fs.name: fs for fs in
 #: effectiveness and adds a pitching moment with the thrust coefficient, here as
 #: ``thrust/qbar`` (the thrust coefficient times the wing area, a constant of the
 #: aircraft): JSBSim's light aircraft take their elevator and rudder moments on the
-#: dynamic pressure of the propeller-induced velocity.
+#: dynamic pressure of the propeller-induced velocity. ``alphadot``: the lag of the
+#: downwash at the tail, as the nondimensional rate of the angle of attack ``adothat``
+#: (JSBSim's ``CLadot``, ``Cmadot``); a model with it is flown with alpha-dot solved in
+#: the plant (:func:`f16_model.dynamics.plant_flat`).
 EFFECT_TERMS = MappingProxyType({
     "propwash": MappingProxyType({"longitudinal": ("thrust/qbar", "elevator*thrust/qbar"),
                                   "lateral": ("rudder*thrust/qbar",)}),
+    "alphadot": MappingProxyType({"longitudinal": ("adothat",), "lateral": ()}),
 })
 
 

@@ -46,10 +46,12 @@ from f16_model.simulate import COMMAND_NAMES, simulate
 from f16_model.state import CONTROL_NAMES, StateIndex
 from f16_model.units import G_DYNAMICS_FPS2, RAD2DEG
 
-from ..coefficients.preprocess import PRODUCT_COLUMNS, PROP_COLUMNS, RATE_COLUMNS
+from ..coefficients.preprocess import (ALPHADOT_COLUMN, PRODUCT_COLUMNS, PROP_COLUMNS,
+                                      RATE_COLUMNS)
 from ..errors import SysidError
 from ..flighttest.flightlog import TRUTH_PREFIX, checked_columns
 from ..kinematics import accelerometer_reading
+from .features import FeatureSet, custom, feature_set
 from .metrics import rmse, theil_u
 from .qualification import TESTS as PART60_TESTS
 from .qualification import QualificationError, part60_check
@@ -197,8 +199,16 @@ class IdentifiedAeroModel:
                                   f"{', '.join(_MODEL_TARGETS)}; missing {missing}.")
         return self.models
 
+    @property
+    def uses_alpha_dot(self):
+        """True when a model reads :data:`~sysid.coefficients.preprocess.ALPHADOT_COLUMN`
+        (its features or its schedule): the plant then solves for alpha-dot
+        (:func:`f16_model.aero_model.solve_alpha_dot`)."""
+        return any(ALPHADOT_COLUMN in _columns_read(m) for m in self.models.values())
+
     def columns(self, state, controls, ctx):
-        """The modelling-data-set columns of flat plant arrays (a dict of (n,) arrays)."""
+        """The modelling-data-set columns of flat plant arrays (a dict of (n,) arrays);
+        ``alphadot_hat`` too when the plant gives alpha-dot (``ctx.alpha_dot_rps``)."""
         cols = {"alpha_rad": state.alpha_rad, "beta_rad": state.beta_rad,
                 "vt_fps": state.vt_fps, "alt_ft": state.alt_ft, "phi_rad": state.phi_rad,
                 "theta_rad": state.theta_rad, "psi_rad": state.psi_rad,
@@ -206,6 +216,10 @@ class IdentifiedAeroModel:
                 "mach": ctx.mach, "qbar_psf": ctx.qbar_psf}
         cols.update(zip(RATE_COLUMNS, nondimensional_rates(state, ctx.params)))
         cols.update({k: getattr(controls, k) for k in _INPUTS})
+        if ctx.alpha_dot_rps is not None:
+            # As nondimensional_rates forms q*cbar/(2V), and preprocessing alphadot_hat.
+            half_v = 0.5 / np.maximum(state.vt_fps, 0.01)
+            cols[ALPHADOT_COLUMN] = ctx.alpha_dot_rps * (ctx.params["cbar_ft"] * half_v)
         return cols
 
     def __call__(self, state, controls, ctx):
@@ -248,6 +262,19 @@ class IdentifiedAeroModel:
         out = np.stack([cx, pred["CY"], cz, pred["Cl"], pred["Cm"], pred["Cn"]], axis=-1)
         out[~ok] = 0.0
         return out
+
+
+def _columns_read(model):
+    """The data columns a coefficient model reads: those of its ``features`` and its
+    ``schedule`` (a structured model's), as far as it names them."""
+    out = set()
+    for attr in ("features", "schedule"):
+        v = getattr(model, attr, None)
+        if v is None:
+            continue
+        fs = feature_set(v) if isinstance(v, (str, FeatureSet)) else custom("_", tuple(v))
+        out |= fs.required_columns()
+    return out
 
 
 @dataclass(frozen=True, eq=False)

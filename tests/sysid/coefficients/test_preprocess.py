@@ -131,3 +131,26 @@ def test_nondimensional_rates_are_formed_from_the_measured_rates(ideal_logs):
         assert_allclose(d["phat"], log.data["p_rps"] * b / (2 * v), rtol=1e-14, atol=0)
         assert_allclose(d["qhat"], log.data["q_rps"] * c / (2 * v), rtol=1e-14, atol=0)
         assert_allclose(d["rhat"], log.data["r_rps"] * b / (2 * v), rtol=1e-14, atol=0)
+
+
+def test_alphadot_hat_is_the_differentiated_angle_of_attack(ideal_logs):
+    """``alphadot_hat = alpha_dot cbar/(2V)`` with alpha differentiated by the run's
+    differentiator: on a known signal, alpha = 0.05 + 0.02 sin(pi t), within 0.2 % of
+    the analytic derivative's amplitude away from the record's ends (1 s each); and
+    exactly the differentiator's derivative (1e-14 relative) with any method."""
+    log = ideal_logs[0]
+    t = log.data["t_s"].to_numpy()
+    data = log.data.copy()
+    data["alpha_rad"] = 0.05 + 0.02 * np.sin(np.pi * t)
+    sine = FlightLog(data, log.meta)
+    c = log.meta["cbar_ft"]
+    v = log.data["vt_fps"].to_numpy()
+    d = preprocess(sine)
+    exact = 0.02 * np.pi * np.cos(np.pi * t) * c / (2 * v)
+    inner = (t > t[0] + 1.0) & (t < t[-1] - 1.0)
+    assert_allclose(d["alphadot_hat"][inner], exact[inner], rtol=0,
+                    atol=2e-3 * np.abs(exact).max())
+    for method in ("central", DEFAULT_METHOD):
+        d = preprocess(sine, method=method)
+        da = differentiate(data["alpha_rad"].to_numpy(), 0.01, method).derivative
+        assert_allclose(d["alphadot_hat"], da * c / (2 * v), rtol=1e-14, atol=1e-18)

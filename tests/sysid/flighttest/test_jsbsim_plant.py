@@ -125,7 +125,7 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
 
     camp = load_campaign(Path(__file__).parents[2] / "data" / "c172p_tiny.toml")
     assert camp.plant == "jsbsim:c172p" and camp.latitude_deg == 37.6
-    assert camp.aero_effects == ("propwash",)
+    assert camp.aero_effects == ("propwash", "alphadot")
     assert load_campaign_text(tmp_path, campaign_to_toml(camp)) == camp   # round trip
     logs = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
     assert [lg.name for lg in logs] == [p.name for p in camp.points]
@@ -134,7 +134,7 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
         # Sized to the targets (alpha 4 deg, bank 30 deg, sideslip 4 deg: within 20 %).
         assert lg.meta["requirement_met"], (lg.name, lg.meta["peak_response_deg"])
         assert lg.meta["plant"] == "jsbsim:c172p" and lg.meta["sensor_preset"] == "flight_test"
-        assert lg.meta["aero_effects"] == ["propwash"]
+        assert lg.meta["aero_effects"] == ["propwash", "alphadot"]
         # The sensors measure the truth with their errors.
         err = lg.data["alpha_rad"] - lg.data["true_alpha_rad"]
         assert 0 < err.abs().max() < 0.01
@@ -146,7 +146,7 @@ def test_a_jsbsim_campaign_flies_into_a_folder_and_resumes(tmp_path):
     from sysid.compare.stages import declared_effects
 
     assert absent_surfaces(preprocess_logs(logs)) == ("lef",)
-    assert declared_effects(logs) == ("propwash",)
+    assert declared_effects(logs) == ("alphadot", "propwash")
     again = fly_campaign(camp, tmp_path / "c172", sensors="flight_test", seed=0)
     for a, b in zip(logs, again):
         assert a.data.equals(b.data)
@@ -275,15 +275,19 @@ def test_an_identified_cessna_flies_its_jsbsim_logs_in_the_projects_plant():
     lat = custom("lat", ("beta", "aileron", "rudder", "phat", "rhat", "alpha*beta"))
     excited = {"short_period": ("alpha_rad", "q_rps"), "bank_to_bank": ("p_rps", "phi_rad"),
                "dutch_roll": ("beta_rad", "r_rps")}
-    # Also with the terms of the slipstream the campaign declares (thrust/qbar...),
-    # which the flown model evaluates from the flown dynamic pressure and the logged
-    # thrust (Theil U measured 0.007 to 0.014).
+    # Also with the terms of the effects the campaign declares: the slipstream's
+    # (thrust/qbar...), which the flown model evaluates from the flown dynamic pressure
+    # and the logged thrust, and alpha-dot's (adothat), for which the plant solves
+    # (Theil U measured 0.0065 to 0.012; the short period's alpha 0.0071 against 0.0097
+    # and q 0.011 against 0.015 without them).
     for lon_fs, lat_fs in ((lon, lat), (lon.with_effects(camp.aero_effects, "longitudinal"),
                                         lat.with_effects(camp.aero_effects, "lateral"))):
         models = {coef: OLSRegressor(fs, "true_" + target).fit(data) for coef, target, fs in (
             ("CD", "cd", lon_fs), ("CL", "clift", lon_fs), ("Cm", "cm_ref", lon_fs),
             ("CY", "cy", lat_fs), ("Cl", "cl_ref", lat_fs), ("Cn", "cn_ref", lat_fs))}
-        for log, rec in zip(logs, fly_logs(logs, aero_model=IdentifiedAeroModel(models))):
+        model = IdentifiedAeroModel(models)
+        assert model.uses_alpha_dot == ("adothat" in lon_fs.expressions)
+        for log, rec in zip(logs, fly_logs(logs, aero_model=model)):
             assert not rec.diverged, (lon_fs.name, log.name, rec.reason)
             for ch in excited[log.meta["manoeuvre"]]:
                 assert rec.metrics[ch]["theil_u"] < 0.05, (lon_fs.name, log.name, ch,

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from sysid.coefficients.preprocess import RATE_COLUMNS, STATE_COLUMNS
+from sysid.coefficients.preprocess import ALPHADOT_COLUMN, RATE_COLUMNS, STATE_COLUMNS
 from sysid.errors import SysidError
 from sysid.identification.features import (
     ALIASES,
@@ -82,7 +82,8 @@ def test_errors_are_sysid_value_errors():
 
 
 def test_aliases_point_at_modelling_columns():
-    assert set(ALIASES.values()) <= set(STATE_COLUMNS) | set(RATE_COLUMNS)
+    assert set(ALIASES.values()) <= set(STATE_COLUMNS) | set(RATE_COLUMNS) | {
+        ALPHADOT_COLUMN}
     assert ALIASES["alpha"] == "alpha_rad" and ALIASES["q"] == "q_rps"
     assert ALIASES["mach"] == "mach" and ALIASES["thrust"] == "thrust_lbf"
 
@@ -361,6 +362,14 @@ def test_with_effects_adds_the_terms_an_aircraft_declares():
     both = LONGITUDINAL_PHYS.for_aircraft("longitudinal", ("lef",), ("propwash",))
     assert both.name == "long_phys_no_lef_propwash"
     assert "lef" not in both.expressions and "thrust/qbar" in both.expressions
+    # alpha-dot: a longitudinal term only; the name lists the effects that add a term
+    lon = LONGITUDINAL_PHYS.with_effects(("propwash", "alphadot"), "longitudinal")
+    assert lon.name == "long_phys_alphadot_propwash"
+    assert lon.expressions[-3:] == ("adothat", "thrust/qbar", "elevator*thrust/qbar")
+    assert lon.required_columns() >= {"alphadot_hat", "thrust_lbf", "qbar_psf"}
+    lat = LATERAL_PHYS.with_effects(("propwash", "alphadot"), "lateral")
+    assert lat.name == "lat_phys_propwash" and "adothat" not in lat.expressions
+    assert LATERAL_PHYS.with_effects(("alphadot",), "lateral") is LATERAL_PHYS
     with pytest.raises(FeatureError, match="Unknown aerodynamic effect"):
         LONGITUDINAL_PHYS.with_effects(("ground_effect",), "longitudinal")
     with pytest.raises(FeatureError, match="group"):

@@ -233,3 +233,53 @@ def test_the_tables_meet_the_part60_tolerances_and_the_accelerometer_is_flown(sh
     # Decoupled flights are half prescribed: no Part 60 test.
     (dec,) = fly_logs([dutch], mode="decoupled")
     assert dec.part60 is None and dec.part60_met is None
+
+
+class _LagCm(_TableCoefficient):
+    """The tables' Cm plus ``k * alphadot_hat`` (a downwash-lag term); it names its
+    columns as a fitted model does, and keeps the last ones it saw."""
+
+    def __init__(self, k):
+        super().__init__("cm_ref")
+        from sysid.identification.features import custom
+        self.k = k
+        self.features = custom("cm_adot", ("alpha", "adothat"))
+        self.seen = None
+
+    def predict(self, cols):
+        self.seen = cols
+        return super().predict(cols) + self.k * np.asarray(cols["alphadot_hat"])
+
+
+def test_a_model_with_alpha_dot_is_flown_at_the_plant_s_alpha_dot(short_logs):
+    """A model that reads ``alphadot_hat`` makes the plant solve for alpha-dot: it sees
+    ``alpha_dot cbar/(2V)`` of the plant's own alpha-dot (1e-12); with a zero term it
+    flies as the tables (1e-9), and a damping term (-20 per unit alphadot_hat) lowers
+    the pitch-rate excursion of a short period without diverging it."""
+    from f16_model import AircraftParams, plant
+
+    assert IdentifiedAeroModel({"Cm": _LagCm(0.0)}, others="tables").uses_alpha_dot
+    assert not IdentifiedAeroModel(_truth_models()).uses_alpha_dot
+    logs = [lg for lg in short_logs if lg.meta["manoeuvre"] == "short_period"][:1]
+    tables = fly_logs(logs)[0]
+    zero = fly_logs(logs, IdentifiedAeroModel({"Cm": _LagCm(0.0)}, others="tables"))[0]
+    assert_allclose(zero.flown.to_numpy(), tables.flown.to_numpy(), rtol=0, atol=1e-9)
+    lag = _LagCm(-20.0)
+    flown = fly_logs(logs, IdentifiedAeroModel({"Cm": lag}, others="tables"))[0]
+    assert not flown.diverged
+    q_lag, q_tab = np.ptp(flown.flown["q_rps"]), np.ptp(tables.flown["q_rps"])
+    assert q_lag < 0.98 * q_tab, (q_lag, q_tab)
+    # the plant's alpha-dot is what the model saw
+    d = logs[0].data.iloc[::100]
+    col = {k: d[k].to_numpy(float) for k in d.columns}
+    z = np.zeros(len(d))
+    s = State(z, z, col["alt_ft"], col["phi_rad"], col["theta_rad"], col["psi_rad"],
+              col["vt_fps"], col["alpha_rad"], col["beta_rad"], col["p_rps"],
+              col["q_rps"] + 0.05, col["r_rps"])
+    c = Controls(col["thrust_lbf"], col["elevator_deg"], col["aileron_deg"],
+                 col["rudder_deg"], col["lef_deg"])
+    out = plant(s, c, AircraftParams(), aero_model=IdentifiedAeroModel({"Cm": lag},
+                                                                        others="tables"))
+    cbar = AircraftParams().cbar_ft
+    assert_allclose(lag.seen["alphadot_hat"], out.xdot[:, 7] * cbar / (2 * s.vt_fps),
+                    rtol=1e-12, atol=1e-15)
