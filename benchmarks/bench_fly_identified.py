@@ -6,7 +6,11 @@ Re-flies the 9 validation manoeuvres of the ``reduced`` campaign (ideal sensors,
 * the tables (``aero_model=None``): the baseline, measured in the same run;
 * six OLS models on the thesis' feature set 2 (:class:`OLSRegressor`);
 * six thesis networks (10 x 128 ReLU) exported to NumPy (:meth:`CoefficientRegressor.to_numpy`);
-* the same six networks called through Keras at every RK4 stage (what the export avoids).
+* the same six networks called through Keras at every RK4 stage (what the export avoids);
+* the OLS models and the exported networks with the ``alphadot`` effect (the longitudinal
+  sets gain ``adothat``), so the plant solves each call's alpha-dot by secant iteration
+  (:func:`f16_model.aero_model.solve_alpha_dot`: three model evaluations for a model
+  affine in alpha-dot, the OLS one; up to eight for the networks).
 
 Prints the wall time of each and its ratio to the tables. The networks are trained
 for one epoch only: the cost does not depend on the weights.
@@ -38,12 +42,16 @@ def main(seconds=3.0):
     camp = reduced_campaign()
     logs = fly_points(camp.points, camp, sensors="ideal", seed=0)
     data = preprocess_logs(logs)
-    ols, nets = {}, {}
+    ols, nets, ols_ad, nets_ad = {}, {}, {}, {}
     for coef, (target, _, group) in COEFFICIENTS.items():
         cd = coefficient_data(data, coef)
+        fs_ad = _FS[group].with_effects(("alphadot",), group)
         ols[coef] = OLSRegressor(_FS[group], target).fit(cd.train)
+        ols_ad[coef] = OLSRegressor(fs_ad, target).fit(cd.train)
         nets[coef] = CoefficientRegressor(_FS[group], target, epochs=1,
                                           validation_fraction=0).fit(cd.train)
+        nets_ad[coef] = CoefficientRegressor(fs_ad, target, epochs=1,
+                                             validation_fraction=0).fit(cd.train)
     n = int(round(seconds * camp.log_rate_hz)) + 1
     short = [FlightLog(log.data.iloc[:n].reset_index(drop=True), log.meta) for log in logs
              if log.meta["role"] == "validation"]
@@ -52,6 +60,8 @@ def main(seconds=3.0):
         "OLS (fs2)": IdentifiedAeroModel(ols),
         "networks, NumPy": IdentifiedAeroModel({c: m.to_numpy() for c, m in nets.items()}),
         "networks, Keras": IdentifiedAeroModel(nets),
+        "OLS (fs2+adothat)": IdentifiedAeroModel(ols_ad),
+        "networks+adothat": IdentifiedAeroModel({c: m.to_numpy() for c, m in nets_ad.items()}),
     }
     steps = (n - 1) * 2 * 4
     print(f"{len(short)} flights x {seconds:g} s at {camp.log_rate_hz:g} Hz, RK4 with 2 "
