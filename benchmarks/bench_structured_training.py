@@ -1,0 +1,101 @@
+"""Do the structured network's training settings limit its loss on a JSBSim aircraft?
+
+On a campaign's modelling data (default: the Cessna's, ``campaigns/jsbsim_c172p.toml``,
+ideal sensors, first seed, from the report's cache), the structured network of each
+coefficient (the headline's family, ``struct`` on every training manoeuvre) is trained
+with each named setting below. Per setting it prints:
+
+* the grouped-CV loss over the training manoeuvres (3 folds, up to ``--max-epochs``,
+  the preset's patience) and its best epoch -- the only figure a choice may read;
+* after a refit on every training manoeuvre for that epoch count, the loss on the
+  validation manoeuvres (the coefficient's types, as the report scores them), the
+  reconstruction floor on the same rows (reconstructed against true coefficient) and
+  their ratio, the figure of issue 23's floor goal -- for judging, not for choosing.
+
+Settings (``--settings``):
+
+* ``run``: the comparison's today (3 x 64 tanh, batch 1024, constant learning rate);
+* ``batch256_decay``: the same network, batch 256, learning rate 1e-3 * 0.95**epoch;
+* ``relu_batch256_decay``: the same with ReLU, piecewise linear like the aircraft's
+  tables.
+
+Run: ``python benchmarks/bench_structured_training.py [--coefficients CL Cm]
+[--settings run batch256_decay relu_batch256_decay] [--max-epochs 100]
+[--campaign campaigns/jsbsim_c172p.toml] [--cache reports/jsbsim_c172p/cache]``
+(flies the campaign into the cache if it is not there).
+"""
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+#: Named training settings, over the structured choice's own (:data:`STRUCTURED_TRAINING`).
+SETTINGS = {
+    "run": {},
+    "batch256_decay": {"batch_size": 256, "lr_decay": 0.95},
+    "relu_batch256_decay": {"batch_size": 256, "lr_decay": 0.95, "activation": "relu"},
+}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--campaign", default="campaigns/jsbsim_c172p.toml")
+    ap.add_argument("--cache", default="reports/jsbsim_c172p/cache")
+    ap.add_argument("--coefficients", nargs="+", default=["CL", "Cm"])
+    ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    ap.add_argument("--max-epochs", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    import numpy as np
+
+    from sysid.compare.config import PRESETS
+    from sysid.compare.specs import (FS_BY_GROUP, STRUCTURED_CHOICE, absent_of,
+                                     effects_of, training_of)
+    from sysid.compare.stages import modelling_data
+    from sysid.flighttest.campaign import load_campaign
+    from sysid.identification.crossval import cv_epochs
+    from sysid.identification.datasets import COEFFICIENTS, coefficient_data
+    from sysid.identification.families import make as make_estimator
+    from sysid.identification.features import FEATURE_SETS
+
+    cfg_p = PRESETS["thesis"]
+    md = modelling_data(load_campaign(args.campaign), Path(args.cache), args.seed, "hifi",
+                        cfg_p["sensors"], False, False)
+    absent, effects = absent_of(md.data_key), effects_of(md.data_key)
+    base = {"epochs": args.max_epochs, "batch_size": cfg_p["batch_size"],
+            "validation_fraction": 0.0, "seed": args.seed}
+    print(f"{args.campaign}, seed {args.seed}: structured networks on every training "
+          f"manoeuvre; grouped CV {cfg_p['cv']['folds']} folds, up to {args.max_epochs} "
+          f"epochs, patience {cfg_p['cv']['patience']}")
+    print(f"{'coef':5s} {'setting':21s} {'epochs':>6s} {'CV MSE':>9s} {'val MSE':>9s} "
+          f"{'floor':>9s} {'x floor':>8s} {'time':>6s}")
+    for coef in args.coefficients:
+        group = COEFFICIENTS[coef][2]
+        fs = FEATURE_SETS[FS_BY_GROUP[group][STRUCTURED_CHOICE]].for_aircraft(
+            group, absent, effects)
+        cd = coefficient_data(md.data, coef, training_data="global")
+        val = cd.validation
+        truth = val["true_" + cd.target].to_numpy()
+        floor = float(np.mean((val[cd.target].to_numpy() - truth) ** 2))
+        for name in args.settings:
+            t0 = time.perf_counter()
+            train = dict(training_of(STRUCTURED_CHOICE, base), **SETTINGS[name])
+            est = make_estimator(fs, cd.target, train)
+            rec = cv_epochs([est], [cd.train], int(cfg_p["cv"]["folds"]), args.seed,
+                            patience=int(cfg_p["cv"]["patience"]))[0]
+            model = make_estimator(fs, cd.target, dict(train, epochs=int(rec["epochs"])))
+            model.fit(cd.train)
+            mse = float(np.mean((val[cd.target].to_numpy() - model.predict(val)) ** 2))
+            print(f"{coef:5s} {name:21s} {rec['epochs']:6d} {rec['cv_mse']:9.3g} {mse:9.3g} "
+                  f"{floor:9.3g} {mse / floor:8.1f} {time.perf_counter() - t0:5.0f}s",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
