@@ -1,4 +1,4 @@
-"""Do the structured network's training settings limit its loss on a JSBSim aircraft?
+"""Do the structured network's training settings limit its loss on an aircraft's campaign?
 
 On a campaign's modelling data (default: the Cessna's, ``campaigns/jsbsim_c172p.toml``,
 ideal sensors, first seed, from the report's cache), the structured network of each
@@ -22,7 +22,8 @@ Settings (``--settings``):
 Run: ``python benchmarks/bench_structured_training.py [--coefficients CL Cm]
 [--settings run batch256_decay relu_batch256_decay] [--max-epochs 100]
 [--campaign campaigns/jsbsim_c172p.toml] [--cache reports/jsbsim_c172p/cache]``
-(flies the campaign into the cache if it is not there).
+(flies the campaign into the cache if it is not there); ``--campaign thesis --cache
+reports/thesis_headline/cache`` runs it on the F-16's thesis campaign.
 """
 
 import argparse
@@ -44,8 +45,10 @@ SETTINGS = {
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--campaign", default="campaigns/jsbsim_c172p.toml")
-    ap.add_argument("--cache", default="reports/jsbsim_c172p/cache")
+    ap.add_argument("--campaign", default="campaigns/jsbsim_c172p.toml",
+                    help="a campaign file, or a built-in campaign's name (e.g. thesis)")
+    ap.add_argument("--cache", default="reports/jsbsim_c172p/cache",
+                    help="the folder the campaign is flown into (or read from)")
     ap.add_argument("--coefficients", nargs="+", default=["CL", "Cm"])
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     ap.add_argument("--max-epochs", type=int, default=100)
@@ -59,13 +62,16 @@ def main(argv=None):
                                      effects_of, training_of)
     from sysid.compare.stages import modelling_data
     from sysid.flighttest.campaign import load_campaign
+    from sysid.flighttest.campaign import preset as campaign_preset
     from sysid.identification.crossval import cv_epochs
     from sysid.identification.datasets import COEFFICIENTS, coefficient_data
     from sysid.identification.families import make as make_estimator
     from sysid.identification.features import FEATURE_SETS
 
     cfg_p = PRESETS["thesis"]
-    md = modelling_data(load_campaign(args.campaign), Path(args.cache), args.seed, "hifi",
+    campaign = (load_campaign(args.campaign) if args.campaign.endswith(".toml")
+                else campaign_preset(args.campaign))
+    md = modelling_data(campaign, Path(args.cache), args.seed, "hifi",
                         cfg_p["sensors"], False, False)
     absent, effects = absent_of(md.data_key), effects_of(md.data_key)
     base = {"epochs": args.max_epochs, "batch_size": cfg_p["batch_size"],
