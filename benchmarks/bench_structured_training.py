@@ -12,15 +12,19 @@ with each named setting below. Per setting it prints:
   reconstruction floor on the same rows (reconstructed against true coefficient) and
   their ratio, the figure of issue 23's floor goal -- for judging, not for choosing.
 
-Settings (``--settings``):
+Settings (``--settings``), the structured choices of the comparison
+(:data:`sysid.compare.specs.STRUCTURED_VARIANTS`), among which the headline's grouped CV
+chooses:
 
-* ``run``: the comparison's today (3 x 64 tanh, batch 1024, constant learning rate);
-* ``batch256_decay``: the same network, batch 256, learning rate 1e-3 * 0.95**epoch;
-* ``relu_batch256_decay``: the same with ReLU, piecewise linear like the aircraft's
-  tables.
+* ``struct``: 3 x 64 tanh, batch 1024, constant learning rate (named ``run`` before the
+  CV chose among them);
+* ``struct_decay``: the same network, batch 256, learning rate 1e-3 * 0.95**epoch
+  (``batch256_decay``);
+* ``struct_relu``: the same with ReLU, piecewise linear like the aircraft's tables
+  (``relu_batch256_decay``).
 
 Run: ``python benchmarks/bench_structured_training.py [--coefficients CL Cm]
-[--settings run batch256_decay relu_batch256_decay] [--max-epochs 100]
+[--settings struct struct_decay struct_relu] [--max-epochs 100]
 [--campaign campaigns/jsbsim_c172p.toml] [--cache reports/jsbsim_c172p/cache]``
 (flies the campaign into the cache if it is not there); ``--campaign thesis --cache
 reports/thesis_headline/cache`` runs it on the F-16's thesis campaign.
@@ -35,22 +39,18 @@ from pathlib import Path
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-#: Named training settings, over the structured choice's own (:data:`STRUCTURED_TRAINING`).
-SETTINGS = {
-    "run": {},
-    "batch256_decay": {"batch_size": 256, "lr_decay": 0.95},
-    "relu_batch256_decay": {"batch_size": 256, "lr_decay": 0.95, "activation": "relu"},
-}
-
 
 def main(argv=None):
+    from sysid.compare.specs import STRUCTURED_CHOICES
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--campaign", default="campaigns/jsbsim_c172p.toml",
                     help="a campaign file, or a built-in campaign's name (e.g. thesis)")
     ap.add_argument("--cache", default="reports/jsbsim_c172p/cache",
                     help="the folder the campaign is flown into (or read from)")
     ap.add_argument("--coefficients", nargs="+", default=["CL", "Cm"])
-    ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    ap.add_argument("--settings", nargs="+", default=list(STRUCTURED_CHOICES),
+                    choices=STRUCTURED_CHOICES)
     ap.add_argument("--max-epochs", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
@@ -58,15 +58,13 @@ def main(argv=None):
     import numpy as np
 
     from sysid.compare.config import PRESETS
-    from sysid.compare.specs import (FS_BY_GROUP, STRUCTURED_CHOICE, absent_of,
-                                     effects_of, training_of)
+    from sysid.compare.specs import absent_of, effects_of, feature_sets_of, training_of
     from sysid.compare.stages import modelling_data
     from sysid.flighttest.campaign import load_campaign
     from sysid.flighttest.campaign import preset as campaign_preset
     from sysid.identification.crossval import cv_epochs
-    from sysid.identification.datasets import COEFFICIENTS, coefficient_data
+    from sysid.identification.datasets import coefficient_data
     from sysid.identification.families import make as make_estimator
-    from sysid.identification.features import FEATURE_SETS
 
     cfg_p = PRESETS["thesis"]
     campaign = (load_campaign(args.campaign) if args.campaign.endswith(".toml")
@@ -79,26 +77,24 @@ def main(argv=None):
     print(f"{args.campaign}, seed {args.seed}: structured networks on every training "
           f"manoeuvre; grouped CV {cfg_p['cv']['folds']} folds, up to {args.max_epochs} "
           f"epochs, patience {cfg_p['cv']['patience']}")
-    print(f"{'coef':5s} {'setting':21s} {'epochs':>6s} {'CV MSE':>9s} {'val MSE':>9s} "
+    print(f"{'coef':5s} {'setting':13s} {'epochs':>6s} {'CV MSE':>9s} {'val MSE':>9s} "
           f"{'floor':>9s} {'x floor':>8s} {'time':>6s}")
     for coef in args.coefficients:
-        group = COEFFICIENTS[coef][2]
-        fs = FEATURE_SETS[FS_BY_GROUP[group][STRUCTURED_CHOICE]].for_aircraft(
-            group, absent, effects)
         cd = coefficient_data(md.data, coef, training_data="global")
         val = cd.validation
         truth = val["true_" + cd.target].to_numpy()
         floor = float(np.mean((val[cd.target].to_numpy() - truth) ** 2))
         for name in args.settings:
             t0 = time.perf_counter()
-            train = dict(training_of(STRUCTURED_CHOICE, base), **SETTINGS[name])
+            fs = dict(feature_sets_of(coef, (name,), {}, absent, effects))[name]
+            train = training_of(name, base)
             est = make_estimator(fs, cd.target, train)
             rec = cv_epochs([est], [cd.train], int(cfg_p["cv"]["folds"]), args.seed,
                             patience=int(cfg_p["cv"]["patience"]))[0]
             model = make_estimator(fs, cd.target, dict(train, epochs=int(rec["epochs"])))
             model.fit(cd.train)
             mse = float(np.mean((val[cd.target].to_numpy() - model.predict(val)) ** 2))
-            print(f"{coef:5s} {name:21s} {rec['epochs']:6d} {rec['cv_mse']:9.3g} {mse:9.3g} "
+            print(f"{coef:5s} {name:13s} {rec['epochs']:6d} {rec['cv_mse']:9.3g} {mse:9.3g} "
                   f"{floor:9.3g} {mse / floor:8.1f} {time.perf_counter() - t0:5.0f}s",
                   flush=True)
 

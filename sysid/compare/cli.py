@@ -92,7 +92,9 @@ def parser():
     ap.add_argument("--feature-sets", nargs="+", choices=FEATURE_CHOICES,
                     help="feature sets per coefficient (default: the preset's four: the "
                          "thesis' fs1 and fs2, phys, and the stepwise-selected sel; "
-                         "struct: a structured network on its excitation terms)")
+                         "struct: a structured network on its excitation terms; "
+                         "struct_decay, struct_relu: the same trained at batch 256 with a "
+                         "decaying learning rate, with tanh or ReLU)")
     ap.add_argument("--training-data", choices=TRAINING_DATA,
                     help="what each coefficient's models train on: its own manoeuvre "
                          "types (per_type, the thesis') or every training manoeuvre "

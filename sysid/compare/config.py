@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import CompareError
 from ..flighttest.sensors import SENSOR_PRESETS
 from ..identification.datasets import COEFFICIENTS, TRAINING_DATA
+from .specs import STRUCTURED_CHOICES
 
 __all__ = ["PRESETS", "WB_PRESET_NAMES", "FEATURE_CHOICES", "HEADLINE_CHOICES",
            "COMPARISONS", "NETWORK_KEYS",
@@ -58,18 +59,27 @@ PRESETS = {
 #: Presets of ``python -m sysid.compare weight-balance`` (see sysid.weight_balance.report).
 WB_PRESET_NAMES = ("quick", "paper")
 #: Feature-set choices per coefficient: the thesis' two, the physics-informed set, the
-#: stepwise selection and ``struct``, the structured network on its excitation terms
-#: (:mod:`sysid.identification.structured`).
-FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel", "struct")
+#: stepwise selection and the structured network on its excitation terms
+#: (:mod:`sysid.identification.structured`), with each of its training settings
+#: (:data:`~sysid.compare.specs.STRUCTURED_VARIANTS`: ``struct``, ``struct_decay``,
+#: ``struct_relu``).
+FEATURE_CHOICES = ("fs1", "fs2", "phys", "sel") + STRUCTURED_CHOICES
 #: The headline's default candidates (:mod:`sysid.compare.headline`): the
 #: physics-informed plain network on the thesis' per-type data (the epoch choice's own
-#: curve, drawn anyway) and the structured network on both training data. A candidate
-#: is a feature-set choice, tried on both training data, or ``choice:training_data``.
+#: curve, drawn anyway), the structured network ``struct`` on both training data, and
+#: its two other training settings on every training manoeuvre. A candidate is a
+#: feature-set choice, tried on both training data, or ``choice:training_data``.
 #: The plain network on every manoeuvre is left out by default: its curves cost about
 #: as much as all the others together (3 times the rows at a quarter of the structured
 #: network's speed; the thesis run's CV drew 25 epochs in 2,841 s with them), and on Cm
-#: the structured network beat it 3 to 1 in CV (``reports/thesis_Cm_headline``).
-HEADLINE_CHOICES = ("phys:per_type", "struct")
+#: the structured network beat it 3 to 1 in CV (``reports/thesis_Cm_headline``). The
+#: structured variants are tried on every manoeuvre only: on the thesis campaign and the
+#: Cessna's, ``struct`` on its own types lost the CV to ``struct`` on every manoeuvre on
+#: all 12 coefficients, by 1.1 (CY, Cessna) to 7,600 times (CD, F-16;
+#: ``reports/thesis_headline`` and ``reports/jsbsim_c172p``,
+#: ``results.headline_choice``), and a variant's epoch takes 4 times the gradient steps
+#: of a ``struct`` epoch (batch 256 against 1024).
+HEADLINE_CHOICES = ("phys:per_type", "struct", "struct_decay:global", "struct_relu:global")
 #: Comparisons a :class:`RunConfig` runs (``all``: features and envelope).
 COMPARISONS = ("features", "envelope", "all")
 #: Network and optimiser settings a ``--network`` file may set (``sysid.tune`` writes one).
@@ -212,9 +222,9 @@ class RunConfig:
         the features comparison.
     headline_choices : tuple of str
         The headline's candidate feature-set choices (default :data:`HEADLINE_CHOICES`:
-        the thesis' fs2, the physics-informed plain network and the structured
-        network; each candidate costs one CV curve per training data, so the list is
-        short). ``sel`` needs ``sel`` among ``feature_sets``.
+        the physics-informed plain network and the structured network in its three
+        training settings; each candidate costs one CV curve per training data, so the
+        list is short). ``sel`` needs ``sel`` among ``feature_sets``.
     ensemble : int
         With ``headline``: also train each seed's headline as a deep ensemble of this
         many members from independent seeds

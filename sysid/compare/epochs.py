@@ -14,8 +14,10 @@ from ..provenance import code_fingerprint, computed_by
 from .specs import (
     CV_FEATURE_SET,
     ENVELOPE_FEATURE_SET,
-    STRUCTURED_CHOICE,
+    STRUCTURED_CHOICES,
     absent_of,
+    choice_of_curve,
+    curve_label,
     effects_of,
     config_hash,
     envelope_cases,
@@ -56,9 +58,9 @@ def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=()
     train_points)]``.
 
     One curve per coefficient (its ``phys`` set, the one set every run has that is not
-    chosen itself), one per coefficient of the structured networks when
-    ``feature_sets`` has ``struct`` (label ``("structured", coef)``: their own epoch
-    count), and one per envelope case of fewer than every training manoeuvre.
+    chosen itself), one per coefficient for each structured choice among
+    ``feature_sets`` (label ``(curve_label(choice), coef)``, ``("structured", coef)``
+    for ``struct``: their own epoch count), and one per envelope case of fewer than every training manoeuvre.
     ``absent``: the surfaces the aircraft lacks (:func:`~sysid.compare.specs.absent_of`);
     the sets drop the features that read them. ``effects``: its declared aerodynamic
     effects (:func:`~sysid.compare.specs.effects_of`), whose terms the sets gain.
@@ -69,11 +71,10 @@ def cv_jobs(campaign, comparisons, coefficients=None, feature_sets=(), absent=()
             fs = dict(feature_sets_of(coef, (CV_FEATURE_SET,), {}, absent,
                                       effects))[CV_FEATURE_SET]
             jobs.append((("features", coef), coef, fs, None))
-        if STRUCTURED_CHOICE in feature_sets:
+        for choice in (c for c in feature_sets if c in STRUCTURED_CHOICES):
             for coef in coefficients or COEFFICIENTS:
-                fs = dict(feature_sets_of(coef, (STRUCTURED_CHOICE,), {},
-                                          absent, effects))[STRUCTURED_CHOICE]
-                jobs.append((("structured", coef), coef, fs, None))
+                fs = dict(feature_sets_of(coef, (choice,), {}, absent, effects))[choice]
+                jobs.append(((curve_label(choice), coef), coef, fs, None))
     if "envelope" in comparisons:
         for case, points in envelope_cases(campaign).items():
             if points is not None:
@@ -123,7 +124,7 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
     not used (:func:`envelope_epochs`). Returns an :class:`EpochChoice`. ``run``: the
     run's :func:`~sysid.provenance.run_stamp`, kept beside each curve drawn now
     (``<key>.provenance.json``, with the CV's wall time ``training_s``).
-    ``feature_sets``: the run's choices (``struct`` adds the structured curves);
+    ``feature_sets``: the run's choices (a structured choice adds its curves);
     ``training_data``: what the feature-set models train on (the envelope cases' curves
     keep their manoeuvres). ``candidates``: further curves, ``(label, coefficient,
     FeatureSet, choice, training_data)`` (:func:`sysid.compare.headline.candidate_jobs`);
@@ -141,7 +142,7 @@ def cv_epochs(campaign, comparisons, data, data_key, train_cfg, cv_cfg, cache_di
     # Every job as (label, coefficient, features, train points, choice, training data,
     # the training data whose held-out rows score it, or None: its own).
     jobs = [(label, coef, fs, points,
-             STRUCTURED_CHOICE if label[0] == "structured" else None,
+             choice_of_curve(label[0]),
              "per_type" if label[0] == "envelope" else training_data, None)
             for label, coef, fs, points in cv_jobs(campaign, comparisons, coefficients,
                                                    feature_sets, absent_of(data_key),
@@ -221,8 +222,9 @@ def envelope_epochs(campaign, data, epochs_of, batch_size):
 
 
 def epochs_from(path):
-    """``{("features" | "structured", coef) | ("envelope", case): epochs}`` another run
-    chose (its report folder or ``summary.json``, ``config.epochs_chosen``)."""
+    """``{("features" | "structured" | structured variant, coef) | ("envelope", case):
+    epochs}`` another run chose (its report folder or ``summary.json``,
+    ``config.epochs_chosen``)."""
     path = Path(path)
     file = path / "summary.json" if path.is_dir() else path
     try:
@@ -231,7 +233,8 @@ def epochs_from(path):
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
         raise CompareError(f"--epochs-from {path}: not the summary.json of a run that "
                            f"chose its epochs ({type(err).__name__}: {err}).") from None
-    if not out or any(k[0] not in ("features", "structured", "envelope") or v < 1
+    if not out or any((k[0] not in ("features", "envelope") and choice_of_curve(k[0]) is None)
+                      or v < 1
                       for k, v in out.items()):
         raise CompareError(f"--epochs-from {path}: no epoch counts to use ({chosen!r}).")
     return out

@@ -751,8 +751,9 @@ def write_headline(rep, results, n_seeds):
     choice = results["headline_choice"]
     rep.h(1, "Headline models (chosen by grouped CV on the training manoeuvres)")
     rep.p("One model per coefficient, chosen without the validation manoeuvres: every "
-          "candidate feature-set choice (struct: the structured network), on the "
-          "coefficient's own manoeuvre types (per_type) and on every training manoeuvre "
+          "candidate feature-set choice (struct: the structured network; struct_decay and "
+          "struct_relu: the same network trained at batch 256 with the learning rate "
+          "decaying 5 % an epoch, with tanh or ReLU), on the coefficient's own manoeuvre types (per_type) and on every training manoeuvre "
           "(global), draws a grouped cross-validation curve over the first seed's "
           "training manoeuvres"
           + ("; every candidate is scored on the held-out manoeuvres of every type, "

@@ -13,7 +13,7 @@ with the same key are the same model, trained once; changed code trains anew.
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 from ..errors import CompareError
@@ -24,17 +24,32 @@ from ..provenance import code_fingerprint
 
 __all__ = ["ModelSpec", "config_hash", "feature_sets_of", "absent_of", "effects_of", "envelope_cases", "model_specs",
            "unique_specs", "CV_FEATURE_SET", "ENVELOPE_FEATURE_SET", "FS_BY_GROUP",
-           "STRUCTURED_CHOICE", "STRUCTURED_TRAINING", "training_of"]
+           "STRUCTURED_CHOICE", "STRUCTURED_CHOICES", "STRUCTURED_TRAINING",
+           "STRUCTURED_VARIANTS", "curve_label", "choice_of_curve", "training_of"]
 
-#: Feature-set choice -> feature set, per coefficient group (``struct``: the excitation
-#: terms of the structured models).
-FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys",
-                                "struct": "long_struct"},
-               "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys",
-                           "struct": "lat_struct"}}
 #: The choice trained as a structured network
-#: (:class:`~sysid.identification.structured.StructuredRegressor`).
+#: (:class:`~sysid.identification.structured.StructuredRegressor`), with today's settings.
 STRUCTURED_CHOICE = "struct"
+#: The structured choices, each a training setting of the same network on the same terms:
+#: what it adds to (and replaces in) :data:`STRUCTURED_TRAINING`. ``struct``: the run's
+#: batch size (1024 in the presets) and a constant learning rate; ``struct_decay``: batch
+#: 256, learning rate ``1e-3 * 0.95**epoch``; ``struct_relu``: the same with ReLU,
+#: piecewise linear like the aircraft's tables. ``benchmarks/bench_structured_training.py``
+#: measured them on both aircraft (``docs/modelling.md``, ``docs/jsbsim.md``); the grouped
+#: CV of the headline chooses among them (:mod:`sysid.compare.headline`).
+STRUCTURED_VARIANTS = {
+    "struct": {},
+    "struct_decay": {"batch_size": 256, "lr_decay": 0.95},
+    "struct_relu": {"batch_size": 256, "lr_decay": 0.95, "activation": "relu"},
+}
+STRUCTURED_CHOICES = tuple(STRUCTURED_VARIANTS)
+#: Feature-set choice -> feature set, per coefficient group (the structured choices: the
+#: excitation terms of the structured models; a variant's set is renamed
+#: ``<set><suffix>``, e.g. ``long_struct_relu``, so that its results have their own key).
+FS_BY_GROUP = {"longitudinal": {"fs1": "long_fs1", "fs2": "long_fs2", "phys": "long_phys",
+                                **{c: "long_struct" for c in STRUCTURED_CHOICES}},
+               "lateral": {"fs1": "lat_fs1", "fs2": "lat_fs2", "phys": "lat_phys",
+                           **{c: "lat_struct" for c in STRUCTURED_CHOICES}}}
 #: What a structured model's training settings add to (and replace in) the run's: its
 #: family, scheduling variables and network (the plain network's ``--network`` settings
 #: are not its own).
@@ -44,9 +59,34 @@ STRUCTURED_TRAINING = {"family": "structured", "schedule": list(SCHEDULE),
 
 def training_of(choice, train_cfg):
     """The training settings of a model of feature-set ``choice``: the run's, with
-    :data:`STRUCTURED_TRAINING` for the structured choice."""
-    return dict(train_cfg, **STRUCTURED_TRAINING) if choice == STRUCTURED_CHOICE \
-        else dict(train_cfg)
+    :data:`STRUCTURED_TRAINING` and the variant's own (:data:`STRUCTURED_VARIANTS`) for a
+    structured choice."""
+    if choice in STRUCTURED_VARIANTS:
+        return {**train_cfg, **STRUCTURED_TRAINING, **STRUCTURED_VARIANTS[choice]}
+    return dict(train_cfg)
+
+
+def curve_label(choice):
+    """First part of the label of a structured choice's own epoch curve:
+    ``'structured'`` for ``struct`` (the label of earlier runs, which ``--epochs-from``
+    reads), the choice's name for a variant."""
+    return "structured" if choice == STRUCTURED_CHOICE else choice
+
+
+def choice_of_curve(label):
+    """The structured choice of an epoch curve's label's first part (None: not one)."""
+    if label == "structured":
+        return STRUCTURED_CHOICE
+    return label if label in STRUCTURED_VARIANTS else None
+
+
+def _registered_set(group, choice):
+    fs = FEATURE_SETS[FS_BY_GROUP[group][choice]]
+    if choice in STRUCTURED_VARIANTS and choice != STRUCTURED_CHOICE:
+        fs = replace(fs, name=fs.name + choice[len(STRUCTURED_CHOICE):])
+    return fs
+
+
 #: The feature-set choice whose cross-validation curve sets a coefficient's epoch count.
 CV_FEATURE_SET = "phys"
 #: The envelope comparison's feature set (the thesis' complex longitudinal set).
@@ -178,8 +218,7 @@ def feature_sets_of(coef, choices, selected, absent=(), effects=()):
             if coef in selected:
                 out.append((c, selected[coef].for_aircraft(group, absent, effects)))
         else:
-            out.append((c, FEATURE_SETS[FS_BY_GROUP[group][c]].for_aircraft(
-                group, absent, effects)))
+            out.append((c, _registered_set(group, c).for_aircraft(group, absent, effects)))
     return out
 
 
@@ -226,8 +265,8 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
     selected : dict, optional
         Coefficient -> stepwise-selected :class:`FeatureSet`.
     epochs_of : dict, optional
-        ``("features", coefficient)`` / ``("structured", coefficient)`` /
-        ``("envelope", case)`` -> the epoch count chosen for it (default:
+        ``("features", coefficient)`` / ``(curve_label(structured choice), coefficient)``
+        / ``("envelope", case)`` -> the epoch count chosen for it (default:
         ``train_cfg['epochs']``; a structured model without its own count takes the
         coefficient's).
     coefficients : sequence of str, optional
@@ -244,7 +283,7 @@ def model_specs(campaign, comparisons, data_key, train_cfg, choices=("fs1", "fs2
         for coef in coefficients or COEFFICIENTS:
             for choice, fs in feature_sets_of(coef, choices, selected, absent_of(data_key),
                                               effects_of(data_key)):
-                own = ("structured", coef) if choice == STRUCTURED_CHOICE else None
+                own = (curve_label(choice), coef) if choice in STRUCTURED_VARIANTS else None
                 rows.append(("features", coef, fs, choice, None, None,
                              epochs_of.get(own, epochs_of.get(("features", coef)))))
     if "envelope" in comparisons:

@@ -71,7 +71,8 @@ def test_headline_needs_the_grouped_cv():
     with pytest.raises(CompareError, match="--headline chooses among the candidates"):
         RunConfig.from_preset("thesis", headline=True, epochs=3)
     cfg = RunConfig.from_preset("thesis", headline=True)
-    assert cfg.headline_choices == ("phys:per_type", "struct")
+    assert cfg.headline_choices == ("phys:per_type", "struct", "struct_decay:global",
+                                    "struct_relu:global")
     assert cfg.default_command().endswith("--headline")
     other = RunConfig.from_preset("thesis", headline=True, headline_choices=["phys", "fs1"])
     assert other.default_command().endswith("--headline --headline-choices phys fs1")
@@ -101,6 +102,28 @@ def test_a_candidate_may_name_its_training_data():
     assert [j[4] for j in jobs[:3]] == ["per_type", "per_type", "global"]
 
 
+def test_the_default_candidates_include_the_structured_training_settings():
+    from sysid.compare.config import HEADLINE_CHOICES
+
+    jobs = candidate_jobs(["Cm"], HEADLINE_CHOICES, {})
+    assert [j[0][1] for j in jobs] == ["Cm phys per_type", "Cm struct per_type",
+                                       "Cm struct global", "Cm struct_decay global",
+                                       "Cm struct_relu global"]
+    assert [j[2].name for j in jobs] == ["long_phys", "long_struct", "long_struct",
+                                         "long_struct_decay", "long_struct_relu"]
+    # A variant wins as any candidate does, and its headline trains with its settings.
+    records = {"candidate Cm struct global": _rec(2e-7, 40, "long_struct"),
+               "candidate Cm struct_relu global": _rec(1e-7, 60, "long_struct_relu")}
+    got = choose(records, ("Cm",))
+    assert (got["Cm"]["choice"], got["Cm"]["feature_set"]) == ("struct_relu",
+                                                               "long_struct_relu")
+    train = dict(RunConfig.from_preset("thesis").training, seed=0)
+    (h,) = headline_specs(got, {"d": 1}, train, {}, seed=0)
+    assert h.family == "structured" and h.feature_set == "long_struct_relu"
+    assert {k: h.train[k] for k in ("activation", "batch_size", "lr_decay", "epochs")} == {
+        "activation": "relu", "batch_size": 256, "lr_decay": 0.95, "epochs": 60}
+
+
 def test_the_choice_never_reads_a_validation_manoeuvre(ideal_logs, tmp_path):
     pytest.importorskip("keras")
     data = preprocess_logs(ideal_logs)
@@ -118,12 +141,12 @@ def test_the_choice_never_reads_a_validation_manoeuvre(ideal_logs, tmp_path):
     train = {"epochs": 2, "patience": 1, "batch_size": 256, "validation_fraction": 0.0,
              "hidden_layers": 1, "units": 8, "seed": 0}
     cv = {"folds": 2, "max_epochs": 2, "patience": 1}
-    cands = candidate_jobs(("Cm",), ("phys", "struct"), {})
+    cands = candidate_jobs(("Cm",), ("phys", "struct", "struct_relu:global"), {})
     camp = campaign_preset("quick")
     got = [cv_epochs(camp, (), d, {"d": 1}, train, cv, tmp_path / name, False,
                      ("Cm",), candidates=cands)
            for d, name in ((data, "clean"), (poisoned, "poisoned"))]
-    assert len(got[0].candidates) == 4 and not got[0].records
+    assert len(got[0].candidates) == 5 and not got[0].records
     for label, rec in got[0].candidates.items():
         assert rec["curve"] == got[1].candidates[label]["curve"], label
     # Every candidate is scored on the same held-out manoeuvres, of every type.

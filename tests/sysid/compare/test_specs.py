@@ -161,6 +161,50 @@ def test_the_structured_choice_trains_structured_networks_with_their_own_epochs(
         ("features", "Cm")]
 
 
+def test_the_structured_variants_train_the_same_terms_with_their_own_settings(tmp_path):
+    from sysid.compare.epochs import epochs_from
+    from sysid.compare.specs import STRUCTURED_VARIANTS, training_of
+    from sysid.identification.families import make
+
+    cfg = RunConfig.from_preset("thesis", feature_sets=("phys", "struct", "struct_decay",
+                                                        "struct_relu"), checks=False)
+    camp = campaign_preset(cfg.preset_settings["campaign"])
+    train = dict(cfg.training, seed=0)
+    chosen = {("features", "Cn"): 20, ("structured", "Cn"): 30, ("struct_relu", "Cn"): 40}
+    specs = {s.choice: s for s in model_specs(camp, ("features",), {"d": 1}, train,
+                                              cfg.feature_sets, epochs_of=chosen,
+                                              coefficients=("Cn",))}
+    base, decay, relu = specs["struct"], specs["struct_decay"], specs["struct_relu"]
+    assert (base.feature_set, decay.feature_set, relu.feature_set) == (
+        "lat_struct", "lat_struct_decay", "lat_struct_relu")
+    # The same terms; its results have their own name and its model its own key.
+    assert base.features["expressions"] == relu.features["expressions"]
+    assert len({base.key, decay.key, relu.key}) == 3
+    for s, (act, batch, decay_rate) in ((base, ("tanh", 1024, 1.0)),
+                                        (decay, ("tanh", 256, 0.95)),
+                                        (relu, ("relu", 256, 0.95))):
+        assert s.family == "structured"
+        est = make(s.feature_set_obj(), s.target, s.train)
+        assert (est.activation, est.batch_size, est.lr_decay) == (act, batch, decay_rate)
+    # Each structured choice draws its own epoch curve (struct: the label of earlier runs).
+    assert (base.train["epochs"], decay.train["epochs"], relu.train["epochs"]) == (30, 20, 40)
+    labels = [label for label, *_ in cv_jobs(camp, ("features",), ("Cn",), cfg.feature_sets)]
+    assert labels == [("features", "Cn"), ("structured", "Cn"), ("struct_decay", "Cn"),
+                      ("struct_relu", "Cn")]
+    assert training_of("phys", train) == train
+    assert set(STRUCTURED_VARIANTS) == {"struct", "struct_decay", "struct_relu"}
+    # Another run's counts name the variants' curves by the same labels.
+    summary = {"config": {"epochs_chosen": {"features Cn": 20, "structured Cn": 30,
+                                            "struct_relu Cn": 40}}}
+    path = tmp_path / "summary.json"
+    path.write_text(json.dumps(summary))
+    assert epochs_from(path) == chosen
+    summary["config"]["epochs_chosen"]["struct_bogus Cn"] = 5
+    path.write_text(json.dumps(summary))
+    with pytest.raises(CompareError, match="no epoch counts to use"):
+        epochs_from(path)
+
+
 def test_an_aircraft_without_a_flap_trains_every_set_without_it():
     from sysid.compare.headline import candidate_jobs, headline_specs
     from sysid.compare.specs import absent_of
